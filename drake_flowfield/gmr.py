@@ -1,0 +1,290 @@
+"""Gaussian mixture regression (GMR), the classic baseline for flow fields.
+
+A Gaussian mixture is fitted to the joint samples ``z = [x, xdot]`` (full
+covariances, EM), and the velocity is its conditional mean given the
+position (Calinon et al. 2007; Khansari-Zadeh and Billard 2011, eq. 7-10):
+
+    xdot(x) = sum_k h_k(x) (mu_v,k + S_vx,k S_xx,k^-1 (x - mu_x,k))
+    h_k(x)  = pi_k N(x; mu_x,k, S_xx,k) / sum_i pi_i N(x; mu_x,i, S_xx,i)
+
+The responsibilities ``h_k`` are computed from log-densities with a
+log-sum-exp, so they stay finite (and sum to one) kilometres away from the
+data; there the field is the affine regression of the nearest component in
+the Mahalanobis sense, and keeps moving. That is the behaviour the flow
+field's independent and gated weights are designed to avoid.
+
+No Drake import: the benchmark runs without it.
+"""
+
+from __future__ import annotations
+
+import numbers
+
+import numpy as np
+from scipy.special import logsumexp
+from sklearn.base import BaseEstimator
+from sklearn.exceptions import NotFittedError
+from sklearn.mixture import GaussianMixture
+
+__all__ = ["GMRField"]
+
+
+def _as_points(X, name: str, d: int | None = None) -> np.ndarray:
+    try:
+        X = np.asarray(X, dtype=float)
+    except (TypeError, ValueError) as err:
+        raise ValueError(f"{name}: expected a numeric array, got {type(X).__name__}") from err
+    if X.ndim != 2:
+        raise ValueError(f"{name}: expected shape (n_samples, n_dims), got shape {X.shape}")
+    if X.shape[0] == 0 or X.shape[1] == 0:
+        raise ValueError(f"{name}: empty array of shape {X.shape}")
+    if d is not None and X.shape[1] != d:
+        raise ValueError(f"{name}: expected {d} columns (the fitted dimension), got {X.shape[1]}")
+    if not np.all(np.isfinite(X)):
+        raise ValueError(f"{name}: contains NaN or infinite values")
+    return X
+
+
+class GMRField(BaseEstimator):
+    """Velocity field by Gaussian mixture regression over ``[x, xdot]``.
+
+    Parameters
+    ----------
+    n_components : int or "bic", default 8
+        Number of Gaussians K, or ``"bic"`` to choose K in
+        ``1..max_components`` by the Bayesian information criterion of the
+        joint mixture.
+    random_state : int, default 0
+        Seed of EM's k-means initialisation.
+    max_components : int, default 15
+        Largest K searched when ``n_components="bic"``.
+    reg_covar : float, default 1e-6
+        Added to the diagonal of every joint covariance (data units squared).
+    n_init : int, default 1
+        EM restarts (the best likelihood is kept).
+    max_iter : int, default 200
+        EM iterations per restart.
+
+    Attributes
+    ----------
+    n_components_ : int
+        The K used.
+    dim_ : int
+        Dimension d of the position (and of the velocity).
+    priors_ : array, shape (K,)
+        Mixing weights pi_k.
+    means_ : array, shape (K, d)
+        Position means mu_x,k (units of x).
+    covariances_ : array, shape (K, d, d)
+        Position covariances S_xx,k (units of x squared): the position
+        marginals, used by :meth:`mahalanobis`.
+    velocity_means_ : array, shape (K, d)
+        Velocity means mu_v,k (units of xdot).
+    regression_ : array, shape (K, d, d)
+        S_vx,k S_xx,k^-1 (units of xdot per unit of x).
+    joint_means_ : array, shape (K, 2d)
+    joint_covariances_ : array, shape (K, 2d, 2d)
+    bic_ : dict of int to float
+        BIC of every K tried (only the chosen K when n_components is an int).
+    """
+
+    def __init__(
+        self,
+        n_components=8,
+        random_state=0,
+        max_components=15,
+        reg_covar=1e-6,
+        n_init=1,
+        max_iter=200,
+    ):
+        self.n_components = n_components
+        self.random_state = random_state
+        self.max_components = max_components
+        self.reg_covar = reg_covar
+        self.n_init = n_init
+        self.max_iter = max_iter
+
+    # ------------------------------------------------------------------ fit
+    def _check_hyperparameters(self):
+        k = self.n_components
+        if isinstance(k, str):
+            if k != "bic":
+                raise ValueError(f"n_components: expected a positive int or 'bic', got {k!r}")
+        elif not isinstance(k, numbers.Integral) or isinstance(k, bool) or k < 1:
+            raise ValueError(f"n_components: expected a positive int or 'bic', got {k!r}")
+        m = self.max_components
+        if not isinstance(m, numbers.Integral) or isinstance(m, bool) or m < 1:
+            raise ValueError(f"max_components: expected a positive int, got {m!r}")
+        if not (np.isfinite(self.reg_covar) and self.reg_covar >= 0):
+            raise ValueError(f"reg_covar: expected a finite float >= 0, got {self.reg_covar!r}")
+
+    def _fit_mixture(self, Z: np.ndarray, k: int) -> GaussianMixture:
+        return GaussianMixture(
+            n_components=k,
+            covariance_type="full",
+            reg_covar=self.reg_covar,
+            n_init=self.n_init,
+            max_iter=self.max_iter,
+            random_state=self.random_state,
+        ).fit(Z)
+
+    def fit(self, X, Xdot):
+        """Fit the joint mixture.
+
+        Parameters
+        ----------
+        X : array, shape (N, d)
+            Demonstration positions.
+        Xdot : array, shape (N, d)
+            Demonstration velocities at those positions.
+
+        Returns
+        -------
+        self : GMRField
+        """
+        self._check_hyperparameters()
+        X = _as_points(X, "X")
+        Xdot = _as_points(Xdot, "Xdot")
+        if Xdot.shape != X.shape:
+            raise ValueError(f"Xdot: expected the shape of X {X.shape}, got {Xdot.shape}")
+        n, d = X.shape
+        Z = np.hstack([X, Xdot])
+        if self.n_components == "bic":
+            candidates = range(1, min(self.max_components, n) + 1)
+        else:
+            if self.n_components > n:
+                raise ValueError(
+                    f"n_components: {self.n_components} components need at least as "
+                    f"many samples, got {n}"
+                )
+            candidates = [int(self.n_components)]
+        best, bics = None, {}
+        for k in candidates:
+            gm = self._fit_mixture(Z, k)
+            bics[k] = float(gm.bic(Z))
+            if best is None or bics[k] < bics[best[0]]:
+                best = (k, gm)
+        k, gm = best
+        self.bic_ = bics
+        self.n_components_ = k
+        self.dim_ = d
+        self.priors_ = gm.weights_.copy()
+        self.joint_means_ = gm.means_.copy()
+        self.joint_covariances_ = gm.covariances_.copy()
+        self.means_ = gm.means_[:, :d].copy()
+        self.velocity_means_ = gm.means_[:, d:].copy()
+        S_xx = gm.covariances_[:, :d, :d]
+        S_vx = gm.covariances_[:, d:, :d]
+        self.covariances_ = S_xx.copy()
+        # S_vx S_xx^-1 = (S_xx^-1 S_xv)^T, S_xx symmetric positive definite.
+        self.regression_ = np.transpose(
+            np.linalg.solve(S_xx, np.transpose(S_vx, (0, 2, 1))), (0, 2, 1)
+        )
+        L = np.linalg.cholesky(S_xx)
+        self._chol_inv = np.linalg.inv(L)  # (K, d, d), L^-1
+        self._log_norm = (
+            np.log(self.priors_)
+            - np.sum(np.log(np.diagonal(L, axis1=1, axis2=2)), axis=1)
+            - 0.5 * d * np.log(2.0 * np.pi)
+        )
+        return self
+
+    # -------------------------------------------------------------- predict
+    def _check_fitted(self):
+        if not hasattr(self, "n_components_"):
+            raise NotFittedError("GMRField is not fitted yet: call fit(X, Xdot) first")
+
+    def mahalanobis(self, X) -> np.ndarray:
+        """Mahalanobis distance of each point to each position marginal.
+
+        Parameters
+        ----------
+        X : array, shape (N, d)
+            Positions.
+
+        Returns
+        -------
+        dist : array, shape (N, K)
+            sqrt((x - mu_x,k)^T S_xx,k^-1 (x - mu_x,k)), dimensionless.
+        """
+        self._check_fitted()
+        X = _as_points(X, "X", self.dim_)
+        return np.sqrt(self._mahalanobis_sq(X))
+
+    def _mahalanobis_sq(self, X: np.ndarray) -> np.ndarray:
+        diff = X[:, None, :] - self.means_[None, :, :]  # (N, K, d)
+        white = np.einsum("kij,nkj->nki", self._chol_inv, diff)
+        return np.sum(white**2, axis=2)
+
+    def weights(self, X) -> np.ndarray:
+        """Responsibilities h_k(x) of the position marginals.
+
+        Parameters
+        ----------
+        X : array, shape (N, d)
+            Positions.
+
+        Returns
+        -------
+        h : array, shape (N, K)
+            Non-negative, each row sums to one (also far from the data).
+        """
+        self._check_fitted()
+        X = _as_points(X, "X", self.dim_)
+        return self._weights(X)
+
+    def _weights(self, X: np.ndarray) -> np.ndarray:
+        log_p = self._log_norm[None, :] - 0.5 * self._mahalanobis_sq(X)
+        return np.exp(log_p - logsumexp(log_p, axis=1, keepdims=True))
+
+    def velocity(self, X) -> np.ndarray:
+        """Conditional mean velocity E[xdot | x].
+
+        Parameters
+        ----------
+        X : array, shape (N, d)
+            Positions.
+
+        Returns
+        -------
+        Xdot : array, shape (N, d)
+            Velocities (units of the training velocities).
+        """
+        self._check_fitted()
+        X = _as_points(X, "X", self.dim_)
+        return self._velocity(X)
+
+    def _velocity(self, X: np.ndarray) -> np.ndarray:
+        h = self._weights(X)
+        diff = X[:, None, :] - self.means_[None, :, :]
+        local = self.velocity_means_[None] + np.einsum("kij,nkj->nki", self.regression_, diff)
+        return np.einsum("nk,nki->ni", h, local)
+
+    def rollout(self, x0, dt, n_steps) -> np.ndarray:
+        """Integrate the field with explicit Euler steps.
+
+        Parameters
+        ----------
+        x0 : array, shape (d,)
+            Start position.
+        dt : float
+            Step [s], > 0.
+        n_steps : int
+            Number of steps, >= 0.
+
+        Returns
+        -------
+        path : array, shape (n_steps + 1, d)
+            ``path[0] = x0``, ``path[i+1] = path[i] + dt * xdot(path[i])``.
+        """
+        self._check_fitted()
+        x0 = _as_points(np.reshape(np.asarray(x0, dtype=float), (1, -1)), "x0", self.dim_)
+        if not (isinstance(dt, numbers.Real) and np.isfinite(dt) and dt > 0):
+            raise ValueError(f"dt: expected a finite step > 0 [s], got {dt!r}")
+        if not isinstance(n_steps, numbers.Integral) or isinstance(n_steps, bool) or n_steps < 0:
+            raise ValueError(f"n_steps: expected an int >= 0, got {n_steps!r}")
+        path = np.empty((n_steps + 1, self.dim_))
+        path[0] = x0[0]
+        for i in range(n_steps):
+            path[i + 1] = path[i] + dt * self._velocity(path[i : i + 1])[0]
+        return path
