@@ -1,0 +1,510 @@
+"""The robot arms and the writing board: loading them into a MultibodyPlant.
+
+Frames (monogram notation): W is the world frame, whose origin is the arm's
+mounting point (z up, x forward, towards the board); B is an arm's base (root)
+body frame; T is the tip frame (``pen_tip`` on the WAM, ``tool_tip`` on arm7).
+All quantities are SI (m, rad, kg, N m, s).
+
+The models live in the package ``drake_flowfield_models`` (the top-level
+``models/`` folder, found through :func:`drake_flowfield.resources.models_dir`),
+so ``package://drake_flowfield_models/...`` URLs resolve offline once a parser
+is configured with :func:`ConfigureParser`. Their numbers and the reasons for
+them are in ``models/README.md``.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from pydrake.geometry import (
+    Box,
+    CollisionFilterDeclaration,
+    IllustrationProperties,
+    Rgba,
+)
+from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.multibody.parsing import PackageMap, Parser
+from pydrake.multibody.plant import CoulombFriction, MultibodyPlant
+from pydrake.multibody.tree import JacobianWrtVariable, SpatialInertia
+
+from drake_flowfield.resources import models_dir
+
+PACKAGE_NAME = "drake_flowfield_models"
+
+WAM_MODEL_URL = "package://drake_flowfield_models/wam7/wam7.urdf"
+WAM_TIP_FRAME = "pen_tip"
+WAM_TOOL_PLATE_FRAME = "tool_plate"
+WAM_BASE_TO_SHOULDER = 0.346
+"""Height of the WAM shoulder centre above its mounting plane [m]."""
+WAM_PEN_LENGTH = 0.12
+"""Tool plate to pen tip, along the tool plate's +z axis [m]."""
+WAM_PEN_MASS = 0.020
+"""Mass of the pen welded to the WAM's tool plate [kg]."""
+
+ARM7_MODEL_URL = "package://drake_flowfield_models/arm7/arm7.urdf"
+ARM7_TIP_FRAME = "tool_tip"
+
+DRAWING_STANDOFF = 0.005
+"""Distance of the drawing plane in front of the board surface [m]."""
+
+# Drawing postures: J1 = J3 = J5 = J7 = 0 and J2 + J4 + J6 = pi/2, so the
+# pen points exactly along +x; J2 and J4 were solved (SolveTipIK) for the
+# pen tip at WAM_BOARD.center projected onto the drawing plane.
+_WAM_Q2 = 0.8821666707313173
+_WAM_Q4 = 1.7489586374375534
+WAM_DRAWING_POSTURE = np.array(
+    [0.0, _WAM_Q2, 0.0, _WAM_Q4, 0.0, np.pi / 2 - _WAM_Q2 - _WAM_Q4, 0.0])
+WAM_DRAWING_POSTURE.flags.writeable = False
+
+# arm7 (S-R-S, axes z y z y z y z): the same planar construction, tip at
+# ARM7_DRAWING_TIP.
+ARM7_DRAWING_TIP = np.array([0.85, 0.0, 0.45])
+"""Tip position p_WT of ARM7_DRAWING_POSTURE [m]: 0.55 m in front of and
+0.15 m above arm7's shoulder."""
+ARM7_DRAWING_TIP.flags.writeable = False
+_ARM7_Q2 = 0.7207592415986965
+_ARM7_Q4 = 1.339574847337548
+ARM7_DRAWING_POSTURE = np.array(
+    [0.0, _ARM7_Q2, 0.0, _ARM7_Q4, 0.0, np.pi / 2 - _ARM7_Q2 - _ARM7_Q4, 0.0])
+ARM7_DRAWING_POSTURE.flags.writeable = False
+
+
+@dataclass(frozen=True, eq=False)
+class WritingBoard:
+    """A vertical board in the plane x = ``surface_x`` of the world frame.
+
+    Attributes
+    ----------
+    surface_x : float
+        x of the writing surface (the board's front face) in W [m].
+    drawing_x : float
+        x of the drawing plane in W [m]; ``surface_x - DRAWING_STANDOFF`` for
+        the boards made here, i.e. in front of the surface (towards the arm),
+        so the pen does not touch the board while drawing normally.
+    center : ndarray, shape (3,)
+        Centre of the writing surface, p_WC in W [m]; ``center[0] == surface_x``.
+    width : float
+        Extent of the board along W's y axis [m].
+    height : float
+        Extent of the board along W's z axis [m].
+    thickness : float
+        Extent behind the surface, along +x [m].
+    """
+
+    surface_x: float
+    drawing_x: float
+    center: np.ndarray
+    width: float
+    height: float
+    thickness: float = 0.02
+
+    def __post_init__(self):
+        center = np.array(self.center, dtype=float)
+        if center.shape != (3,) or not np.all(np.isfinite(center)):
+            raise ValueError(
+                f"center must be a finite (3,) position [m], got {self.center!r}")
+        for name in ("surface_x", "drawing_x", "width", "height", "thickness"):
+            if not np.isfinite(getattr(self, name)):
+                raise ValueError(f"{name} must be finite, got {getattr(self, name)!r}")
+        for name in ("width", "height", "thickness"):
+            if getattr(self, name) <= 0:
+                raise ValueError(f"{name} must be positive, got {getattr(self, name)!r}")
+        if abs(center[0] - self.surface_x) > 1e-12:
+            raise ValueError(
+                f"center[0] ({center[0]}) must equal surface_x ({self.surface_x})")
+        if not self.drawing_x < self.surface_x:
+            raise ValueError(
+                f"drawing_x ({self.drawing_x}) must be in front of (less than) "
+                f"surface_x ({self.surface_x})")
+        center.flags.writeable = False
+        object.__setattr__(self, "center", center)
+
+
+WAM_BOARD = WritingBoard(
+    surface_x=0.825,
+    drawing_x=0.825 - DRAWING_STANDOFF,
+    center=np.array([0.825, 0.0, WAM_BASE_TO_SHOULDER + 0.075]),
+    width=0.60,
+    height=0.50,
+)
+"""The WAM's board: the letter region y in [-0.12, 0.12] m, z in
+WAM_BASE_TO_SHOULDER + [-0.10, 0.25] m on the drawing plane is reachable with
+the pen along +x (tool plate at x = 0.70 m, the sheet's board postures). models/wam7/writing_board.sdf
+describes the same board."""
+
+WAM_LETTER_REGION_Y = (-0.12, 0.12)
+"""y range of the letter region on the WAM's drawing plane, in W [m]."""
+WAM_LETTER_REGION_Z = (WAM_BASE_TO_SHOULDER - 0.10, WAM_BASE_TO_SHOULDER + 0.25)
+"""z range of the letter region on the WAM's drawing plane, in W [m]."""
+
+R_WT_PEN_FORWARD = RotationMatrix.MakeYRotation(np.pi / 2)
+"""Tip orientation of the drawing postures: tip z along W's +x, tip x along
+W's -z (what the planar postures of both arms give)."""
+
+
+@dataclass(frozen=True, eq=False)
+class ArmLimits:
+    """Joint limits of one arm, ordered like the arm's velocities.
+
+    Attributes
+    ----------
+    joint_names : tuple of str
+        Names of the arm's 1-dof joints.
+    q_lower, q_upper : ndarray, shape (n,)
+        Position limits [rad].
+    v_max : ndarray, shape (n,)
+        Speed limits (the upper velocity limits) [rad/s].
+    effort : ndarray, shape (n,)
+        Actuator effort limits [N m].
+    """
+
+    joint_names: tuple
+    q_lower: np.ndarray
+    q_upper: np.ndarray
+    v_max: np.ndarray
+    effort: np.ndarray
+
+
+class TipIKError(RuntimeError):
+    """SolveTipIK did not reach its target within tolerance."""
+
+
+def ConfigureParser(parser: Parser) -> None:
+    """Register the package ``drake_flowfield_models`` with ``parser``."""
+    package_xml = models_dir() / "package.xml"
+    package_map = parser.package_map()
+    if package_map.Contains(PACKAGE_NAME):
+        if Path(package_map.GetPath(PACKAGE_NAME)).resolve() == package_xml.parent.resolve():
+            return
+    package_map.AddPackageXml(str(package_xml))
+
+
+def resolve_model(model: str | os.PathLike) -> str:
+    """Return the absolute path of a model file given as a URL or a path.
+
+    Parameters
+    ----------
+    model : str or path-like
+        A ``package://drake_flowfield_models/...`` (or ``file://``) URL, or
+        a path to a ``.urdf`` or ``.sdf`` file.
+
+    Raises
+    ------
+    ValueError
+        If the URL's package is unknown, or the file type is not URDF/SDFormat.
+    FileNotFoundError
+        If the file does not exist, is not a regular file, or is unreadable.
+    """
+    if not isinstance(model, (str, os.PathLike)):
+        raise ValueError(f"model must be a URL or a path, got {type(model).__name__}")
+    text = os.fspath(model)
+    if isinstance(text, bytes):
+        text = os.fsdecode(text)
+    if "://" in text:
+        package_map = PackageMap()
+        package_map.AddPackageXml(str(models_dir() / "package.xml"))
+        try:
+            path = Path(package_map.ResolveUrl(text))
+        except RuntimeError as err:
+            if "does not exist" in str(err) or "not found" in str(err).lower():
+                raise FileNotFoundError(f"model {text!r}: {err}") from err
+            raise ValueError(f"model URL {text!r} cannot be resolved: {err}") from err
+    else:
+        path = Path(text)
+    path = path.expanduser().resolve()
+    if path.suffix.lower() not in (".urdf", ".sdf"):
+        raise ValueError(f"model {str(path)!r} is neither a .urdf nor a .sdf file")
+    if not path.exists():
+        raise FileNotFoundError(f"model file {str(path)!r} does not exist")
+    if not path.is_file():
+        raise FileNotFoundError(f"model {str(path)!r} is not a regular file")
+    if not os.access(path, os.R_OK):
+        raise FileNotFoundError(f"model file {str(path)!r} is not readable")
+    return str(path)
+
+
+def _instance_actuators(plant: MultibodyPlant, instance):
+    """The joint actuators of ``instance`` (works before Finalize, unlike
+    ``GetJointActuatorIndices(instance)``, which returns [] there)."""
+    actuators = (plant.get_joint_actuator(a) for a in plant.GetJointActuatorIndices())
+    return [a for a in actuators if a.model_instance() == instance]
+
+
+def _root_bodies(plant: MultibodyPlant, instance):
+    """Bodies of ``instance`` that are no joint's child (the tree roots)."""
+    children = {plant.get_joint(j).child_body().index()
+                for j in plant.GetJointIndices(instance)}
+    return [plant.get_body(b) for b in plant.GetBodyIndices(instance)
+            if b not in children]
+
+
+def AddArm(plant: MultibodyPlant, model: str | os.PathLike = WAM_MODEL_URL, *,
+           X_WB: RigidTransform | None = None, name: str | None = None):
+    """Parse an arm model, weld its root body to the world and filter its
+    self-collisions.
+
+    Parameters
+    ----------
+    plant : MultibodyPlant
+        Not finalized. If it is registered with a SceneGraph (e.g. made by
+        AddMultibodyPlantSceneGraph), all collisions between the arm's own
+        geometries are excluded.
+    model : str or path-like
+        URL or path of a URDF/SDFormat file holding one model (see
+        :func:`resolve_model`).
+    X_WB : RigidTransform, optional
+        Pose of the root body frame B in the world W (identity by default).
+    name : str, optional
+        New name of the model instance (default: the name in the file).
+
+    Returns
+    -------
+    ModelInstanceIndex
+        The arm's model instance.
+
+    Raises
+    ------
+    ValueError
+        If the plant is finalized, the file does not parse, holds no or several
+        models, is not a single tree, has joints other than 1-dof ones, or
+        leaves a joint without an actuator.
+    FileNotFoundError
+        If the file is missing or unreadable.
+    """
+    if plant.is_finalized():
+        raise ValueError("plant is finalized; AddArm needs a plant under construction")
+    X_WB = RigidTransform() if X_WB is None else X_WB
+    if not isinstance(X_WB, RigidTransform):
+        raise ValueError(f"X_WB must be a RigidTransform, got {type(X_WB).__name__}")
+    path = resolve_model(model)
+    parser = Parser(plant)
+    ConfigureParser(parser)
+    try:
+        instances = parser.AddModels(file_name=path)
+    except RuntimeError as err:
+        raise ValueError(f"model file {path!r} could not be parsed: {err}") from err
+    if len(instances) != 1:
+        raise ValueError(f"model file {path!r} holds {len(instances)} models, expected one arm")
+    instance = instances[0]
+    if name is not None:
+        plant.RenameModelInstance(instance, name)
+
+    joints = [plant.get_joint(j) for j in plant.GetJointIndices(instance)]
+    moving = [j for j in joints if j.num_velocities() > 0]
+    if not moving:
+        raise ValueError(f"model file {path!r} has no movable joint")
+    bad = [j.name() for j in moving
+           if j.num_velocities() != 1 or j.num_positions() != 1]
+    if bad:
+        raise ValueError(f"model file {path!r}: joints {bad} are not 1-dof joints")
+    actuated = {a.joint().index() for a in _instance_actuators(plant, instance)}
+    if not actuated:
+        raise ValueError(f"model file {path!r} has no actuators (transmissions)")
+    unactuated = [j.name() for j in moving if j.index() not in actuated]
+    if unactuated:
+        raise ValueError(f"model file {path!r}: joints {unactuated} have no actuator")
+
+    roots = _root_bodies(plant, instance)
+    world = plant.world_body()
+    welded_in_file = any(j.parent_body().index() == world.index() for j in joints)
+    if welded_in_file:
+        if roots or not X_WB.IsExactlyIdentity():
+            raise ValueError(
+                f"model file {path!r} attaches itself to the world; it cannot be "
+                "placed with X_WB")
+    elif len(roots) != 1:
+        raise ValueError(
+            f"model file {path!r} is not a single tree: root bodies "
+            f"{[b.name() for b in roots]}")
+    else:
+        plant.WeldFrames(world.body_frame(), roots[0].body_frame(), X_WB)
+
+    scene_graph = parser.scene_graph()
+    if scene_graph is not None:
+        bodies = [plant.get_body(b) for b in plant.GetBodyIndices(instance)]
+        geometries = plant.CollectRegisteredGeometries(bodies)
+        scene_graph.collision_filter_manager().Apply(
+            CollisionFilterDeclaration().ExcludeWithin(geometries))
+    return instance
+
+
+def AddWritingBoard(plant: MultibodyPlant, board: WritingBoard = WAM_BOARD):
+    """Add the board as a box welded to the world, front face at x = surface_x.
+
+    The body frame (named ``writing_board``) is at ``board.center`` with W's
+    axes; the box extends from the surface towards +x by ``board.thickness``.
+
+    Returns
+    -------
+    RigidBody
+        The board body (model instance ``writing_board``).
+    """
+    if plant.is_finalized():
+        raise ValueError("plant is finalized; AddWritingBoard needs a plant under construction")
+    if not isinstance(board, WritingBoard):
+        raise ValueError(f"board must be a WritingBoard, got {type(board).__name__}")
+    instance = plant.AddModelInstance("writing_board")
+    body = plant.AddRigidBody(
+        "writing_board", instance,
+        SpatialInertia.SolidBoxWithMass(2.0, board.thickness, board.width, board.height)
+        .Shift([-board.thickness / 2, 0.0, 0.0]))  # about the body origin (COM at +x t/2)
+    X_BG = RigidTransform([board.thickness / 2, 0.0, 0.0])
+    box = Box(board.thickness, board.width, board.height)
+    if plant.geometry_source_is_registered():
+        plant.RegisterCollisionGeometry(body, X_BG, box, "writing_board_collision",
+                                        CoulombFriction(0.5, 0.4))
+        plant.RegisterVisualGeometry(body, X_BG, box, "writing_board_visual",
+                                     np.array([0.95, 0.95, 0.9, 1.0]))
+    plant.WeldFrames(plant.world_frame(), body.body_frame(), RigidTransform(board.center))
+    return body
+
+
+def _instance_velocity_indices(plant, instance):
+    return plant.GetVelocitiesFromArray(
+        instance, np.arange(plant.num_velocities(), dtype=float)).astype(int)
+
+
+def arm_limits(plant: MultibodyPlant, instance) -> ArmLimits:
+    """Read an arm's joint limits from the plant (see :class:`ArmLimits`).
+
+    Joints without an actuator get an effort limit of 0.
+    """
+    joints = [plant.get_joint(j) for j in plant.GetJointIndices(instance)]
+    joints = sorted((j for j in joints if j.num_velocities() == 1),
+                    key=lambda j: j.velocity_start())
+    effort = {a.joint().index(): a.effort_limit()
+              for a in _instance_actuators(plant, instance)}
+
+    def read(values):
+        array = np.array(values, dtype=float)
+        array.flags.writeable = False
+        return array
+
+    return ArmLimits(
+        joint_names=tuple(j.name() for j in joints),
+        q_lower=read([j.position_lower_limits()[0] for j in joints]),
+        q_upper=read([j.position_upper_limits()[0] for j in joints]),
+        v_max=read([j.velocity_upper_limits()[0] for j in joints]),
+        effort=read([effort.get(j.index(), 0.0) for j in joints]),
+    )
+
+
+def _as_rotation(R_WT):
+    R = R_WT.matrix() if isinstance(R_WT, RotationMatrix) else np.asarray(R_WT, dtype=float)
+    if R.shape != (3, 3) or not np.all(np.isfinite(R)):
+        raise ValueError(f"R_WT must be a finite (3, 3) rotation matrix, got shape {R.shape}")
+    if np.max(np.abs(R @ R.T - np.eye(3))) > 1e-9 or np.linalg.det(R) < 0:
+        raise ValueError("R_WT is not a proper rotation matrix (orthonormal, det +1)")
+    return R
+
+
+def SolveTipIK(plant: MultibodyPlant, plant_context, tip_frame, p_WT, R_WT=None,
+               q_guess=None, *, tol: float = 1e-6, max_iters: int = 200,
+               damping: float = 1e-4, max_step: float = 0.3) -> np.ndarray:
+    """Damped-least-squares inverse kinematics of one arm's tip frame.
+
+    Newton steps ``dq = J^T (J J^T + damping^2 I)^-1 e`` on the plant's own
+    kinematics (``CalcJacobianSpatialVelocity`` of T in W), each step scaled
+    down to at most ``max_step`` [rad] per joint, then clamped to the position
+    limits; joints held at a limit are dropped from the next step's Jacobian
+    while the step would push them further out.
+
+    Parameters
+    ----------
+    plant : MultibodyPlant
+        Finalized. Only the joints of ``tip_frame``'s model instance move; they
+        must all be 1-dof (nq == nv for the instance).
+    plant_context : Context
+        Used as scratch: on return its instance positions hold the solution
+        (or the last iterate when a TipIKError is raised).
+    tip_frame : Frame
+        The tip frame T.
+    p_WT : array_like, shape (3,)
+        Target position of T's origin in W [m].
+    R_WT : RotationMatrix or array_like, shape (3, 3), optional
+        Target orientation of T in W; position only when omitted.
+    q_guess : array_like, shape (n,), optional
+        Start [rad] for the instance's joints; the context's by default.
+    tol : float
+        Convergence threshold on |p error| [m] and on the rotation error
+        angle [rad].
+    max_iters : int
+        Maximum number of Newton steps.
+
+    Returns
+    -------
+    ndarray, shape (n,)
+        The instance's joint positions q [rad], within the position limits.
+
+    Raises
+    ------
+    ValueError
+        For malformed arguments.
+    TipIKError
+        If the target is not reached within ``max_iters`` steps.
+    """
+    if not plant.is_finalized():
+        raise ValueError("plant must be finalized")
+    p_WT = np.asarray(p_WT, dtype=float)
+    if p_WT.shape != (3,) or not np.all(np.isfinite(p_WT)):
+        raise ValueError(f"p_WT must be a finite (3,) position [m], got {p_WT!r}")
+    R_target = None if R_WT is None else _as_rotation(R_WT)
+    if not (tol > 0 and np.isfinite(tol)):
+        raise ValueError(f"tol must be positive, got {tol!r}")
+    if int(max_iters) < 1:
+        raise ValueError(f"max_iters must be >= 1, got {max_iters!r}")
+    instance = tip_frame.model_instance()
+    n = plant.num_positions(instance)
+    if n != plant.num_velocities(instance) or n == 0:
+        raise ValueError("tip_frame's model instance must have 1-dof joints only")
+    limits = arm_limits(plant, instance)
+    lower, upper = np.asarray(limits.q_lower), np.asarray(limits.q_upper)
+    if q_guess is None:
+        q = plant.GetPositions(plant_context, instance).copy()
+    else:
+        q = np.asarray(q_guess, dtype=float).copy()
+        if q.shape != (n,) or not np.all(np.isfinite(q)):
+            raise ValueError(f"q_guess must be a finite ({n},) array [rad], got {q_guess!r}")
+    q = np.clip(q, lower, upper)
+    columns = _instance_velocity_indices(plant, instance)
+    world = plant.world_frame()
+    rows = slice(0, 6) if R_target is not None else slice(3, 6)
+
+    err_p = err_r = np.inf
+    for _ in range(int(max_iters) + 1):
+        plant.SetPositions(plant_context, instance, q)
+        X_WT = plant.CalcRelativeTransform(plant_context, world, tip_frame)
+        e_p = p_WT - X_WT.translation()
+        err_p = np.linalg.norm(e_p)
+        if R_target is not None:
+            angle_axis = RotationMatrix(R_target @ X_WT.rotation().matrix().T).ToAngleAxis()
+            e_r = angle_axis.angle() * angle_axis.axis()
+            err_r = angle_axis.angle()
+            e = np.concatenate([e_r, e_p])
+        else:
+            err_r = 0.0
+            e = e_p
+        if err_p < tol and err_r < tol:
+            return q
+        J = plant.CalcJacobianSpatialVelocity(
+            plant_context, JacobianWrtVariable.kV, tip_frame, np.zeros(3), world,
+            world)[rows][:, columns]
+        free = np.ones(n, dtype=bool)
+        for _ in range(n):
+            Jf = J * free
+            dq = Jf.T @ np.linalg.solve(Jf @ Jf.T + damping**2 * np.eye(len(e)), e)
+            blocked = ((q <= lower) & (dq < 0)) | ((q >= upper) & (dq > 0))
+            if not np.any(blocked & free):
+                break
+            free &= ~blocked
+        largest = np.max(np.abs(dq))
+        if largest > max_step:
+            dq *= max_step / largest
+        q = np.clip(q + dq, lower, upper)
+    raise TipIKError(
+        f"SolveTipIK: {tip_frame.name()} did not reach p_WT={p_WT.tolist()} "
+        f"within {max_iters} iterations (position error {err_p:.3g} m, "
+        f"rotation error {err_r:.3g} rad, tol {tol:g})")
