@@ -23,7 +23,7 @@ import math
 import numpy as np
 from scipy.signal import savgol_filter
 
-__all__ = ["demonstrations_to_xy", "differentiate"]
+__all__ = ["demonstrations_to_xy", "differentiate", "load_demonstrations", "save_demonstrations"]
 
 
 def _check_demo(demo, i, dim):
@@ -135,3 +135,133 @@ def demonstrations_to_xy(demos, dt=None, times=None, *, smoothing_window=None, p
         Xs.append(x)
         Vs.append(v)
     return np.vstack(Xs), np.vstack(Vs)
+
+
+# --------------------------------------------------------------- files
+#: Documented demonstration file formats (see the README).
+DEMO_FILE_FORMATS = (".npz", ".csv")
+
+
+def load_demonstrations(path):
+    """Read demonstrations from a user's file.
+
+    Formats
+    -------
+    ``.npz`` (``numpy.savez``; read with ``allow_pickle=False``)
+        Arrays ``demo_0``, ``demo_1``, ... of shape (T_i, d), positions [m],
+        and either a scalar ``dt`` [s] (constant period) or arrays ``t_0``,
+        ``t_1``, ... of shape (T_i,) (sample times [s]).
+    ``.csv``
+        A header line ``demo,t,x1,...,xd`` (any coordinate names) and one row
+        per sample: the demonstration's integer index, the sample time [s] and
+        the d coordinates [m]. Rows of one demonstration are consecutive.
+
+    Returns
+    -------
+    demos : list of ndarray, each shape (T_i, d)
+    times : list of ndarray, each shape (T_i,)
+        Sample times [s]; feed both to :func:`demonstrations_to_xy`
+        (``times=``).
+
+    Raises
+    ------
+    FileNotFoundError, ValueError
+        For a missing file, an unknown extension, or content that does not
+        follow the format (the message says what).
+    """
+    from pathlib import Path
+
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"demonstrations: no file at {str(path)!r}")
+    ext = path.suffix.lower()
+    if ext == ".npz":
+        return _load_npz(path)
+    if ext == ".csv":
+        return _load_csv(path)
+    raise ValueError(f"{path}: unknown demonstration format {ext!r}; use .npz or .csv")
+
+
+def _load_npz(path):
+    import zipfile
+
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            arrays = {k: data[k] for k in data.files}
+    except (ValueError, OSError, zipfile.BadZipFile, EOFError) as err:
+        raise ValueError(f"{path}: not a readable .npz file ({err})") from None
+    demos, i = [], 0
+    while f"demo_{i}" in arrays:
+        demos.append(arrays[f"demo_{i}"])
+        i += 1
+    if not demos:
+        raise ValueError(f"{path}: holds no array demo_0 (expected demo_0, demo_1, ...)")
+    extra = sorted(k for k in arrays if not (k.startswith("demo_") or k.startswith("t_") or k == "dt"))
+    if extra:
+        raise ValueError(f"{path}: unexpected arrays {extra}")
+    for j, d in enumerate(demos):
+        if d.dtype.kind not in "fiu":
+            raise ValueError(f"{path}: demo_{j} is not numeric (dtype {d.dtype})")
+        _check_demo(d, j, demos[0].shape[1] if demos[0].ndim == 2 else None)
+    if "dt" in arrays:
+        dt = arrays["dt"]
+        if dt.shape != () or not np.isfinite(dt) or float(dt) <= 0:
+            raise ValueError(f"{path}: dt must be a positive scalar [s], got {dt!r}")
+        times = [np.arange(len(d)) * float(dt) for d in demos]
+    elif all(f"t_{j}" in arrays for j in range(len(demos))):
+        times = [np.asarray(arrays[f"t_{j}"], dtype=float).reshape(-1) for j in range(len(demos))]
+    else:
+        raise ValueError(f"{path}: needs a scalar dt or one array t_i per demonstration")
+    for j, (d, t) in enumerate(zip(demos, times)):
+        if len(t) != len(d):
+            raise ValueError(f"{path}: t_{j} has {len(t)} times for {len(d)} samples")
+        if not np.all(np.isfinite(t)) or np.any(np.diff(t) <= 0):
+            raise ValueError(f"{path}: t_{j} must be finite and strictly increasing")
+    return [np.asarray(d, dtype=float) for d in demos], times
+
+
+def _load_csv(path):
+    try:
+        text = path.read_text(encoding="utf-8")
+    except UnicodeDecodeError:
+        raise ValueError(f"{path}: not a text CSV file") from None
+    lines = [ln for ln in text.splitlines() if ln.strip() and not ln.lstrip().startswith("#")]
+    if len(lines) < 2:
+        raise ValueError(f"{path}: needs a header line 'demo,t,x,...' and at least one row")
+    header = [h.strip() for h in lines[0].split(",")]
+    if len(header) < 3 or header[0] != "demo" or header[1] != "t":
+        raise ValueError(f"{path}: the header must start with 'demo,t,' and name >= 1 coordinate, "
+                         f"got {lines[0]!r}")
+    try:
+        table = np.array([[float(v) for v in ln.split(",")] for ln in lines[1:]])
+    except ValueError as err:
+        raise ValueError(f"{path}: a row is not numeric ({err})") from None
+    if table.ndim != 2 or table.shape[1] != len(header):
+        raise ValueError(f"{path}: every row needs {len(header)} values")
+    if not np.all(np.isfinite(table)):
+        raise ValueError(f"{path}: contains NaN or inf")
+    ids = table[:, 0]
+    if np.any(ids != np.round(ids)):
+        raise ValueError(f"{path}: the demo column must hold integers")
+    demos, times = [], []
+    starts = np.flatnonzero(np.concatenate([[True], ids[1:] != ids[:-1]]))
+    if len(set(ids[starts])) != len(starts):
+        raise ValueError(f"{path}: the rows of each demonstration must be consecutive")
+    for a, b in zip(starts, list(starts[1:]) + [len(ids)]):
+        t = table[a:b, 1]
+        if np.any(np.diff(t) <= 0):
+            raise ValueError(f"{path}: times of demo {int(ids[a])} must be strictly increasing")
+        demos.append(table[a:b, 2:])
+        times.append(t)
+        _check_demo(demos[-1], len(demos) - 1, demos[0].shape[1])
+    return demos, times
+
+
+def save_demonstrations(path, demos, dt=None, times=None):
+    """Write demonstrations as ``.npz`` in the format :func:`load_demonstrations` reads."""
+    arrays = {f"demo_{i}": np.asarray(d, dtype=float) for i, d in enumerate(demos)}
+    if dt is not None:
+        arrays["dt"] = np.float64(dt)
+    elif times is not None:
+        arrays.update({f"t_{i}": np.asarray(t, dtype=float) for i, t in enumerate(times)})
+    np.savez(path, **arrays)

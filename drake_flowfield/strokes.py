@@ -1,0 +1,132 @@
+"""Letters on a vertical board: 2-D handwriting mapped to 3-D pen paths.
+
+A first-order field gives one velocity per position, so a path that meets
+itself (the crossbar of an A, the end of a B at its start) cannot be learned as
+drawn (``notes/method.md`` section 8). :func:`letter_to_board` therefore lifts
+the pen off the board, towards the writer, wherever a later part of the path
+comes within ``clearance`` of an earlier part, so that no two parts of the 3-D
+path meet. The lift is a smooth bump (a Gaussian-smoothed indicator), as a
+person lifts a pen between strokes.
+
+Frames: the board plane is spanned by the unit vectors ``u_W`` (the letter's
+right) and ``v_W`` (its up), through ``origin_W`` (where the letter's centre
+goes); ``n_W`` points off the board towards the writer. Positions in metres.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.ndimage import gaussian_filter1d
+
+__all__ = ["BoardFrame", "letter_to_board", "pen_lift_profile"]
+
+
+@dataclass(frozen=True)
+class BoardFrame:
+    """Where letters go on a board.
+
+    Attributes
+    ----------
+    origin_W : ndarray, shape (3,)
+        World position of the letter's centre on the drawing plane [m].
+    u_W, v_W : ndarray, shape (3,)
+        Unit vectors of the letter's right and up, in the world frame.
+    n_W : ndarray, shape (3,)
+        Unit normal of the board pointing towards the writer (pen lifts go
+        this way).
+    """
+
+    origin_W: np.ndarray
+    u_W: np.ndarray = field(default_factory=lambda: np.array([0.0, -1.0, 0.0]))
+    v_W: np.ndarray = field(default_factory=lambda: np.array([0.0, 0.0, 1.0]))
+    n_W: np.ndarray = field(default_factory=lambda: np.array([-1.0, 0.0, 0.0]))
+
+    def to_world(self, uv: np.ndarray, lift: np.ndarray | None = None) -> np.ndarray:
+        """Map board coordinates (N, 2) [m] and lifts (N,) [m] to world points (N, 3)."""
+        uv = np.asarray(uv, dtype=float)
+        p = self.origin_W + uv[:, :1] * self.u_W + uv[:, 1:2] * self.v_W
+        if lift is not None:
+            p = p + np.asarray(lift, dtype=float)[:, None] * self.n_W
+        return p
+
+
+def pen_lift_profile(path_uv: np.ndarray, *, clearance: float, height: float,
+                     min_separation: float, smoothing: float = 4.0) -> np.ndarray:
+    """Lift (T,) [m] that keeps a planar path from meeting itself.
+
+    Sample i is lifted by ``height`` when it comes within ``clearance`` of an
+    earlier sample j whose arc length along the path is more than
+    ``min_separation`` before i's. The indicator is widened and smoothed with a
+    Gaussian of ``smoothing`` samples, then scaled so that the lifted parts
+    reach ``height``.
+
+    Parameters
+    ----------
+    path_uv : array, shape (T, 2)
+        Planar path [m].
+    clearance, height, min_separation : float
+        [m].
+    smoothing : float
+        Gaussian width [samples].
+    """
+    p = np.asarray(path_uv, dtype=float)
+    seg = np.linalg.norm(np.diff(p, axis=0), axis=1)
+    s = np.concatenate([[0.0], np.cumsum(seg)])
+    d = np.linalg.norm(p[:, None, :] - p[None, :, :], axis=2)
+    earlier = (s[:, None] - s[None, :]) > min_separation
+    close = np.any((d < clearance) & earlier, axis=1).astype(float)
+    if not close.any():
+        return np.zeros(len(p))
+    # Widen by the smoothing width so the lift is complete where paths meet.
+    w = int(np.ceil(2 * smoothing))
+    wide = np.convolve(close, np.ones(2 * w + 1), mode="same") > 0
+    lift = gaussian_filter1d(wide.astype(float), smoothing, mode="nearest")
+    return height * np.clip(lift / max(lift.max(), 1e-12), 0.0, 1.0)
+
+
+def letter_to_board(demos, board: BoardFrame, *, height: float = 0.19,
+                    clearance: float = 0.02, lift_height: float = 0.03,
+                    min_separation: float = 0.06, reference=None):
+    """Map 2-D letter demonstrations onto the board as 3-D pen paths.
+
+    All demonstrations share one scale and one centre (those of ``reference``,
+    default all of them together), so the human variation between them is
+    kept. The pen lifts are taken at the same phase (fraction of the
+    demonstration's samples) in every demonstration: the lift profile is the
+    largest of the demonstrations' own profiles at that phase, so that every
+    demonstration lifts the pen for the same strokes.
+
+    Parameters
+    ----------
+    demos : sequence of arrays, each shape (T_i, 2)
+        Handwriting in any unit.
+    board : BoardFrame
+    height : float
+        Height of the letter on the board [m] (the demonstrations' overall
+        vertical extent).
+    clearance, lift_height, min_separation : float
+        Pen-lift parameters of :func:`pen_lift_profile` [m].
+
+    Returns
+    -------
+    list of ndarray, each shape (T_i, 3)
+        Pen paths in the world frame [m].
+    """
+    demos = [np.asarray(d, dtype=float) for d in demos]
+    ref = np.vstack(demos if reference is None else reference)
+    lo, hi = ref.min(axis=0), ref.max(axis=0)
+    if not hi[1] > lo[1]:
+        raise ValueError("demos: the letter has no vertical extent")
+    scale = height / (hi[1] - lo[1])
+    center = 0.5 * (lo + hi)
+    uvs = [(demo - center) * scale for demo in demos]
+    phase = np.linspace(0.0, 1.0, 501)
+    common = np.zeros_like(phase)
+    for uv in uvs:
+        lift = pen_lift_profile(uv, clearance=clearance, height=lift_height,
+                                min_separation=min_separation)
+        common = np.maximum(common, np.interp(phase, np.linspace(0, 1, len(uv)), lift))
+    return [board.to_world(uv, np.interp(np.linspace(0, 1, len(uv)), phase, common))
+            for uv in uvs]

@@ -1,0 +1,101 @@
+"""Demonstrations: differentiation, files, and letters mapped onto the board."""
+
+import numpy as np
+import pytest
+
+from drake_flowfield import demonstrations_to_xy, load_letter
+from drake_flowfield.demos import load_demonstrations, save_demonstrations
+from drake_flowfield.strokes import BoardFrame, letter_to_board
+
+
+def _circle(n=200, dt=0.01):
+    t = np.arange(n) * dt
+    return t, np.column_stack([np.cos(t), np.sin(t), 0.1 * t])
+
+
+def test_differentiation_is_second_order_accurate():
+    t, x = _circle()
+    X, V = demonstrations_to_xy([x], dt=0.01)
+    exact = np.column_stack([-np.sin(t), np.cos(t), np.full_like(t, 0.1)])
+    assert np.abs(V - exact).max() < 1e-4
+    X, V = demonstrations_to_xy([x], times=[t])
+    assert np.abs(V - exact).max() < 1e-4
+    noisy = x + np.random.default_rng(0).normal(scale=1e-4, size=x.shape)
+    _, V_raw = demonstrations_to_xy([noisy], dt=0.01)
+    _, V_sg = demonstrations_to_xy([noisy], dt=0.01, smoothing_window=21)
+    err_raw, err_sg = np.abs(V_raw - exact).mean(), np.abs(V_sg - exact).mean()
+    print(f"\nmean velocity error with 0.1 mm noise: raw {err_raw:.2e}, Savitzky-Golay {err_sg:.2e}")
+    assert err_sg < 0.3 * err_raw
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    (dict(demos=[], dt=0.01), "empty"),
+    (dict(demos=[np.zeros((2, 2))], dt=0.01), "at least 3"),
+    (dict(demos=[np.zeros((10, 2)), np.zeros((10, 3))], dt=0.01), "coordinates"),
+    (dict(demos=[np.full((10, 2), np.nan)], dt=0.01), "NaN"),
+    (dict(demos=[np.zeros((10, 2))], dt=0.0), "period must be a finite number > 0"),
+    (dict(demos=[np.zeros((10, 2))], dt=-1.0), "period must be a finite number > 0"),
+    (dict(demos=[np.zeros((10, 2))]), "exactly one"),
+    (dict(demos=[np.zeros((10, 2))], times=[np.zeros(10)]), "strictly increasing"),
+    (dict(demos=[np.zeros((10, 2))], dt=0.01, smoothing_window=4), "odd int"),
+])
+def test_bad_demonstrations(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        demonstrations_to_xy(**kwargs)
+
+
+def test_npz_and_csv_round_trip(tmp_path):
+    t, x = _circle(50)
+    save_demonstrations(tmp_path / "d.npz", [x, x[:30]], dt=0.01)
+    demos, times = load_demonstrations(tmp_path / "d.npz")
+    assert [d.shape for d in demos] == [(50, 3), (30, 3)]
+    np.testing.assert_array_equal(demos[0], x)
+    np.testing.assert_allclose(times[1], t[:30])
+    rows = ["demo,t,x,y,z"] + [",".join([str(i)] + [repr(float(v)) for v in (ti, *p)])
+                               for i, d in enumerate([x, x[:30]]) for ti, p in zip(t, d)]
+    (tmp_path / "d.csv").write_text("\n".join(rows))
+    demos, times = load_demonstrations(tmp_path / "d.csv")
+    np.testing.assert_array_equal(demos[1], x[:30])
+
+
+@pytest.mark.parametrize("name, content, match", [
+    ("a.txt", "x", "unknown demonstration format"),
+    ("a.csv", "demo,x,y\n0,1,2\n", "header must start"),
+    ("a.csv", "demo,t,x\n0,0,1\n0,0.1,nan\n0,0.2,1\n", "NaN or inf"),
+    ("a.csv", "demo,t,x\n0,0,1\n0,0,2\n0,0.2,1\n", "strictly increasing"),
+    ("a.csv", "demo,t,x\n0,0,1\n0,0.1,abc\n", "not numeric"),
+    ("a.npz", b"PK\x03\x04garbage", "not a readable .npz"),
+])
+def test_bad_demonstration_files(tmp_path, name, content, match):
+    path = tmp_path / name
+    path.write_bytes(content if isinstance(content, bytes) else content.encode())
+    with pytest.raises(ValueError, match=match):
+        load_demonstrations(path)
+
+
+def test_npz_with_pickled_object_is_refused(tmp_path):
+    np.savez(tmp_path / "p.npz", demo_0=np.array([{"a": 1}], dtype=object), dt=0.01)
+    with pytest.raises(ValueError, match="not a readable|not numeric"):
+        load_demonstrations(tmp_path / "p.npz")
+
+
+def test_missing_demonstration_file(tmp_path):
+    with pytest.raises(FileNotFoundError, match="no file"):
+        load_demonstrations(tmp_path / "none.npz")
+
+
+@pytest.mark.parametrize("name", ["A", "B"])
+def test_letters_on_the_board_never_meet_themselves(name):
+    board = BoardFrame(origin_W=np.array([0.8, 0.0, 0.45]))
+    letter = load_letter(name)
+    paths = letter_to_board(letter.demos[:6], board)
+    for p in paths:
+        height = p[:, 2].max() - p[:, 2].min()
+        s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(p, axis=0), axis=1))])
+        d = np.linalg.norm(p[:, None] - p[None], axis=2)
+        apart = np.abs(s[:, None] - s[None]) > 0.06
+        print(f"\n{name}: height {height * 100:.1f} cm, closest approach of distant parts "
+              f"{d[apart].min() * 1000:.1f} mm, lifted {np.mean(p[:, 0] < 0.799):.0%}")
+        assert 0.145 <= height <= 0.20
+        assert d[apart].min() > 0.012
+        assert p[0, 0] == pytest.approx(0.8) and np.all(p[:, 0] <= 0.8 + 1e-12)
