@@ -369,3 +369,29 @@ def test_unreadable_file(tmp_path):
     path.chmod(0)
     with pytest.raises(FileNotFoundError, match="locked.urdf.*not readable"):
         arm.resolve_model(path)
+
+
+def test_gravity_compensation_holds_the_drawing_posture():
+    """u = -tau_g(q0), fed through the actuation port, keeps the arm at q0:
+    the actuators are ordered like the velocities and act on the joints."""
+    from pydrake.systems.analysis import Simulator
+
+    scene = Scene()
+    plant, instance = scene.plant, scene.instance
+    plant.SetPositions(scene.context, instance, arm.WAM_DRAWING_POSTURE)
+    tau_g = plant.CalcGravityGeneralizedForces(scene.context)
+    u = plant.MakeActuationMatrix().T @ -tau_g
+    plant.get_actuation_input_port(instance).FixValue(scene.context, u)
+    simulator = Simulator(scene.diagram, scene.root_context)
+    simulator.AdvanceTo(0.5)
+    drift = plant.GetPositions(scene.context, instance) - arm.WAM_DRAWING_POSTURE
+    assert np.max(np.abs(drift)) < 1e-6
+    # Without compensation the arm falls: J2 moves by more than 0.05 rad.
+    plant.get_actuation_input_port(instance).FixValue(scene.context, np.zeros(7))
+    plant.SetPositions(scene.context, instance, arm.WAM_DRAWING_POSTURE)
+    plant.SetVelocities(scene.context, instance, np.zeros(7))
+    scene.root_context.SetTime(0.0)
+    simulator.Initialize()
+    simulator.AdvanceTo(0.5)
+    fall = plant.GetPositions(scene.context, instance) - arm.WAM_DRAWING_POSTURE
+    assert np.max(np.abs(fall)) > 0.05

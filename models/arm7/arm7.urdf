@@ -18,57 +18,57 @@
     <inertial><origin xyz="0 0 0.075"/><mass value="5.0"/>
       <inertia ixx="0.0375" ixy="0" ixz="0" iyy="0.0375" iyz="0" izz="0.05625"/></inertial>
     <visual><origin xyz="0 0 0.075"/><geometry><cylinder radius="0.15" length="0.15"/></geometry><material name="arm7_orange"/></visual>
-    <collision><origin xyz="0 0 0.075"/><geometry><cylinder radius="0.15" length="0.15"/></geometry></collision>
+    <collision name="base_collision"><origin xyz="0 0 0.075"/><geometry><cylinder radius="0.15" length="0.15"/></geometry></collision>
   </link>
   <link name="link1">
     <inertial><origin xyz="0 0 0.075"/><mass value="4.0"/>
       <inertia ixx="0.0124" ixy="0" ixz="0" iyy="0.0124" iyz="0" izz="0.0098"/></inertial>
     <visual><origin xyz="0 0 0.075"/><geometry><cylinder radius="0.07" length="0.15"/></geometry><material name="arm7_orange"/></visual>
-    <collision><origin xyz="0 0 0.075"/><geometry><cylinder radius="0.07" length="0.15"/></geometry></collision>
+    <collision name="link1_collision"><origin xyz="0 0 0.075"/><geometry><cylinder radius="0.07" length="0.15"/></geometry></collision>
   </link>
   <link name="link2">
     <inertial><origin xyz="0 0 0.1"/><mass value="3.6"/>
       <inertia ixx="0.0158025" ixy="0" ixz="0" iyy="0.0158025" iyz="0" izz="0.007605"/></inertial>
     <visual><origin xyz="0 0 0.1"/><geometry><cylinder radius="0.065" length="0.2"/></geometry><material name="arm7_orange"/></visual>
-    <collision><origin xyz="0 0 0.1"/><geometry><cylinder radius="0.065" length="0.2"/></geometry></collision>
+    <collision name="link2_collision"><origin xyz="0 0 0.1"/><geometry><cylinder radius="0.065" length="0.2"/></geometry></collision>
   </link>
   <link name="link3">
     <inertial><origin xyz="0 0 0.125"/><mass value="3.0"/>
       <inertia ixx="0.018325" ixy="0" ixz="0" iyy="0.018325" iyz="0" izz="0.0054"/></inertial>
     <visual><origin xyz="0 0 0.125"/><geometry><cylinder radius="0.06" length="0.25"/></geometry><material name="arm7_orange"/></visual>
-    <collision><origin xyz="0 0 0.125"/><geometry><cylinder radius="0.06" length="0.25"/></geometry></collision>
+    <collision name="link3_collision"><origin xyz="0 0 0.125"/><geometry><cylinder radius="0.06" length="0.25"/></geometry></collision>
   </link>
   <link name="link4">
     <inertial><origin xyz="0 0 0.1"/><mass value="2.6"/>
       <inertia ixx="0.0106329" ixy="0" ixz="0" iyy="0.0106329" iyz="0" izz="0.0039325"/></inertial>
     <visual><origin xyz="0 0 0.1"/><geometry><cylinder radius="0.055" length="0.2"/></geometry><material name="arm7_orange"/></visual>
-    <collision><origin xyz="0 0 0.1"/><geometry><cylinder radius="0.055" length="0.2"/></geometry></collision>
+    <collision name="link4_collision"><origin xyz="0 0 0.1"/><geometry><cylinder radius="0.055" length="0.2"/></geometry></collision>
   </link>
   <link name="link5">
     <inertial><origin xyz="0 0 0.1"/><mass value="1.9"/>
       <inertia ixx="0.00752083" ixy="0" ixz="0" iyy="0.00752083" iyz="0" izz="0.002375"/></inertial>
     <visual><origin xyz="0 0 0.1"/><geometry><cylinder radius="0.05" length="0.2"/></geometry><material name="arm7_orange"/></visual>
-    <collision><origin xyz="0 0 0.1"/><geometry><cylinder radius="0.05" length="0.2"/></geometry></collision>
+    <collision name="link5_collision"><origin xyz="0 0 0.1"/><geometry><cylinder radius="0.05" length="0.2"/></geometry></collision>
   </link>
   <link name="link6">
     <inertial><origin xyz="0 0 0.03"/><mass value="1.3"/>
       <inertia ixx="0.00104813" ixy="0" ixz="0" iyy="0.00104813" iyz="0" izz="0.00131625"/></inertial>
     <visual><origin xyz="0 0 0.03"/><geometry><cylinder radius="0.045" length="0.06"/></geometry><material name="arm7_orange"/></visual>
-    <collision><origin xyz="0 0 0.03"/><geometry><cylinder radius="0.045" length="0.06"/></geometry></collision>
+    <collision name="link6_collision"><origin xyz="0 0 0.03"/><geometry><cylinder radius="0.045" length="0.06"/></geometry></collision>
   </link>
   <link name="link7">
     <inertial><origin xyz="0 0 0.02"/><mass value="0.4"/>
       <inertia ixx="0.000213333" ixy="0" ixz="0" iyy="0.000213333" iyz="0" izz="0.00032"/></inertial>
     <visual><origin xyz="0 0 0.02"/><geometry><cylinder radius="0.04" length="0.04"/></geometry><material name="arm7_orange"/></visual>
-    <collision><origin xyz="0 0 0.02"/><geometry><cylinder radius="0.04" length="0.04"/></geometry></collision>
+    <collision name="link7_collision"><origin xyz="0 0 0.02"/><geometry><cylinder radius="0.04" length="0.04"/></geometry></collision>
   </link>
   <link name="tool">
     <inertial><origin xyz="0 0 0.05"/><mass value="0.05"/>
       <inertia ixx="4.25e-05" ixy="0" ixz="0" iyy="4.25e-05" iyz="0" izz="1.6e-06"/></inertial>
     <visual><origin xyz="0 0 0.046"/><geometry><cylinder radius="0.008" length="0.092"/></geometry><material name="arm7_orange"/></visual>
     <visual><origin xyz="0 0 0.095"/><geometry><sphere radius="0.005"/></geometry><material name="arm7_orange"/></visual>
-    <collision><origin xyz="0 0 0.046"/><geometry><cylinder radius="0.008" length="0.092"/></geometry></collision>
-    <collision><origin xyz="0 0 0.095"/><geometry><sphere radius="0.005"/></geometry></collision>
+    <collision name="tool_collision"><origin xyz="0 0 0.046"/><geometry><cylinder radius="0.008" length="0.092"/></geometry></collision>
+    <collision name="tool_collision2"><origin xyz="0 0 0.095"/><geometry><sphere radius="0.005"/></geometry></collision>
   </link>
   <joint name="joint1" type="revolute">
     <parent link="base"/><child link="link1"/>

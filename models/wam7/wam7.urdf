@@ -75,7 +75,7 @@
       <geometry><box size="0.30 0.26 0.18"/></geometry>
       <material name="wam_grey"/>
     </visual>
-    <collision>
+    <collision name="base_link_collision">
       <origin xyz="-0.02 0 0.09" rpy="0 0 0"/>
       <geometry><box size="0.30 0.26 0.18"/></geometry>
     </collision>
@@ -94,7 +94,7 @@
       <geometry><cylinder radius="0.10" length="0.16"/></geometry>
       <material name="wam_white"/>
     </visual>
-    <collision>
+    <collision name="shoulder_yaw_link_collision">
       <origin xyz="0 0 -0.08" rpy="0 0 0"/>
       <geometry><cylinder radius="0.10" length="0.16"/></geometry>
     </collision>
@@ -112,7 +112,7 @@
       <geometry><sphere radius="0.085"/></geometry>
       <material name="wam_white"/>
     </visual>
-    <collision>
+    <collision name="shoulder_pitch_link_collision">
       <geometry><sphere radius="0.085"/></geometry>
     </collision>
   </link>
@@ -130,7 +130,7 @@
       <geometry><cylinder radius="0.045" length="0.40"/></geometry>
       <material name="wam_white"/>
     </visual>
-    <collision>
+    <collision name="upper_arm_link_collision">
       <origin xyz="0 0 0.31" rpy="0 0 0"/>
       <geometry><cylinder radius="0.045" length="0.40"/></geometry>
     </collision>
@@ -153,10 +153,10 @@
       <geometry><cylinder radius="0.04" length="0.20"/></geometry>
       <material name="wam_white"/>
     </visual>
-    <collision>
+    <collision name="forearm_link_collision">
       <geometry><sphere radius="0.06"/></geometry>
     </collision>
-    <collision>
+    <collision name="forearm_link_collision2">
       <origin xyz="-0.045 -0.15 0" rpy="1.5707963267948966 0 0"/>
       <geometry><cylinder radius="0.04" length="0.20"/></geometry>
     </collision>
@@ -176,7 +176,7 @@
       <geometry><cylinder radius="0.045" length="0.04"/></geometry>
       <material name="wam_grey"/>
     </visual>
-    <collision>
+    <collision name="wrist_yaw_link_collision">
       <origin xyz="0 0 0.26" rpy="0 0 0"/>
       <geometry><cylinder radius="0.045" length="0.04"/></geometry>
     </collision>
@@ -194,7 +194,7 @@
       <geometry><sphere radius="0.045"/></geometry>
       <material name="wam_grey"/>
     </visual>
-    <collision>
+    <collision name="wrist_pitch_link_collision">
       <geometry><sphere radius="0.045"/></geometry>
     </collision>
   </link>
@@ -212,7 +212,7 @@
       <geometry><cylinder radius="0.04" length="0.0218"/></geometry>
       <material name="wam_grey"/>
     </visual>
-    <collision>
+    <collision name="wrist_palm_link_collision">
       <origin xyz="0 0 0.05" rpy="0 0 0"/>
       <geometry><cylinder radius="0.04" length="0.0218"/></geometry>
     </collision>
@@ -236,11 +236,11 @@
       <geometry><sphere radius="0.004"/></geometry>
       <material name="pen_blue"/>
     </visual>
-    <collision>
+    <collision name="pen_collision">
       <origin xyz="0 0 0.055" rpy="0 0 0"/>
       <geometry><cylinder radius="0.006" length="0.11"/></geometry>
     </collision>
-    <collision>
+    <collision name="pen_collision2">
       <origin xyz="0 0 0.116" rpy="0 0 0"/>
       <geometry><sphere radius="0.004"/></geometry>
     </collision>
