@@ -290,7 +290,10 @@ def AddArm(plant: MultibodyPlant, model: str | os.PathLike = WAM_MODEL_URL, *,
         raise ValueError(f"model file {path!r} holds {len(instances)} models, expected one arm")
     instance = instances[0]
     if name is not None:
-        plant.RenameModelInstance(instance, name)
+        try:
+            plant.RenameModelInstance(instance, name)
+        except RuntimeError as err:
+            raise ValueError(f"name {name!r} cannot be used for the arm: {err}") from err
 
     joints = [plant.get_joint(j) for j in plant.GetJointIndices(instance)]
     moving = [j for j in joints if j.num_velocities() > 0]
