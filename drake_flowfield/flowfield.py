@@ -133,6 +133,12 @@ class FlowField(BaseEstimator):
         Search interval of the scale factor c of the independent weights.
     gate_radii : tuple of float, default=(3.0, 5.0)
         Inner and outer Mahalanobis radius of the gate of the gated scheme.
+    min_std : float, default=0.0
+        Absolute floor on every component's standard deviation, in data
+        units: ``min_std**2`` is added to the diagonal of each learned
+        covariance. On the robot, where demonstrations drawn on a board form a
+        thin sheet, a floor of about 1 cm keeps the region from being thinner
+        than the arm's tracking error.
     n_init : int, default=1
         EM restarts.
     max_iter : int, default=200
@@ -163,7 +169,7 @@ class FlowField(BaseEstimator):
 
     def __init__(self, n_components=8, weighting="independent", *, random_state=0,
                  max_components=15, reg_covar=1e-4, ridge=1e-3, c_bounds=(0.05, 20.0),
-                 gate_radii=(3.0, 5.0), n_init=1, max_iter=200):
+                 gate_radii=(3.0, 5.0), min_std=0.0, n_init=1, max_iter=200):
         self.n_components = n_components
         self.weighting = weighting
         self.random_state = random_state
@@ -172,6 +178,7 @@ class FlowField(BaseEstimator):
         self.ridge = ridge
         self.c_bounds = c_bounds
         self.gate_radii = gate_radii
+        self.min_std = min_std
         self.n_init = n_init
         self.max_iter = max_iter
 
@@ -190,7 +197,7 @@ class FlowField(BaseEstimator):
             raise ValueError(f"n_components: must be >= 1, got {k}")
         if not isinstance(self.max_components, (int, np.integer)) or self.max_components < 1:
             raise ValueError(f"max_components: must be an int >= 1, got {self.max_components!r}")
-        for name in ("reg_covar", "ridge"):
+        for name in ("reg_covar", "ridge", "min_std"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
                 raise ValueError(f"{name}: must be a finite number >= 0, got {v!r}")
@@ -264,7 +271,7 @@ class FlowField(BaseEstimator):
         self.n_components_ = int(gm.n_components)
         self.dim_ = d
         self.means_ = center + scale * gm.means_
-        self.covariances_ = scale ** 2 * gm.covariances_
+        self.covariances_ = scale ** 2 * gm.covariances_ + float(self.min_std) ** 2 * np.eye(d)
         self.bic_ = float(best[0]) if len(candidates) > 1 else None
         self.component_skill_ = np.zeros(self.n_components_, dtype=int)
         self.skill_names_ = ["skill"]

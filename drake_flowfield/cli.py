@@ -1,0 +1,167 @@
+"""The ``drake-flowfield`` command.
+
+Subcommands:
+
+- ``demo --out DIR``: the paper's experiments end to end (teaching, learning,
+  the stop-and-switch script under every weighting scheme, metrics, figures).
+- ``run SCENARIO.yaml --out DIR``: one scenario described in YAML.
+- ``learn DEMOS --out SKILL``: fit a skill from a demonstration file.
+- ``bench lasa --out DIR``: the LASA handwriting benchmark.
+
+A user error (a missing file, bad YAML, an unknown skill) prints one line
+``drake-flowfield: error: ...`` and exits with status 2, without a traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+__all__ = ["main"]
+
+
+class UserError(Exception):
+    """An error in what the user asked for; reported in one line."""
+
+
+def _out_dir(path: str) -> Path:
+    out = Path(path)
+    if out.exists() and not out.is_dir():
+        raise UserError(f"--out: {out} exists and is not a folder")
+    if not out.parent.exists():
+        raise UserError(f"--out: the parent folder {out.parent} does not exist")
+    out.mkdir(exist_ok=True)
+    probe = out / ".write-test"
+    try:
+        probe.write_text("")
+        probe.unlink()
+    except OSError as err:
+        raise UserError(f"--out: cannot write in {out} ({err.strerror})") from None
+    return out
+
+
+def _n_components(text: str):
+    if text == "bic":
+        return "bic"
+    try:
+        k = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 1 or 'bic', got {text!r}") from None
+    if k < 1:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 1 or 'bic', got {k}")
+    return k
+
+
+def cmd_learn(args) -> int:
+    import numpy as np
+
+    from .demos import demonstrations_to_xy, load_demonstrations
+    from .flowfield import FlowField
+
+    demos, times = load_demonstrations(args.demos)
+    periods = np.concatenate([np.diff(t) for t in times])
+    uniform = np.ptp(periods) <= 1e-6 * max(np.mean(periods), 1e-12)
+    if uniform and args.smoothing_window:
+        X, Xdot = demonstrations_to_xy(demos, dt=float(np.mean(periods)),
+                                       smoothing_window=args.smoothing_window)
+    else:
+        X, Xdot = demonstrations_to_xy(demos, times=times)
+    out = Path(args.out)
+    if out.suffix != ".json":
+        raise UserError(f"--out: skill files end in .json, got {out.name!r}")
+    if not out.parent.is_dir():
+        raise UserError(f"--out: the folder {out.parent} does not exist")
+    field = FlowField(n_components=args.components, weighting=args.weighting,
+                      random_state=args.seed).fit(X, Xdot)
+    field.skill_names_ = [args.name or out.stem]
+    field.save(out)
+    speed = np.linalg.norm(field.velocity(X) - Xdot, axis=1)
+    print(f"learned {len(demos)} demonstrations ({len(X)} samples, d={X.shape[1]}): "
+          f"{field.describe()}")
+    print(f"velocity RMSE at the demonstrations: {np.sqrt(np.mean(speed ** 2)):.4g} "
+          f"(mean demonstration speed {np.linalg.norm(Xdot, axis=1).mean():.4g})")
+    print(f"wrote {out}")
+    return 0
+
+
+def cmd_bench(args, rest) -> int:
+    if args.suite != "lasa":
+        raise UserError(f"bench: unknown suite {args.suite!r}; available: lasa")
+    from .bench import lasa
+
+    return lasa.main(rest)
+
+
+def cmd_demo(args) -> int:
+    from .scenarios import paper
+
+    return paper.main_demo(_out_dir(args.out), jobs=args.jobs, quick=args.quick)
+
+
+def cmd_run(args) -> int:
+    from .scenarios import config, paper
+
+    scenario = config.load_scenario(args.scenario)
+    return paper.main_run(scenario, _out_dir(args.out))
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="drake-flowfield",
+        description="Flow fields with independent weights for safe physical human-robot "
+                    "interaction (Pistillo, Calinon, Caldwell, IROS 2011), in Drake.")
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    p = sub.add_parser("demo", help="teach, learn, stop and switch under every weighting scheme")
+    p.add_argument("--out", required=True, help="output folder (created)")
+    p.add_argument("--jobs", type=int, default=2, help="parallel processes (default 2)")
+    p.add_argument("--quick", action="store_true", help="fewer demonstrations, shorter runs")
+
+    p = sub.add_parser("run", help="run one scenario described in YAML")
+    p.add_argument("scenario", help="scenario YAML file (see examples/)")
+    p.add_argument("--out", required=True, help="output folder (created)")
+
+    p = sub.add_parser("learn", help="fit a skill from a demonstration file (.npz or .csv)")
+    p.add_argument("demos", help="demonstration file (format in the README)")
+    p.add_argument("--out", required=True, help="skill file to write (.json)")
+    p.add_argument("--components", type=_n_components, default=8,
+                   help="number of Gaussians K, or 'bic' (default 8)")
+    p.add_argument("--weighting", default="gated", choices=["independent", "gmm", "gated"])
+    p.add_argument("--smoothing-window", type=int, default=0,
+                   help="Savitzky-Golay window [samples] for constant-period data (0: none)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--name", default="", help="skill name stored in the file (default: file stem)")
+
+    p = sub.add_parser("bench", help="benchmarks (lasa)", add_help=False)
+    p.add_argument("suite", help="benchmark suite: lasa")
+    return parser
+
+
+def main(argv=None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    parser = build_parser()
+    args, rest = parser.parse_known_args(argv)
+    if rest and args.command != "bench":
+        parser.error(f"unrecognized arguments: {' '.join(rest)}")
+    try:
+        if args.command == "learn":
+            return cmd_learn(args)
+        if args.command == "bench":
+            return cmd_bench(args, rest)
+        if args.command == "demo":
+            return cmd_demo(args)
+        if args.command == "run":
+            return cmd_run(args)
+    except (UserError, ValueError, FileNotFoundError, IsADirectoryError, PermissionError) as err:
+        print(f"drake-flowfield: error: {err}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("drake-flowfield: interrupted", file=sys.stderr)
+        return 130
+    parser.error(f"unknown command {args.command!r}")
+    return 2
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

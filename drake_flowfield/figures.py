@@ -1,0 +1,227 @@
+"""The figures: analogues of the paper's Fig. 2 to 5 (matplotlib, PNG).
+
+Every function takes plain arrays (the logs of a run, as written to the run
+``.npz`` files) and a path, writes one PNG and returns the path. No Drake.
+Positions in the world frame are shown in centimetres: the front view looks
+at the board from the robot's side (horizontal axis = world -y, the letter's
+right; vertical = world z), the top view shows depth (world x) against -y.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from matplotlib.patches import Ellipse  # noqa: E402
+
+__all__ = ["plot_fields_2d", "plot_skills", "plot_tip_paths", "plot_tracking"]
+
+SCHEME_COLORS = {"independent": "tab:blue", "gmm": "tab:red", "gated": "tab:green"}
+
+
+def _save(fig, path) -> Path:
+    path = Path(path)
+    fig.savefig(path, dpi=110, bbox_inches="tight")
+    plt.close(fig)
+    return path
+
+
+def _ellipse(ax, mean, cov, color, n_std=2.0, **kw):
+    vals, vecs = np.linalg.eigh(cov)
+    vals = np.maximum(vals, 1e-18)
+    angle = np.degrees(np.arctan2(vecs[1, 1], vecs[0, 1]))
+    ax.add_patch(Ellipse(mean, 2 * n_std * np.sqrt(vals[1]), 2 * n_std * np.sqrt(vals[0]),
+                         angle=angle, facecolor=color, edgecolor=color, alpha=0.25, **kw))
+
+
+def plot_fields_2d(fields: dict, demos: list, path, *, grid: int = 140, rollout_steps=300, dt=0.01):
+    """Fig. 2: 2-D fields side by side, colour = sum of the weights, arrows = velocity.
+
+    Parameters
+    ----------
+    fields : dict of str -> FlowField
+        Fitted 2-D fields (e.g. ``{"independent": ..., "gmm": ...}``), all
+        learned from the same demonstrations.
+    demos : list of ndarray, each shape (T_i, 2)
+        The demonstrations (drawn in grey; rollouts from their first points
+        in black).
+    """
+    allx = np.vstack(demos)
+    lo, hi = allx.min(0), allx.max(0)
+    pad = 0.35 * (hi - lo)
+    lo, hi = lo - pad, hi + pad
+    gx, gy = np.meshgrid(np.linspace(lo[0], hi[0], grid), np.linspace(lo[1], hi[1], grid))
+    P = np.column_stack([gx.ravel(), gy.ravel()])
+    qx, qy = np.meshgrid(np.linspace(lo[0], hi[0], 26), np.linspace(lo[1], hi[1], 20))
+    Q = np.column_stack([qx.ravel(), qy.ravel()])
+    n = len(fields)
+    aspect = (hi[1] - lo[1]) / (hi[0] - lo[0])
+    fig, axes = plt.subplots(n, 1, figsize=(9, 9 * aspect * n + 0.8), squeeze=False)
+    spacing = (hi[0] - lo[0]) / 26
+    mesh = None
+    for ax, (name, field) in zip(axes[:, 0], fields.items()):
+        amp = np.clip(field.weights(P).sum(axis=1), 0, 1).reshape(gx.shape)
+        mesh = ax.pcolormesh(gx, gy, amp, cmap="Blues", vmin=0, vmax=1.3, shading="auto")
+        V = field.velocity(Q)
+        speed = np.linalg.norm(V, axis=1)
+        cap = np.percentile(np.linalg.norm(field.velocity(allx), axis=1), 95)
+        length = 0.9 * spacing * np.minimum(speed / cap, 1.0)
+        U = V / np.maximum(speed, 1e-12)[:, None] * length[:, None]
+        moving = speed > 1e-3 * cap
+        ax.quiver(Q[moving, 0], Q[moving, 1], U[moving, 0], U[moving, 1], color="tab:orange",
+                  angles="xy", scale_units="xy", scale=1, width=0.0025)
+        for d in demos:
+            ax.plot(d[:, 0], d[:, 1], color="0.45", lw=0.6)
+        for d in demos[:: max(1, len(demos) // 4)]:
+            r = field.rollout(d[0], dt, rollout_steps)
+            ax.plot(r[:, 0], r[:, 1], color="k", lw=1.4)
+            ax.plot(*d[0], "o", color="k", ms=3)
+        ax.set_title(f"{name} weights", fontsize=10)
+        ax.set_xlim(lo[0], hi[0])
+        ax.set_ylim(lo[1], hi[1])
+        ax.set_aspect("equal")
+        ax.set_xticks([])
+        ax.set_yticks([])
+    cb = fig.colorbar(mesh, ax=axes[:, 0].tolist(), shrink=0.6)
+    cb.set_label("sum of the weights (colour saturates at 1)")
+    fig.suptitle("Flow fields of two letters. Grey: demonstrations; black: rollouts from "
+                 "demonstration starts;\norange arrows: commanded velocity (length capped at the "
+                 "demonstrations' 95th-percentile speed)", fontsize=9)
+    return _save(fig, path)
+
+
+def _front(p):
+    return np.column_stack([-p[..., 1], p[..., 2]]) * 100
+
+
+def _top(p):
+    return np.column_stack([-p[..., 1], p[..., 0]]) * 100
+
+
+def plot_skills(field, demos_by_skill: dict, path, *, t=None, weights=None, phases=None):
+    """Fig. 3: demonstrations and Gaussians (front and top views) and the weights over time.
+
+    Parameters
+    ----------
+    field : FlowField
+        The union of the skills (3-D, metres).
+    demos_by_skill : dict of str -> list of ndarray (T_i, 3)
+        Demonstrations in the world frame [m].
+    t : ndarray, shape (N,), optional
+        Times of a run [s].
+    weights : ndarray, shape (N, K), optional
+        The weights during that run (right panel).
+    phases : list of (t0, t1, label), optional
+        Intervals to shade in the weights panel (e.g. the human's grasp).
+    """
+    has_w = t is not None and weights is not None
+    fig = plt.figure(figsize=(12 if has_w else 7, 7))
+    gs = fig.add_gridspec(2, 2 if has_w else 1, width_ratios=[1, 1.3] if has_w else [1])
+    ax_f, ax_t = fig.add_subplot(gs[0, 0]), fig.add_subplot(gs[1, 0])
+    cmap = plt.get_cmap("tab20")
+    colors = [cmap(k % 20) for k in range(field.n_components_)]
+    for skill, demos in demos_by_skill.items():
+        for i, d in enumerate(demos):
+            ax_f.plot(*_front(d).T, color="0.5", lw=0.6)
+            ax_t.plot(*_top(d).T, color="0.5", lw=0.6)
+            ax_f.plot(*_front(d[0]), "o", color="0.3", ms=3)
+            ax_t.plot(*_top(d[0]), "o", color="0.3", ms=3)
+    for k in range(field.n_components_):
+        mu, S = field.means_[k], field.covariances_[k]
+        J_front = np.array([[0, -1, 0], [0, 0, 1]]) * 100
+        J_top = np.array([[0, -1, 0], [1, 0, 0]]) * 100
+        _ellipse(ax_f, J_front @ mu, J_front @ S @ J_front.T, colors[k])
+        _ellipse(ax_t, J_top @ mu, J_top @ S @ J_top.T, colors[k])
+    ax_f.set_title(f"front view: demonstrations and {field.n_components_} Gaussians (2 sd)")
+    ax_f.set_xlabel("-y [cm]")
+    ax_f.set_ylabel("z [cm]")
+    ax_t.set_title("top view (board at the top)")
+    ax_t.set_xlabel("-y [cm]")
+    ax_t.set_ylabel("x [cm]")
+    for ax in (ax_f, ax_t):
+        ax.set_aspect("equal")
+        ax.autoscale_view()
+    if has_w:
+        ax_w = fig.add_subplot(gs[:, 1])
+        for k in range(weights.shape[1]):
+            ax_w.plot(t, weights[:, k], color=colors[k], lw=1.0)
+        for (t0, t1, label) in phases or ():
+            ax_w.axvspan(t0, t1, color="tab:blue", alpha=0.12)
+            ax_w.text(0.5 * (t0 + t1), 1.04, label, ha="center", fontsize=8)
+        ax_w.set_ylim(0, 1.1)
+        ax_w.set_xlabel("time [s]")
+        ax_w.set_ylabel("weight h_k")
+        ax_w.set_title("weights during the run (colours match the Gaussians)")
+    return _save(fig, path)
+
+
+def plot_tip_paths(runs: dict, demos_by_skill: dict, path, *, release_points=None):
+    """Fig. 4: tip paths of the same script under different weighting schemes.
+
+    Parameters
+    ----------
+    runs : dict of str -> ndarray, shape (N, 3)
+        Tip positions p_WT [m] per scheme.
+    demos_by_skill : dict of str -> list of ndarray (T_i, 3)
+    release_points : dict of str -> list of ndarray (3,), optional
+        Where the hand released the tip, per scheme (drawn as crosses).
+    """
+    n = len(runs)
+    fig, axes = plt.subplots(2, n, figsize=(4.8 * n, 7.5), squeeze=False)
+    for j, (scheme, p) in enumerate(runs.items()):
+        color = SCHEME_COLORS.get(scheme, "k")
+        for view, ax in ((_front, axes[0, j]), (_top, axes[1, j])):
+            for demos in demos_by_skill.values():
+                for d in demos:
+                    ax.plot(*view(d).T, color="0.75", lw=0.6)
+            ax.plot(*view(p).T, color=color, lw=1.1)
+            ax.plot(*view(p[0]), "o", color=color)
+            for r in (release_points or {}).get(scheme, []):
+                ax.plot(*view(np.asarray(r)), "x", color="k", ms=9, mew=2)
+            ax.set_aspect("equal")
+        axes[0, j].set_title(f"{scheme} weights: front view")
+        axes[1, j].set_title("top view")
+        axes[0, j].set_xlabel("-y [cm]")
+        axes[0, j].set_ylabel("z [cm]")
+        axes[1, j].set_xlabel("-y [cm]")
+        axes[1, j].set_ylabel("x [cm]")
+    fig.suptitle("Tip paths (grey: demonstrations; o: start; x: where the hand released the tip)",
+                 fontsize=10)
+    return _save(fig, path)
+
+
+def plot_tracking(t, v_desired, v_actual, a_desired, a_actual, path, *, phases=None):
+    """Fig. 5: desired against actual tip velocity and acceleration (per axis).
+
+    Parameters
+    ----------
+    t : ndarray, shape (N,)
+        [s]
+    v_desired, v_actual : ndarray, shape (N, 3)
+        [m/s]
+    a_desired, a_actual : ndarray, shape (N, 3)
+        [m/s^2]
+    phases : list of (t0, t1, label), optional
+        Intervals to shade (the human's grasps).
+    """
+    fig, axes = plt.subplots(3, 2, figsize=(12, 7.5), sharex=True)
+    names = ("x", "y", "z")
+    for i in range(3):
+        for j, (des, act, unit) in enumerate(((v_desired, v_actual, "m/s"),
+                                              (a_desired, a_actual, "m/s²"))):
+            ax = axes[i, j]
+            ax.plot(t, act[:, i], color="0.35", lw=1.0, label="actual")
+            ax.plot(t, des[:, i], color="tab:red", lw=1.0, ls="--", label="desired")
+            for (t0, t1, label) in phases or ():
+                ax.axvspan(t0, t1, color="tab:blue", alpha=0.12)
+            ax.set_ylabel(f"{'v' if j == 0 else 'a'}_{names[i]} [{unit}]")
+            if i == 0:
+                ax.set_title("tip velocity" if j == 0 else "tip acceleration")
+                ax.legend(loc="upper right", fontsize=8)
+    for ax in axes[-1]:
+        ax.set_xlabel("time [s] (shaded: the human holds the tip)")
+    return _save(fig, path)
