@@ -1,1 +1,20 @@
-"""systems."""
+"""Drake systems of drake_flowfield: the flow-field source, the impedance controller,
+the scripted human hand and the tip-state systems."""
+
+from drake_flowfield.systems.flow_source import FlowFieldSource
+from drake_flowfield.systems.human import GraspSegment, HumanForceScript, PushSegment, min_jerk
+from drake_flowfield.systems.impedance import ImpedanceController, damped_task_inertia, rotation_error
+from drake_flowfield.systems.tip import TipStateSource, TipVelocityEstimator
+
+__all__ = [
+    "FlowFieldSource",
+    "GraspSegment",
+    "HumanForceScript",
+    "ImpedanceController",
+    "PushSegment",
+    "TipStateSource",
+    "TipVelocityEstimator",
+    "damped_task_inertia",
+    "min_jerk",
+    "rotation_error",
+]

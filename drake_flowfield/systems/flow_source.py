@@ -1,0 +1,237 @@
+"""FlowFieldSource: the desired tip motion from a flow field, eq. (7) of the paper."""
+
+from __future__ import annotations
+
+import numbers
+
+import numpy as np
+from pydrake.systems.framework import BasicVector, LeafSystem
+
+__all__ = ["FlowFieldSource", "PRESENTATIONS", "ACCELERATION_ALONG"]
+
+#: How the desired position is presented between two updates.
+PRESENTATIONS = ("polynomial", "hold")
+#: Along which velocity the field's acceleration is taken.
+ACCELERATION_ALONG = ("desired", "measured")
+
+
+def _check_field(field) -> int:
+    """Validate the field protocol; return K."""
+    for name in ("velocity", "acceleration", "weights"):
+        if not callable(getattr(field, name, None)):
+            raise ValueError(
+                f"field: {type(field).__name__} has no callable '{name}' "
+                "(the field protocol needs velocity(x), acceleration(x, xdot), weights(x))")
+    K = getattr(field, "n_components_", None)
+    if K is None:
+        raise ValueError(f"field: {type(field).__name__} has no 'n_components_' "
+                         "(is the FlowField fitted?)")
+    if not isinstance(K, numbers.Integral) or K < 0:
+        raise ValueError(f"field: n_components_ must be an integer >= 0, got {K!r}")
+    d = getattr(field, "dim_", 3)
+    if d != 3:
+        raise ValueError(f"field: the task space of the arm is 3-D, but field.dim_ = {d}")
+    return int(K)
+
+
+class FlowFieldSource(LeafSystem):
+    """The desired tip motion of a flow field, re-anchored on the measured tip.
+
+    At every update time ``t_k`` (a periodic discrete update, period ``dt``) it
+    reads the MEASURED tip position ``x = p_WT(t_k)`` and computes::
+
+        v_d = field.velocity(x)                     # eq. (1)
+        a_d = field.acceleration(x, v_d)            # method.md section 4
+        p_d(t_k + dt) = x + dt v_d + 0.5 dt^2 a_d    # eq. (7)
+
+    Because the anchor is the measured position, no spring pulls the tip back
+    to a stored path after a person has moved it (method.md section 5).
+
+    Between two updates the desired position is presented as:
+
+    - ``"polynomial"`` (default): the eq. (7) polynomial evaluated at the time
+      since the last update, ``tau = t - t_k`` in [0, dt):
+      ``p_d = x + tau v_d + 0.5 tau^2 a_d`` and ``v_d(tau) = v_d + tau a_d``.
+      It is continuous within a period and equals eq. (7) at ``tau = dt``; a
+      tip that moves with the field sees no position error, so the stiffness
+      adds no bias.
+    - ``"hold"``: eq. (7)'s ``p_d(t_k + dt)`` and ``v_d`` held for the whole
+      period, as printed in the paper. The position error then averages about
+      ``-dt v_d / 2``, a constant forward pull that makes the tip run slightly
+      faster than the field (by ``K dt / (2 D)`` relative, for gains K, D).
+
+    The acceleration is taken along the desired velocity by default (the
+    consistent choice: the derivative of eq. (1) along the field's own flow);
+    ``acceleration_along="measured"`` takes it along the measured ``v_WT``.
+    The acceleration is held over the period in both presentations.
+
+    Fail-safe: if the measurement or a field output is not finite (or the field
+    raises ValueError/ArithmeticError), the update holds zero velocity and
+    acceleration, anchors on the measured position if it is finite (else on
+    the last finite anchor), sets the weights to zero and raises ``fault`` to 1
+    until the next good update. Outputs are never non-finite.
+
+    Input ports
+    -----------
+    p_WT : (3,) measured tip position in the world frame [m].
+    v_WT : (3,) measured tip velocity in the world frame [m/s] (used only when
+        ``acceleration_along="measured"``).
+
+    Output ports
+    ------------
+    p_WT_desired : (3,) desired tip position, world frame [m].
+    v_WT_desired : (3,) desired tip velocity, world frame [m/s].
+    a_WT_desired : (3,) desired tip acceleration, world frame [m/s^2].
+    weights : (K,) the field's weights at the anchor [-] (K may be 0).
+    fault : (1,) 1.0 while the last update was faulty, else 0.0.
+
+    Parameters
+    ----------
+    field : object with the field protocol
+        ``n_components_``, optional ``dim_`` (must be 3), ``velocity(x)``,
+        ``acceleration(x, xdot)``, ``weights(x)``; e.g. a fitted
+        :class:`drake_flowfield.FlowField` or a field of
+        :mod:`drake_flowfield.fields`.
+    period : float, default=0.01
+        Update period dt [s] (the paper's 10 ms).
+    presentation : {"polynomial", "hold"}, default="polynomial"
+    acceleration_along : {"desired", "measured"}, default="desired"
+    p_WT_initial : array, shape (3,), optional
+        Anchor used before the first update if the measurement is not finite;
+        default the origin.
+    """
+
+    def __init__(self, field, period=0.01, *, presentation="polynomial",
+                 acceleration_along="desired", p_WT_initial=None):
+        super().__init__()
+        self._K = _check_field(field)
+        self._field = field
+        try:
+            period = float(period)
+        except (TypeError, ValueError) as err:
+            raise ValueError(f"period: expected a positive number, got {period!r}") from err
+        if not (np.isfinite(period) and period > 0.0):
+            raise ValueError(f"period: must be finite and > 0, got {period!r}")
+        if presentation not in PRESENTATIONS:
+            raise ValueError(f"presentation: must be one of {PRESENTATIONS}, got {presentation!r}")
+        if acceleration_along not in ACCELERATION_ALONG:
+            raise ValueError(f"acceleration_along: must be one of {ACCELERATION_ALONG}, "
+                             f"got {acceleration_along!r}")
+        if p_WT_initial is None:
+            p_WT_initial = np.zeros(3)
+        p_WT_initial = np.asarray(p_WT_initial, dtype=float)
+        if p_WT_initial.shape != (3,) or not np.all(np.isfinite(p_WT_initial)):
+            raise ValueError(f"p_WT_initial: expected a finite (3,) array, got {p_WT_initial}")
+        self._period = period
+        self._presentation = presentation
+        self._along = acceleration_along
+        K = self._K
+
+        # Discrete state: [anchor p (3), v_d (3), a_d (3), weights (K), fault, t_k].
+        self._i_p = slice(0, 3)
+        self._i_v = slice(3, 6)
+        self._i_a = slice(6, 9)
+        self._i_w = slice(9, 9 + K)
+        self._i_fault = 9 + K
+        self._i_t = 10 + K
+        x0 = np.zeros(11 + K)
+        x0[self._i_p] = p_WT_initial
+        self._state_index = self.DeclareDiscreteState(x0)
+
+        self._p_port = self.DeclareVectorInputPort("p_WT", 3)
+        self._v_port = self.DeclareVectorInputPort("v_WT", 3)
+
+        self.DeclareInitializationDiscreteUpdateEvent(self._Update)
+        self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._Update)
+
+        state_and_time = {self.xd_ticket(), self.time_ticket()}
+        self._p_desired_port = self.DeclareVectorOutputPort(
+            "p_WT_desired", 3, self.CalcDesiredPosition, prerequisites_of_calc=state_and_time)
+        self._v_desired_port = self.DeclareVectorOutputPort(
+            "v_WT_desired", 3, self.CalcDesiredVelocity, prerequisites_of_calc=state_and_time)
+        self._a_desired_port = self.DeclareVectorOutputPort(
+            "a_WT_desired", 3, self.CalcDesiredAcceleration,
+            prerequisites_of_calc={self.xd_ticket()})
+        self._weights_port = self.DeclareVectorOutputPort(
+            "weights", K, self.CalcWeights, prerequisites_of_calc={self.xd_ticket()})
+        self._fault_port = self.DeclareVectorOutputPort(
+            "fault", 1, self.CalcFault, prerequisites_of_calc={self.xd_ticket()})
+
+    # ----------------------------------------------------------------- info
+    @property
+    def period(self) -> float:
+        """The update period dt [s]."""
+        return self._period
+
+    @property
+    def num_weights(self) -> int:
+        """K, the size of the ``weights`` output."""
+        return self._K
+
+    # --------------------------------------------------------------- update
+    def _FieldAt(self, p, v_meas):
+        """v_d, a_d, weights at p, or None if anything is not finite."""
+        try:
+            v_d = np.asarray(self._field.velocity(p), dtype=float).reshape(3)
+            along = v_d if self._along == "desired" else v_meas
+            a_d = np.asarray(self._field.acceleration(p, along), dtype=float).reshape(3)
+            w = np.asarray(self._field.weights(p), dtype=float).reshape(self._K)
+        except (ValueError, ArithmeticError):
+            return None
+        if not (np.all(np.isfinite(v_d)) and np.all(np.isfinite(a_d)) and np.all(np.isfinite(w))):
+            return None
+        return v_d, a_d, w
+
+    def _Update(self, context, discrete_state):
+        old = context.get_discrete_state(self._state_index).get_value()
+        x = old.copy()
+        p = np.asarray(self._p_port.Eval(context), dtype=float)
+        v_meas = np.asarray(self._v_port.Eval(context), dtype=float)
+        p_ok = bool(np.all(np.isfinite(p)))
+        v_ok = bool(np.all(np.isfinite(v_meas))) or self._along == "desired"
+        result = self._FieldAt(p, v_meas) if (p_ok and v_ok) else None
+        if result is None:
+            if p_ok:
+                x[self._i_p] = p
+            x[self._i_v] = 0.0
+            x[self._i_a] = 0.0
+            x[self._i_w] = 0.0
+            x[self._i_fault] = 1.0
+        else:
+            x[self._i_p] = p
+            x[self._i_v], x[self._i_a], x[self._i_w] = result
+            x[self._i_fault] = 0.0
+        x[self._i_t] = context.get_time()
+        discrete_state.get_mutable_vector(self._state_index).SetFromVector(x)
+
+    # -------------------------------------------------------------- outputs
+    def _StateAndTau(self, context):
+        x = context.get_discrete_state(self._state_index).get_value()
+        if self._presentation == "hold":
+            tau = self._period
+        else:
+            tau = min(max(context.get_time() - x[self._i_t], 0.0), self._period)
+        return x, tau
+
+    def CalcDesiredPosition(self, context, output: BasicVector):
+        x, tau = self._StateAndTau(context)
+        output.SetFromVector(x[self._i_p] + tau * x[self._i_v] + 0.5 * tau**2 * x[self._i_a])
+
+    def CalcDesiredVelocity(self, context, output: BasicVector):
+        x, tau = self._StateAndTau(context)
+        if self._presentation == "hold":
+            output.SetFromVector(x[self._i_v])
+        else:
+            output.SetFromVector(x[self._i_v] + tau * x[self._i_a])
+
+    def CalcDesiredAcceleration(self, context, output: BasicVector):
+        x = context.get_discrete_state(self._state_index).get_value()
+        output.SetFromVector(x[self._i_a])
+
+    def CalcWeights(self, context, output: BasicVector):
+        x = context.get_discrete_state(self._state_index).get_value()
+        output.SetFromVector(x[self._i_w])
+
+    def CalcFault(self, context, output: BasicVector):
+        x = context.get_discrete_state(self._state_index).get_value()
+        output.SetFromVector([x[self._i_fault]])
