@@ -2,7 +2,6 @@
 
 import numpy as np
 import pytest
-from pydrake.math import RigidTransform
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.analysis import Simulator
@@ -321,10 +320,8 @@ def test_task_dynamics_are_those_of_the_impedance(wam):
     e = np.concatenate([rotation_error(R, R), X_WT.translation() - p_d])
     K = np.diag([0, 0, 0, 1500.0, 1500.0, 1500.0])
     D = np.diag([0, 0, 0, 120.0, 120.0, 120.0])
-    R_T = np.block([[R, np.zeros((3, 3))], [np.zeros((3, 3)), np.eye(3)]])
     K[:3, :3] = R @ np.diag([400.0, 400.0, 40.0]) @ R.T
     D[:3, :3] = R @ np.diag([2.5, 2.5, 0.25]) @ R.T
-    del R_T
     Lambda_inv = J @ np.linalg.solve(M, J.T)
     V = J @ v
     expected = np.concatenate([np.zeros(3), a_d]) + Lambda_inv @ (
