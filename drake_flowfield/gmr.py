@@ -21,7 +21,6 @@ from __future__ import annotations
 import numbers
 
 import numpy as np
-from scipy.special import logsumexp
 from sklearn.base import BaseEstimator
 from sklearn.exceptions import NotFittedError
 from sklearn.mixture import GaussianMixture
@@ -233,9 +232,17 @@ class GMRField(BaseEstimator):
         X = _as_points(X, "X", self.dim_)
         return self._weights(X)
 
-    def _weights(self, X: np.ndarray) -> np.ndarray:
-        log_p = self._log_norm[None, :] - 0.5 * self._mahalanobis_sq(X)
-        return np.exp(log_p - logsumexp(log_p, axis=1, keepdims=True))
+    def _weights(self, X: np.ndarray, diff: np.ndarray | None = None) -> np.ndarray:
+        if diff is None:
+            diff = X[:, None, :] - self.means_[None, :, :]
+        white = np.einsum("kij,nkj->nki", self._chol_inv, diff)
+        log_p = self._log_norm[None, :] - 0.5 * np.sum(white * white, axis=2)
+        # Log-sum-exp normalisation: subtract the row maximum before exp, so
+        # the largest term is exp(0) = 1 however far the point is.
+        log_p -= np.max(log_p, axis=1, keepdims=True)
+        h = np.exp(log_p)
+        h /= np.sum(h, axis=1, keepdims=True)
+        return h
 
     def velocity(self, X) -> np.ndarray:
         """Conditional mean velocity E[xdot | x].
@@ -255,8 +262,8 @@ class GMRField(BaseEstimator):
         return self._velocity(X)
 
     def _velocity(self, X: np.ndarray) -> np.ndarray:
-        h = self._weights(X)
         diff = X[:, None, :] - self.means_[None, :, :]
+        h = self._weights(X, diff)
         local = self.velocity_means_[None] + np.einsum("kij,nkj->nki", self.regression_, diff)
         return np.einsum("nk,nki->ni", h, local)
 

@@ -57,6 +57,7 @@ argument. No Drake import.
 from __future__ import annotations
 
 import numpy as np
+from scipy.spatial.distance import cdist
 
 __all__ = [
     "direction_error",
@@ -195,18 +196,17 @@ def dtw_distance(path_a, path_b) -> float:
     b = _points(path_b, "path_b", a.shape[1])
     if len(a) > len(b):  # loop over the shorter path (DTW is symmetric)
         a, b = b, a
-    m = len(b)
-    prev = None
-    for i in range(len(a)):
-        c = np.sqrt(np.sum((b - a[i]) ** 2, axis=1))
-        if prev is None:
-            best_prev = np.full(m, np.inf)
-            best_prev[0] = 0.0
-        else:
-            best_prev = prev.copy()
-            np.minimum(best_prev[1:], prev[:-1], out=best_prev[1:])
-        S = np.cumsum(c)
-        prev = S + np.minimum.accumulate(c + best_prev - S)
+    C = cdist(a, b)  # (n, m) Euclidean costs
+    S = np.cumsum(C, axis=1)
+    CmS = C - S
+    prev = S[0].copy()  # first row: the cumulative cost along b
+    best_prev = np.empty_like(prev)
+    for i in range(1, len(a)):
+        best_prev[0] = prev[0]
+        np.minimum(prev[1:], prev[:-1], out=best_prev[1:])
+        best_prev += CmS[i]
+        np.minimum.accumulate(best_prev, out=prev)
+        prev += S[i]
     return float(prev[-1])
 
 
