@@ -95,11 +95,15 @@ def plot_fields_2d(fields: dict, demos: list, path, *, grid: int = 140, rollout_
 
 
 def _front(p):
-    return np.column_stack([-p[..., 1], p[..., 2]]) * 100
+    """Front-view coordinates [cm]: (N, 2) for (N, 3) points, (2,) for a (3,) point."""
+    p = np.asarray(p)
+    return np.stack([-p[..., 1], p[..., 2]], axis=-1) * 100
 
 
 def _top(p):
-    return np.column_stack([-p[..., 1], p[..., 0]]) * 100
+    """Top-view coordinates [cm], shaped like :func:`_front`'s."""
+    p = np.asarray(p)
+    return np.stack([-p[..., 1], p[..., 0]], axis=-1) * 100
 
 
 def plot_skills(field, demos_by_skill: dict, path, *, t=None, weights=None, phases=None):

@@ -36,3 +36,15 @@ def models_dir() -> Path:
 def data_dir() -> Path:
     """Return the folder of the bundled data sets (``drake_flowfield/data``)."""
     return _HERE / "data"
+
+
+def examples_dir() -> Path:
+    """Return the folder of the example scenarios (top-level ``examples/``).
+
+    Installed from a wheel it is ``drake_flowfield/examples``.
+    """
+    for candidate in (_HERE / "examples", _HERE.parent / "examples"):
+        if (candidate / "stop_and_switch.yaml").is_file():
+            return candidate
+    raise FileNotFoundError("drake_flowfield's examples folder (with stop_and_switch.yaml) "
+                            "was not found")

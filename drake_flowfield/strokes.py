@@ -88,7 +88,7 @@ def pen_lift_profile(path_uv: np.ndarray, *, clearance: float, height: float,
 
 def letter_to_board(demos, board: BoardFrame, *, height: float = 0.19,
                     clearance: float = 0.02, lift_height: float = 0.03,
-                    min_separation: float = 0.06, reference=None):
+                    min_separation: float = 0.035, reference=None):
     """Map 2-D letter demonstrations onto the board as 3-D pen paths.
 
     All demonstrations share one scale and one centre (those of ``reference``,

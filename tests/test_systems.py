@@ -501,3 +501,15 @@ def test_human_validation(wam):
         HumanForceScript([(0.0, 1.0)], plant, frame)
     with pytest.raises(ValueError, match="frame"):
         HumanForceScript([], plant, "no_such_frame")
+
+
+def test_tip_state_with_nan_state_outputs_nan_instead_of_aborting():
+    from drake_flowfield.diagram import MakeArmDiagram
+    from drake_flowfield.systems import TipStateSource
+
+    built = MakeArmDiagram(None, with_board=False)
+    tip = TipStateSource(built.plant, built.tip_frame)
+    ctx = tip.CreateDefaultContext()
+    tip.get_input_port(0).FixValue(ctx, np.full(14, np.nan))
+    assert np.all(np.isnan(tip.GetOutputPort("p_WT").Eval(ctx)))
+    assert np.all(np.isnan(tip.GetOutputPort("v_WT").Eval(ctx)))

@@ -7,7 +7,6 @@ tip position), the human's grasps, the controller gains and the periods. See
 wrong type are refused with a message naming them.
 """
 
-from __future__ import annotations
 
 import dataclasses as dc
 import math
@@ -64,11 +63,11 @@ class GraspConfig:
 class GainsConfig:
     """Impedance gains (see :class:`drake_flowfield.systems.ImpedanceController`)."""
 
-    K_translation: float = 1500.0
-    D_translation: float = 80.0
-    K_rotation: float = 30.0
-    D_rotation: float = 2.0
-    D_null: float = 1.0
+    K_trans: float = 1500.0       # translational stiffness [N/m]
+    D_trans: float = 120.0        # translational damping [N s/m]
+    K_rot: typing.List[float] = dc.field(default_factory=lambda: [400.0, 400.0, 40.0])  # [N m/rad], tip frame
+    D_rot: typing.List[float] = dc.field(default_factory=lambda: [2.5, 2.5, 0.25])      # [N m s/rad]
+    null_damping: float = 50.0    # null-space damping [1/s], mass-weighted
 
 
 @dc.dataclass
@@ -76,7 +75,7 @@ class TeachingConfig:
     """Kinesthetic teaching in simulation of the built-in letters."""
 
     demonstrations: int = 5
-    letter_height: float = 0.19
+    letter_height: float = 0.16
     time_scale: float = 4.0
     n_components: int = 9
 
@@ -99,6 +98,7 @@ class ScenarioConfig:
     time_step: float = 0.001
     torque_period: float = 0.001
     away_distance: float = 0.30
+    away_direction: typing.List[float] = dc.field(default_factory=lambda: [-1.0, 0.0, 1.2])
 
     def validate(self, source: str = "scenario") -> "ScenarioConfig":
         """Check values and cross-references; raise ValueError naming the field."""
@@ -145,7 +145,10 @@ class ScenarioConfig:
                 if not (math.isfinite(v) and v >= 0):
                     raise ValueError(f"{where}: {name} must be >= 0, got {v}")
         for name, v in dc.asdict(self.gains).items():
-            if not (math.isfinite(v) and v >= 0):
+            vals = np.asarray(v, dtype=float).reshape(-1)
+            if name in ("K_rot", "D_rot") and vals.size != 3:
+                raise ValueError(f"{source}: gains.{name} must have 3 values (tip frame x, y, z)")
+            if not (np.all(np.isfinite(vals)) and np.all(vals >= 0)):
                 raise ValueError(f"{source}: gains.{name} must be >= 0, got {v}")
         t = self.teaching
         if t.demonstrations < 1 or t.n_components < 1:

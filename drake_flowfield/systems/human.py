@@ -5,6 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.interpolate import CubicSpline
 from pydrake.common.value import Value
 from pydrake.multibody.math import SpatialForce
 from pydrake.multibody.plant import ExternallyAppliedSpatialForce_
@@ -61,7 +62,14 @@ class GraspSegment:
 
     scaled down to ``f_max`` in magnitude if that bound is given. Between
     consecutive waypoints the hand moves by a minimum-jerk profile (at rest at
-    every waypoint).
+    every waypoint), or, with ``interpolation="spline"``, along a C2 cubic
+    spline through all waypoints (at rest at the first and last only): a hand
+    that traces a dense path, as in kinesthetic teaching.
+
+    With ``from_tip=True`` the hand first closes on the point where it is at
+    ``t_start`` (the :class:`HumanForceScript` records it then) and moves from
+    there through the waypoints; the waypoint times must then be after
+    ``t_start`` (default: evenly spaced, the last at ``t_end``).
 
     Parameters
     ----------
@@ -79,6 +87,9 @@ class GraspSegment:
         Hand damping [N s/m].
     f_max : float, optional
         Bound on the force magnitude [N]; default none.
+    interpolation : {"min_jerk", "spline"}, default="min_jerk"
+    from_tip : bool, default=False
+        Start from where the point is at ``t_start``.
     """
 
     t_start: float
@@ -88,6 +99,8 @@ class GraspSegment:
     K_h: float = 500.0
     D_h: float = 30.0
     f_max: float | None = None
+    interpolation: str = "min_jerk"
+    from_tip: bool = False
 
     def __post_init__(self):
         self.t_start, self.t_end = _check_times(self.t_start, self.t_end, "GraspSegment")
@@ -101,7 +114,13 @@ class GraspSegment:
             raise ValueError("GraspSegment.p_W_hand: waypoints must be finite")
         self.p_W_hand = P
         M = P.shape[0]
-        if self.times is None:
+        if self.interpolation not in ("min_jerk", "spline"):
+            raise ValueError(f"GraspSegment.interpolation: expected 'min_jerk' or 'spline', "
+                             f"got {self.interpolation!r}")
+        self.from_tip = bool(self.from_tip)
+        if self.times is None and self.from_tip:
+            T = np.linspace(self.t_start, self.t_end, M + 1)[1:]
+        elif self.times is None:
             T = np.linspace(self.t_start, self.t_end, M) if M > 1 else np.array([self.t_start])
         else:
             T = np.asarray(self.times, dtype=float).reshape(-1)
@@ -112,18 +131,40 @@ class GraspSegment:
                 raise ValueError("GraspSegment.times: must be finite")
             if M > 1 and not np.all(np.diff(T) > 0):
                 raise ValueError(f"GraspSegment.times: must be strictly increasing, got {T}")
+            if self.from_tip and T[0] <= self.t_start:
+                raise ValueError("GraspSegment.times: with from_tip the first waypoint time must "
+                                 "be after t_start (the hand starts at the tip then)")
             if T[0] < self.t_start - 1e-12 or T[-1] > self.t_end + 1e-12:
                 raise ValueError(f"GraspSegment.times: must lie within [t_start, t_end] = "
                                  f"[{self.t_start}, {self.t_end}], got {T}")
         self.times = T
+        self._spline_cache = None
         self.K_h = _nonneg(self.K_h, "GraspSegment.K_h")
         self.D_h = _nonneg(self.D_h, "GraspSegment.D_h")
         if self.f_max is not None:
             self.f_max = _nonneg(self.f_max, "GraspSegment.f_max")
 
-    def hand(self, t):
-        """Hand position (3,) [m] and velocity (3,) [m/s] in the world frame at time t [s]."""
-        P, T = self.p_W_hand, self.times
+    def _path(self, p_start):
+        """Waypoints (M', 3) and times (M',), with the start point when from_tip."""
+        if not self.from_tip:
+            return self.p_W_hand, self.times
+        return (np.vstack([np.asarray(p_start, dtype=float), self.p_W_hand]),
+                np.concatenate([[self.t_start], self.times]))
+
+    def hand(self, t, p_start=None):
+        """Hand position (3,) [m] and velocity (3,) [m/s] in the world frame at time t [s].
+
+        ``p_start`` (3,) is where the point was at ``t_start`` (from_tip only).
+        """
+        if self.from_tip and (p_start is None or not np.all(np.isfinite(p_start))):
+            raise ValueError("GraspSegment.hand: from_tip needs the start point p_start")
+        P, T = self._path(p_start)
+        if self.interpolation == "spline" and len(T) > 1 and T[0] < t < T[-1]:
+            key = None if not self.from_tip else tuple(np.asarray(p_start, dtype=float))
+            if self._spline_cache is None or self._spline_cache[0] != key:
+                self._spline_cache = (key, CubicSpline(T, P, axis=0, bc_type="clamped"))
+            spline = self._spline_cache[1]
+            return spline(t), spline(t, 1)
         if len(T) == 1 or t <= T[0]:
             return P[0].copy(), np.zeros(3)
         if t >= T[-1]:
@@ -134,9 +175,9 @@ class GraspSegment:
         delta = P[i + 1] - P[i]
         return P[i] + phi * delta, (dphi / dt) * delta
 
-    def force(self, t, p_WT, v_WT):
+    def force(self, t, p_WT, v_WT, p_start=None):
         """Force on the point (3,) [N], world frame, at time t (inside the segment)."""
-        p_hand, v_hand = self.hand(t)
+        p_hand, v_hand = self.hand(t, p_start)
         F = self.K_h * (p_hand - p_WT) + self.D_h * (v_hand - v_WT)
         if self.f_max is not None:
             norm = np.linalg.norm(F)
@@ -178,7 +219,7 @@ class PushSegment:
             raise ValueError(f"PushSegment.ramp: {self.ramp} s exceeds half the duration "
                              f"{self.t_end - self.t_start} s")
 
-    def force(self, t, p_WT, v_WT):
+    def force(self, t, p_WT, v_WT, p_start=None):
         """Force on the point (3,) [N], world frame, at time t (inside the segment)."""
         if self.ramp == 0.0:
             return self.f_W.copy()
@@ -241,6 +282,14 @@ class HumanForceScript(LeafSystem):
 
         self._p_port = self.DeclareVectorInputPort("p_WT", 3)
         self._v_port = self.DeclareVectorInputPort("v_WT", 3)
+        # Where the point was when each from_tip grasp began (NaN before).
+        self._anchors = self.DeclareDiscreteState(np.full(3 * len(segments), np.nan))
+        for i, seg in enumerate(segments):
+            if getattr(seg, "from_tip", False):
+                # A one-shot event at t_start (the period is beyond any simulation).
+                self.DeclarePeriodicDiscreteUpdateEvent(
+                    period_sec=1e9, offset_sec=seg.t_start,
+                    update=lambda context, state, i=i: self._Capture(context, state, i))
         self.DeclareAbstractOutputPort(
             "spatial_force", lambda: Value[list[ExternallyAppliedSpatialForce_[float]]](),
             self.CalcSpatialForces)
@@ -252,14 +301,27 @@ class HumanForceScript(LeafSystem):
     def segments(self):
         return list(self._segments)
 
-    def _Active(self, t):
-        for seg in self._segments:
+    def _Capture(self, context, discrete_state, i):
+        anchors = context.get_discrete_state(self._anchors).get_value().copy()
+        anchors[3 * i:3 * i + 3] = self._p_port.Eval(context)
+        discrete_state.get_mutable_vector(self._anchors).SetFromVector(anchors)
+
+    def _ActiveIndex(self, t):
+        for i, seg in enumerate(self._segments):
             if seg.t_start <= t < seg.t_end:
-                return seg
+                return i
         return None
 
-    def Force(self, t, p_WT, v_WT):
-        """The force (3,) [N] in the world frame at time t for tip state p_WT, v_WT."""
+    def _Active(self, t):
+        i = self._ActiveIndex(t)
+        return None if i is None else self._segments[i]
+
+    def Force(self, t, p_WT, v_WT, p_start=None):
+        """The force (3,) [N] in the world frame at time t for tip state p_WT, v_WT.
+
+        ``p_start`` (3,): where the point was when the active grasp began
+        (needed by from_tip grasps; zero force while it is unknown).
+        """
         seg = self._Active(t)
         if seg is None:
             return np.zeros(3)
@@ -267,14 +329,20 @@ class HumanForceScript(LeafSystem):
         v_WT = np.asarray(v_WT, dtype=float)
         if not (np.all(np.isfinite(p_WT)) and np.all(np.isfinite(v_WT))):
             return np.zeros(3)
-        F = seg.force(t, p_WT, v_WT)
+        if getattr(seg, "from_tip", False) and (p_start is None or
+                                                not np.all(np.isfinite(p_start))):
+            return np.zeros(3)
+        F = seg.force(t, p_WT, v_WT, p_start)
         return F if np.all(np.isfinite(F)) else np.zeros(3)
 
     def _ForceFromContext(self, context):
         t = context.get_time()
-        if self._Active(t) is None:
+        i = self._ActiveIndex(t)
+        if i is None:
             return np.zeros(3)
-        return self.Force(t, self._p_port.Eval(context), self._v_port.Eval(context))
+        anchors = context.get_discrete_state(self._anchors).get_value()
+        return self.Force(t, self._p_port.Eval(context), self._v_port.Eval(context),
+                          anchors[3 * i:3 * i + 3])
 
     def CalcSpatialForces(self, context, output):
         f = ExternallyAppliedSpatialForce_[float]()

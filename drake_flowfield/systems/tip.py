@@ -69,18 +69,28 @@ class TipStateSource(LeafSystem):
     def frame(self):
         return self._frame
 
-    def _SetState(self, context):
+    def _SetState(self, context) -> bool:
+        """Copy the state into the private plant context; False if it is not finite."""
         x = self._state_port.Eval(context)
+        if not np.all(np.isfinite(x)):
+            # Drake refuses a non-finite state; report NaN so downstream systems
+            # (FlowFieldSource, HumanForceScript) take their fail-safe path.
+            return False
         self._plant.SetPositionsAndVelocities(self._plant_context, x)
+        return True
 
     def CalcPosition(self, context, output: BasicVector):
-        self._SetState(context)
+        if not self._SetState(context):
+            output.SetFromVector(np.full(3, np.nan))
+            return
         p = self._plant.CalcPointsPositions(self._plant_context, self._frame,
                                             self._p_FT, self._world)
         output.SetFromVector(p.reshape(3))
 
     def CalcVelocity(self, context, output: BasicVector):
-        self._SetState(context)
+        if not self._SetState(context):
+            output.SetFromVector(np.full(3, np.nan))
+            return
         Jv = self._plant.CalcJacobianTranslationalVelocity(
             self._plant_context, JacobianWrtVariable.kV, self._frame, self._p_FT,
             self._world, self._world)
