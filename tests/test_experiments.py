@@ -1,0 +1,127 @@
+"""The paper's experiments end to end, through the command line (one demo run, quick mode).
+
+Asserted (issue 4): with independent and gated weights the arm stays within
+2 mm of where it is released far away and the commanded speed falls below
+1 mm/s within 1 s; with gated weights the drawn B lies within 5 mm (mean) of
+the B demonstrations and covers most of their arc length (measured 0.90 of
+it; asserted >= 0.85); with gmm weights it moves on (> 5 cm in 3 s) and
+pulling it away costs the hand more effort than with independent weights.
+"""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from drake_flowfield.cli import main
+
+
+@pytest.fixture(scope="module")
+def demo_out(tmp_path_factory):
+    out = tmp_path_factory.mktemp("demo")
+    # A fresh process: Python LeafSystems are not freed in Drake 1.51.
+    proc = subprocess.run([sys.executable, "-m", "drake_flowfield.cli", "demo", "--out", str(out),
+                           "--jobs", "2"], capture_output=True, text=True, timeout=900)
+    print(proc.stdout[-3000:])
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    return out
+
+
+@pytest.fixture(scope="module")
+def summary(demo_out):
+    return json.loads((demo_out / "summary.json").read_text())
+
+
+@pytest.mark.parametrize("weighting", ["independent", "gated"])
+def test_released_far_away_the_arm_stays_still(summary, weighting):
+    s = summary[weighting]
+    print(f"\n{weighting}: released {s['release_distance_to_skills'] * 1000:.0f} mm from the skills; "
+          f"moved {s['release_displacement'] * 1000:.2f} mm in 3 s; commanded speed < 1 mm/s after "
+          f"{s['release_settle_time']} s")
+    assert s["release_distance_to_skills"] >= 0.25
+    assert s["release_displacement"] < 0.002
+    assert s["release_settle_time"] is not None and s["release_settle_time"] <= 1.0
+
+
+def test_gmm_moves_on_and_costs_more_effort(summary):
+    g, i = summary["gmm"], summary["independent"]
+    ratio = g["pull_work"] / i["pull_work"]
+    print(f"\ngmm: moved {g['release_displacement'] * 1000:.0f} mm in 3 s after release; "
+          f"hand effort {g['pull_work']:.1f} J vs {i['pull_work']:.1f} J (ratio {ratio:.1f}), "
+          f"mean force {g['pull_force_mean']:.1f} N vs {i['pull_force_mean']:.1f} N")
+    assert g["release_displacement"] > 0.05
+    assert ratio > 1.5
+    assert g["pull_force_mean"] > 1.5 * i["pull_force_mean"]
+
+
+def test_outputs_follow_the_documented_format(demo_out, summary):
+    run = np.load(demo_out / "stop_and_switch_independent.npz")
+    n = len(run["t"])
+    shapes = {"q": (n, 7), "p_WT": (n, 3), "v_WT": (n, 3), "p_WT_desired": (n, 3),
+              "v_WT_desired": (n, 3), "a_WT_desired": (n, 3), "tau": (n, 7), "f_human": (n, 3)}
+    for key, shape in shapes.items():
+        assert run[key].shape == shape, key
+        assert np.all(np.isfinite(run[key])), key
+    assert run["weights"].shape[0] == n and run["weights"].shape[1] >= 2
+    demos = np.load(demo_out / "demos_A.npz")
+    assert demos["demo_0"].ndim == 2 and demos["demo_0"].shape[1] == 3
+    for name in ("fig2_fields_2d.png", "fig3_skills_weights.png", "fig4_tip_paths.png",
+                 "fig5_tracking.png", "diagram.dot", "summary.json"):
+        assert (demo_out / name).stat().st_size > 1000, name
+    limits = np.array([62.6, 84.2, 50.1, 26.8, 6.9, 6.9, 1.36])
+    for w in ("independent", "gmm", "gated"):
+        assert np.all(np.array(summary[w]["peak_torque_abs"]) <= limits + 1e-9)
+
+
+def test_switching_to_b_draws_b(summary):
+    for w in ("independent", "gated"):
+        s = summary[w]
+        print(f"\n{w}: drawn B mean distance {s['drawn_mean_distance'] * 1000:.1f} mm, "
+              f"arc ratio {s['drawn_arc_ratio']:.3f}; RMS velocity error "
+              f"{s['rms_velocity_error'] * 1000:.1f} mm/s")
+    gated, independent = summary["gated"], summary["independent"]
+    assert gated["drawn_mean_distance"] < 0.005
+    assert gated["drawn_arc_ratio"] >= 0.85
+    # The paper's scheme loses speed between components and stops short.
+    assert independent["drawn_arc_ratio"] < gated["drawn_arc_ratio"]
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["run", "missing.yaml", "--out", "{tmp}"], "no file"),
+    (["learn", "missing.npz", "--out", "{tmp}/s.json"], "no file"),
+    (["demo", "--out", "/nonexistent/parent/out"], "parent folder"),
+])
+def test_cli_user_errors_print_one_line(tmp_path, capsys, argv, message):
+    code = main([a.replace("{tmp}", str(tmp_path)) for a in argv])
+    err = capsys.readouterr().err
+    assert code == 2
+    assert message in err and "Traceback" not in err and len(err.strip().splitlines()) == 1
+
+
+def test_cli_run_rejects_bad_yaml(tmp_path, capsys):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("name: x\nweighting: softmax\n")
+    assert main(["run", str(bad), "--out", str(tmp_path)]) == 2
+    assert "unknown scheme 'softmax'" in capsys.readouterr().err
+    bad.write_text("name: x\nskils: []\n")
+    assert main(["run", str(bad), "--out", str(tmp_path)]) == 2
+    assert "skils" in capsys.readouterr().err
+    bad.write_text("name: x\nskills:\n  - name: Q\n")
+    assert main(["run", str(bad), "--out", str(tmp_path)]) == 2
+    assert "unknown skill 'Q'" in capsys.readouterr().err
+
+
+def test_cli_learn_fits_and_saves(tmp_path, capsys):
+    from drake_flowfield import FlowField, load_letter
+    from drake_flowfield.demos import save_demonstrations
+
+    letter = load_letter("A")
+    demos = [np.column_stack([d / 100.0, np.zeros(len(d))]) for d in letter.demos]
+    save_demonstrations(tmp_path / "a.npz", demos, dt=letter.dt)
+    assert main(["learn", str(tmp_path / "a.npz"), "--out", str(tmp_path / "a.json"),
+                 "--components", "6"]) == 0
+    field = FlowField.load(tmp_path / "a.json")
+    assert field.n_components_ == 6 and field.dim_ == 3
+    assert "velocity RMSE" in capsys.readouterr().out
