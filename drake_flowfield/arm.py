@@ -15,15 +15,13 @@ them are in ``models/README.md``.
 from __future__ import annotations
 
 import os
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 from pydrake.geometry import (
     Box,
     CollisionFilterDeclaration,
-    IllustrationProperties,
-    Rgba,
 )
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.parsing import PackageMap, Parser

@@ -125,3 +125,15 @@ def test_cli_learn_fits_and_saves(tmp_path, capsys):
     field = FlowField.load(tmp_path / "a.json")
     assert field.n_components_ == 6 and field.dim_ == 3
     assert "velocity RMSE" in capsys.readouterr().out
+
+
+def test_example_scenarios_load_and_validate():
+    from drake_flowfield.resources import examples_dir
+    from drake_flowfield.scenarios.config import load_scenario
+
+    files = sorted(examples_dir().glob("*.yaml"))
+    assert len(files) >= 2
+    for path in files:
+        cfg = load_scenario(path)
+        assert cfg.duration > max(g.t_end for g in cfg.grasps)
+    assert load_scenario(examples_dir() / "stop_and_switch_bounded.yaml").max_speed == 0.25

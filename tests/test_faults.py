@@ -39,7 +39,7 @@ from drake_flowfield.arm import (
     SolveTipIK,
     arm_limits,
 )
-from drake_flowfield.diagram import AddHumanForceScript, MakeArmDiagram, simulate
+from drake_flowfield.diagram import MakeArmDiagram, simulate
 from drake_flowfield.safety import BoundedField
 from drake_flowfield.strokes import BoardFrame, letter_to_board
 from drake_flowfield.systems import FlowFieldSource, ImpedanceController, PushSegment, TipStateSource

@@ -98,6 +98,11 @@ class ScenarioConfig:
     time_step: float = 0.001
     torque_period: float = 0.001
     away_distance: float = 0.30
+    # Safety envelope (drake_flowfield.safety.BoundedField): bounds on the
+    # commanded tip speed [m/s] and acceleration [m/s^2]; 0 leaves the field
+    # unbounded, as in the paper's experiment.
+    max_speed: float = 0.0
+    max_acceleration: float = 0.0
     away_direction: typing.List[float] = dc.field(default_factory=lambda: [-1.0, 0.0, 1.2])
 
     def validate(self, source: str = "scenario") -> "ScenarioConfig":
@@ -111,6 +116,10 @@ class ScenarioConfig:
                              f"choose one of {', '.join(WEIGHTINGS)}")
         for name in ("duration", "field_period", "time_step", "torque_period", "away_distance"):
             positive(name, getattr(self, name))
+        for name in ("max_speed", "max_acceleration"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v >= 0):
+                raise ValueError(f"{source}: {name} must be >= 0 (0: no bound), got {v!r}")
         if not self.skills:
             raise ValueError(f"{source}: skills: at least one skill is needed")
         names = [s.name for s in self.skills]

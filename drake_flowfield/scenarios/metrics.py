@@ -28,7 +28,6 @@ and releases it there. Definitions:
 
 from __future__ import annotations
 
-import math
 
 import numpy as np
 from scipy.signal import savgol_filter

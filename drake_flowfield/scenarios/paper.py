@@ -22,7 +22,6 @@ import sys
 import tempfile
 import time
 from concurrent.futures import ProcessPoolExecutor
-from dataclasses import dataclass
 from multiprocessing import get_context
 from pathlib import Path
 
@@ -33,9 +32,9 @@ from ..flowfield import WEIGHTINGS, FlowField
 from ..letters import load_letter
 from ..strokes import BoardFrame, letter_to_board
 from . import metrics as M
-from .config import GraspConfig, ScenarioConfig, load_scenario
+from .config import ScenarioConfig, load_scenario
 
-__all__ = ["LETTER_CENTERS", "teach_letter", "learn_skill", "run_scenario", "main_demo",
+__all__ = ["LETTER_Y", "letter_center", "teach_letter", "learn_skill", "run_scenario", "main_demo",
            "main_run", "demo_scenario"]
 
 #: Board positions of the letters' centres in the world frame [m] (x: drawing plane).
@@ -199,7 +198,12 @@ def run_scenario(cfg: ScenarioConfig, skills: dict, demos_by_skill: dict):
     g = cfg.gains
     controller = dict(period=cfg.torque_period, K_trans=g.K_trans, D_trans=g.D_trans,
                       K_rot=tuple(g.K_rot), D_rot=tuple(g.D_rot), null_damping=g.null_damping)
-    built = MakeArmDiagram(field, q0=q0, segments=_segments(cfg, demos_by_skill),
+    commanded = field
+    if cfg.max_speed > 0:
+        from ..safety import BoundedField
+        commanded = BoundedField(field, max_speed=cfg.max_speed,
+                                 max_acceleration=cfg.max_acceleration or 2.0)
+    built = MakeArmDiagram(commanded, q0=q0, segments=_segments(cfg, demos_by_skill),
                            time_step=cfg.time_step, field_period=cfg.field_period,
                            controller=controller, log_period=LOG_PERIOD)
     logs = simulate(built, cfg.duration)
@@ -330,7 +334,6 @@ def main_run(cfg: ScenarioConfig, out: Path) -> int:
 
 def main_demo(out: Path, jobs: int = 2, quick: bool = False) -> int:
     """``drake-flowfield demo --out DIR``: everything, for every scheme."""
-    from .. import figures
     from ..diagram import write_graphviz
 
     progress = Progress()

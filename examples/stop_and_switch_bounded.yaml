@@ -1,0 +1,35 @@
+# The paper's experiment with gmm weights and the 0.25 m/s speed bound.
+# Without the bound the released arm runs off at up to 4 m/s; with it, at
+# most 0.25 m/s (it still moves on: gmm weights are active everywhere).
+#
+# The script is that of stop_and_switch.yaml. Run with:
+#   drake-flowfield run examples/stop_and_switch_bounded.yaml --out out/
+name: stop_and_switch_bounded
+weighting: gmm                # independent | gmm | gated
+skills:
+  - name: A                   # built-in letters, taught in simulation;
+  - name: B                   # or `file: my_skill.json` from `drake-flowfield learn`
+start_skill: A                # start at the mean start point of A's demonstrations
+duration: 24.0                # [s]
+away_distance: 0.30           # [m] from every demonstration point, towards the robot
+max_speed: 0.25               # [m/s] bound on the commanded tip speed (0: none, as in the paper;
+                              # 0.25 is ISO 10218-1's reduced speed), see examples/SAFETY.md
+grasps:
+  - t_start: 4.0              # [s] midway through A
+    t_end: 7.0                # released here
+    to: away
+    stiffness: 500.0          # hand stiffness [N/m]
+    damping: 30.0             # hand damping [N s/m]
+  - t_start: 10.5
+    t_end: 13.5
+    to: B                     # B's start point
+    stiffness: 500.0
+    damping: 30.0
+teaching:
+  demonstrations: 5
+  letter_height: 0.16         # [m]
+  time_scale: 4.0             # the handwriting, slowed down 4 times (peak about 0.25 m/s)
+  n_components: 9             # Gaussians per letter (the paper: 18 for both)
+field_period: 0.01            # [s] FlowFieldSource update, as in the paper
+time_step: 0.001              # [s] MultibodyPlant step
+torque_period: 0.001          # [s] impedance controller update
