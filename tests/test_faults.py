@@ -58,7 +58,9 @@ CONTROLLER = dict(R_WT_desired=R_WT_PEN_FORWARD)
 def letter_paths():
     letter = dff.load_letter("A")
     board = BoardFrame(origin_W=np.array([WAM_BOARD.drawing_x, *WAM_BOARD.center[1:]]))
-    return letter_to_board(letter.demos, board), letter.dt
+    # The pen-lift geometry these fault cases were measured on (lifts where the
+    # path comes back within 2 cm of a part more than 6 cm before it).
+    return letter_to_board(letter.demos, board, height=0.19, min_separation=0.06), letter.dt
 
 
 @functools.lru_cache(maxsize=None)
