@@ -259,9 +259,22 @@ def _load_csv(path):
 
 def save_demonstrations(path, demos, dt=None, times=None):
     """Write demonstrations as ``.npz`` in the format :func:`load_demonstrations` reads."""
+    import os
+    import tempfile
+    from pathlib import Path
+
     arrays = {f"demo_{i}": np.asarray(d, dtype=float) for i, d in enumerate(demos)}
     if dt is not None:
         arrays["dt"] = np.float64(dt)
     elif times is not None:
         arrays.update({f"t_{i}": np.asarray(t, dtype=float) for i, t in enumerate(times)})
-    np.savez(path, **arrays)
+    path = Path(path)
+    # Written to a temporary file and renamed, so an existing file is never left half-written.
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".npz", dir=path.parent)
+    os.close(fd)
+    try:
+        np.savez(tmp, **arrays)
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)

@@ -100,6 +100,37 @@ def test_cli_user_errors_print_one_line(tmp_path, capsys, argv, message):
     assert message in err and "Traceback" not in err and len(err.strip().splitlines()) == 1
 
 
+@pytest.mark.parametrize("yaml_text, message", [
+    ("duration: abc\n", "could not convert"),
+    ("duration: -1.0\n", "duration must be a number > 0"),
+    ("field_period: 0.0\n", "field_period must be a number > 0"),
+    ("skills: 3\n", "invalid scenario"),
+    ("grasps:\n  - t_start: 2.0\n    t_end: 1.0\n    to: away\n", "t_start < t_end"),
+    ("grasps:\n  - t_start: 0.0\n    t_end: 1.0\n    to: Z\n", "neither 'away' nor a skill"),
+    ("skills:\n  - name: mine\n    file: nowhere.json\n", "does not exist"),
+    ("gains:\n  K_rot: [1.0, 2.0]\n", "must have 3 values"),
+    ("max_speed: -0.1\n", "max_speed must be >= 0"),
+    ("name: [unclosed\n", "invalid scenario"),
+])
+def test_scenario_yaml_errors_name_the_problem(tmp_path, yaml_text, message):
+    from drake_flowfield.scenarios.config import load_scenario
+
+    path = tmp_path / "s.yaml"
+    path.write_text(yaml_text)
+    with pytest.raises(ValueError, match=message):
+        load_scenario(path)
+
+
+def test_skill_file_that_is_a_pickle_is_refused_by_the_cli(tmp_path, capsys):
+    import pickle
+
+    (tmp_path / "evil.json").write_bytes(pickle.dumps(object()))
+    (tmp_path / "s.yaml").write_text("skills:\n  - name: mine\n    file: evil.json\nstart_skill: mine\n")
+    assert main(["run", str(tmp_path / "s.yaml"), "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert "never loaded" in err and "Traceback" not in err
+
+
 def test_cli_run_rejects_bad_yaml(tmp_path, capsys):
     bad = tmp_path / "bad.yaml"
     bad.write_text("name: x\nweighting: softmax\n")
