@@ -18,9 +18,10 @@ the issue cites):
 * rollouts: explicit Euler, step 0.01 s, at most 3000 steps, as the
   ``Simulation.m`` of the SEDS package (fixed step, Euler). A rollout
   stops early, at the first sample where the commanded speed falls below
-  ``stop_speed_fraction`` (1e-3) of the mean demonstration speed of the
-  training data (about 0.01-0.03 mm/s on LASA): there it has converged, or
-  stalled. Rollouts are integrated for all start points at once;
+  ``stop_speed_fraction`` (1 %) of the mean demonstration speed of the
+  training data (0.1 to 0.3 mm/s on LASA): there it has converged (a field
+  converging at a rate of 1/s is then 0.1 to 0.3 mm from its attractor), or
+  stalled (moving less than 3 mm per 10 s). Rollouts are integrated for all start points at once;
 * number of components: by BIC in 1..15 (``est_options.maxK = 15`` of the
   script) and at a fixed K (8 by default). The BIC search of the flow field
   is run once per (motion, split, seed) on the position mixture, which all
@@ -131,7 +132,7 @@ class Protocol:
     start_index: int = 19
     dt: float = 0.01
     max_steps: int = 3000
-    stop_speed_fraction: float = 1e-3
+    stop_speed_fraction: float = 1e-2
     far_threshold: float = 5.0
     far_grid: int = 101
     max_components: int = 15
@@ -451,7 +452,8 @@ def summary_markdown(rows, meta) -> str:
         "",
         "Protocol of the LPV-DS evaluation (nbfigueroa/ds-opt): every 2nd sample; fit on "
         "demonstrations 1-4, test on 5-7; rollouts (Euler, 0.01 s, at most 3000 steps, stopped "
-        "when the speed falls below 1e-3 of the mean demonstration speed) from each "
+        f"when the speed falls below {meta['protocol']['stop_speed_fraction']:g} of the mean "
+        "demonstration speed) from each "
         "demonstration's 20th kept sample. Numbers are mean ± std over motions of the per-motion "
         "mean over seeds; 'seed spread' is the mean over motions of the std over seeds.",
         "Far field: commanded speed on the points of a 101 x 101 grid over a box twice the "

@@ -16,17 +16,18 @@ issue names is not in the stored copy of the repository, and
 * :func:`direction_error` -- ``utils/edot_error.m`` of ds-opt:
   ``abs(1 - xi_dot(:,i)' * xi_dot_ref(:,i) / (norm(xi_dot(:,i)) *
   norm(xi_dot_ref(:,i))))`` per point, then the mean. The MATLAB code
-  divides by zero where a velocity vanishes (NaN); the authors' Python port
-  (``compute_e_dot``, nbfigueroa's ds-opt-py) adds 0 there instead. We
-  do neither silently: points whose *reference* velocity is (near) zero
+  divides by zero where a velocity vanishes (NaN); a Python port of that
+  code (``compute_e_dot``, found by content in the code index) adds 0 there
+  instead. We do neither silently: points whose *reference* velocity is (near) zero
   have no direction and are left out of the mean; where the *field* is
   zero but the reference is not, the cosine is taken as 0 (error 1), so a
   stalled field is penalised rather than rewarded.
 
 Not in that code; sources used instead:
 
-* :func:`dtw_distance` -- ``Compute_DTWD.m`` (the LASA evaluation helper of
-  the "Euclideanizing flows" code, found by content in the code index):
+* :func:`dtw_distance` -- ``Compute_DTWD.m``, called by the LASA
+  evaluation script ``lfd_evaluation.m`` (both found by content in the code
+  index; their repository was not recorded):
   classic unconstrained dynamic time warping with the Euclidean distance
   between samples as the cost and steps (1,0), (0,1), (1,1); the
   distance is the accumulated cost ``DTW(l1+1, l2+1)``, not normalised.
@@ -43,7 +44,7 @@ Not in that code; sources used instead:
   Units of x squared (mm^2).
 * :func:`end_point_error` -- the distance between the last rollout sample
   and the last demonstration sample (the goal), as ``distance_to_goal`` in
-  the same ``lfd_evaluation.m``.
+  ``lfd_evaluation.m``, the evaluation script that calls ``Compute_DTWD``.
 * :func:`far_field_speed` -- this project's safety metric (no published
   definition): the commanded speed on the points of a regular grid over a
   box twice the data's extent (same centre, each side twice as long) that
