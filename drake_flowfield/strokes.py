@@ -53,14 +53,21 @@ class BoardFrame:
 
 
 def pen_lift_profile(path_uv: np.ndarray, *, clearance: float, height: float,
-                     min_separation: float, smoothing: float = 4.0) -> np.ndarray:
+                     min_separation: float, smoothing: float = 4.0,
+                     layered: bool = True) -> np.ndarray:
     """Lift (T,) [m] that keeps a planar path from meeting itself.
 
-    Sample i is lifted by ``height`` when it comes within ``clearance`` of an
-    earlier sample j whose arc length along the path is more than
-    ``min_separation`` before i's. The indicator is widened and smoothed with a
-    Gaussian of ``smoothing`` samples, then scaled so that the lifted parts
-    reach ``height``.
+    Each sample gets a level. Where the path comes within ``clearance`` of
+    earlier samples whose arc length along the path is more than
+    ``min_separation`` before its own, its level is one more than the highest
+    (widened) level among those samples; elsewhere it is 0, on the board. A
+    stroke that crosses a lifted part therefore passes a layer above it, and
+    the pen comes back down where the path is clear of the earlier parts.
+    Levels are widened by a running maximum over twice the smoothing width
+    (so the lift is complete where paths meet) and smoothed with a Gaussian of
+    ``smoothing`` samples; the lift is ``height`` per level. With
+    ``layered=False`` there is one level only, and a crossing of two lifted
+    parts is not separated.
 
     Parameters
     ----------
@@ -75,20 +82,35 @@ def pen_lift_profile(path_uv: np.ndarray, *, clearance: float, height: float,
     seg = np.linalg.norm(np.diff(p, axis=0), axis=1)
     s = np.concatenate([[0.0], np.cumsum(seg)])
     d = np.linalg.norm(p[:, None, :] - p[None, :, :], axis=2)
-    earlier = (s[:, None] - s[None, :]) > min_separation
-    close = np.any((d < clearance) & earlier, axis=1).astype(float)
-    if not close.any():
-        return np.zeros(len(p))
-    # Widen by the smoothing width so the lift is complete where paths meet.
+    near = (d < clearance) & ((s[:, None] - s[None, :]) > min_separation)
     w = int(np.ceil(2 * smoothing))
-    wide = np.convolve(close, np.ones(2 * w + 1), mode="same") > 0
-    lift = gaussian_filter1d(wide.astype(float), smoothing, mode="nearest")
-    return height * np.clip(lift / max(lift.max(), 1e-12), 0.0, 1.0)
+    if not layered:
+        close = near.any(axis=1).astype(float)
+        if not close.any():
+            return np.zeros(len(p))
+        wide = np.convolve(close, np.ones(2 * w + 1), mode="same") > 0
+        lift = gaussian_filter1d(wide.astype(float), smoothing, mode="nearest")
+        return height * np.clip(lift / max(lift.max(), 1e-12), 0.0, 1.0)
+    level = np.zeros(len(p))
+    for i in range(1, len(p)):
+        earlier = np.flatnonzero(near[i, :i])
+        if earlier.size:
+            # The widened level of each earlier sample met (its neighbours
+            # within w samples are all earlier than i: w is below the
+            # min_separation in samples for the paths this is used on).
+            lo = np.maximum(earlier - w, 0)
+            wide_j = max(level[a_:j + w + 1].max() for a_, j in zip(lo, earlier))
+            level[i] = 1.0 + wide_j
+    if not level.any():
+        return np.zeros(len(p))
+    padded = np.pad(level, w, mode="edge")
+    wide = np.array([padded[i:i + 2 * w + 1].max() for i in range(len(p))])
+    return height * gaussian_filter1d(wide, smoothing, mode="nearest")
 
 
 def letter_to_board(demos, board: BoardFrame, *, height: float = 0.19,
                     clearance: float = 0.02, lift_height: float = 0.03,
-                    min_separation: float = 0.035, reference=None):
+                    min_separation: float = 0.035, layered: bool = True, reference=None):
     """Map 2-D letter demonstrations onto the board as 3-D pen paths.
 
     All demonstrations share one scale and one centre (those of ``reference``,
@@ -108,6 +130,8 @@ def letter_to_board(demos, board: BoardFrame, *, height: float = 0.19,
         vertical extent).
     clearance, lift_height, min_separation : float
         Pen-lift parameters of :func:`pen_lift_profile` [m].
+    layered : bool
+        See :func:`pen_lift_profile`.
 
     Returns
     -------
@@ -126,7 +150,7 @@ def letter_to_board(demos, board: BoardFrame, *, height: float = 0.19,
     common = np.zeros_like(phase)
     for uv in uvs:
         lift = pen_lift_profile(uv, clearance=clearance, height=lift_height,
-                                min_separation=min_separation)
+                                min_separation=min_separation, layered=layered)
         common = np.maximum(common, np.interp(phase, np.linspace(0, 1, len(uv)), lift))
     return [board.to_world(uv, np.interp(np.linspace(0, 1, len(uv)), phase, common))
             for uv in uvs]

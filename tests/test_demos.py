@@ -98,7 +98,6 @@ def test_letters_on_the_board_never_meet_themselves(name):
         print(f"\n{name}: height {height * 100:.1f} cm, closest approach of distant parts "
               f"{d[apart].min() * 1000:.1f} mm, lifted {np.mean(p[:, 0] < 0.799):.0%}")
         assert 0.12 <= height <= 0.17
-        # A: the crossbar passes the lifted right leg 2.9 mm apart in one handwriting
-        # (both are lifted); B keeps its parts more than 2 cm apart.
-        assert d[apart].min() > (0.002 if name == "A" else 0.02)
+        # Every later stroke that meets the letter is on a layer 3 cm above it.
+        assert d[apart].min() > 0.02
         assert p[0, 0] == pytest.approx(0.8) and np.all(p[:, 0] <= 0.8 + 1e-12)

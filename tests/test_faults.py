@@ -60,7 +60,8 @@ def letter_paths():
     board = BoardFrame(origin_W=np.array([WAM_BOARD.drawing_x, *WAM_BOARD.center[1:]]))
     # The pen-lift geometry these fault cases were measured on (lifts where the
     # path comes back within 2 cm of a part more than 6 cm before it).
-    return letter_to_board(letter.demos, board, height=0.19, min_separation=0.06), letter.dt
+    return letter_to_board(letter.demos, board, height=0.19, min_separation=0.06,
+                           layered=False), letter.dt
 
 
 @functools.lru_cache(maxsize=None)
