@@ -19,7 +19,12 @@ and releases it there. Definitions:
   from the drawn tip points to the nearest point of any demonstration of
   the target skill; ``drawn_arc_ratio``: the drawn path's arc length over the
   mean demonstration's (drawn points within 3 cm of the skill's
-  demonstrations only, so that a tip that wanders away is not credited).
+  demonstrations only, so that a tip that wanders away is not credited);
+  ``drawn_arc_ratio_remaining``: the same arc over the mean length of the
+  demonstrations from their points nearest the release position to their
+  ends (the hand releases the tip a little way into the skill, so the full
+  ratio cannot reach 1); ``drawn_end_error`` [m]: the mean distance from the
+  last drawn point to the demonstrations' end points.
 - ``rms_velocity_error`` [m/s], ``rms_acceleration_error`` [m/s^2]: desired
   against actual tip velocity and acceleration during autonomous motion (no
   grasp, field active: sum of weights > 0.1); the actual acceleration is the
@@ -108,6 +113,14 @@ def scenario_metrics(cfg, logs, demos_by_skill, hold_window: float = 3.0) -> dic
         mean_arc = float(np.mean([_arc(x) for x in demos]))
         out["drawn_arc_ratio"] = _arc(near) / mean_arc if mean_arc > 0 else 0.0
         out["demo_arc_length"] = mean_arc
+        # The part of the skill still ahead at the release: each demonstration
+        # from its point nearest the release position to its end.
+        p_rel = p[k0]
+        remaining = float(np.mean([_arc(x[int(np.argmin(np.linalg.norm(x - p_rel, axis=1))):])
+                                   for x in demos]))
+        out["drawn_arc_ratio_remaining"] = _arc(near) / remaining if remaining > 0 else 0.0
+        out["drawn_end_error"] = float(np.mean([np.linalg.norm(drawn[-1] - x[-1])
+                                                for x in demos]))
     # Autonomous motion: no grasp and an active field.
     grasping = np.zeros(len(t), dtype=bool)
     for g in grasps:
@@ -145,6 +158,8 @@ ROWS = [
     ("release_settle_time", "commanded speed < 1 mm/s after [s]", 1.0, "{:.2f}"),
     ("drawn_mean_distance", "drawn B: mean distance to demos [mm]", 1e3, "{:.1f}"),
     ("drawn_arc_ratio", "drawn B: arc length / demos'", 1.0, "{:.2f}"),
+    ("drawn_arc_ratio_remaining", "drawn B: arc / demos' after release", 1.0, "{:.2f}"),
+    ("drawn_end_error", "drawn B: end to demos' ends [mm]", 1e3, "{:.1f}"),
     ("rms_velocity_error", "RMS velocity error [mm/s]", 1e3, "{:.1f}"),
     ("rms_acceleration_error", "RMS acceleration error [mm/s^2]", 1e3, "{:.0f}"),
     ("peak_tip_speed", "peak tip speed [mm/s]", 1e3, "{:.0f}"),
