@@ -49,6 +49,7 @@ from sklearn.base import BaseEstimator
 from sklearn.exceptions import ConvergenceWarning, NotFittedError
 from sklearn.mixture import GaussianMixture
 from sklearn.utils.validation import check_is_fitted
+from threadpoolctl import threadpool_limits
 
 __all__ = ["FlowField", "WEIGHTINGS", "FORMAT_NAME", "FORMAT_VERSION"]
 
@@ -256,17 +257,11 @@ class FlowField(BaseEstimator):
                     f"X: {n} samples are too few for n_components={k} (need at least {2 * k}, "
                     "two per component)")
             candidates = [k]
-        best = None
-        for k in candidates:
-            gm = GaussianMixture(
-                n_components=k, covariance_type="full", reg_covar=self.reg_covar + 1e-9,
-                random_state=self.random_state, n_init=self.n_init, max_iter=self.max_iter)
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore", ConvergenceWarning)
-                gm.fit(Z)
-            score = gm.bic(Z) if len(candidates) > 1 else 0.0
-            if best is None or score < best[0]:
-                best = (score, gm)
+        # One BLAS/OpenMP thread: the matrices of EM here are d x d (d <= 3) and
+        # (N, K); several threads only contend (on a loaded 2-core machine
+        # they made the BIC search of a LASA motion six times slower).
+        with threadpool_limits(limits=1):
+            best = self._search_components(Z, candidates)
         gm = best[1]
         self.n_components_ = int(gm.n_components)
         self.dim_ = d
@@ -281,7 +276,23 @@ class FlowField(BaseEstimator):
         self.component_c_ = np.full(self.n_components_, self.c_)
         self._prepare()
         self.A_, self.b_ = self._fit_affine(X, Xdot, self._weights_from_r2(r2))
+        self._stack()
         return self
+
+    def _search_components(self, Z, candidates):
+        """Fit a GaussianMixture for each candidate K; return (score, best mixture)."""
+        best = None
+        for k in candidates:
+            gm = GaussianMixture(
+                n_components=k, covariance_type="full", reg_covar=self.reg_covar + 1e-9,
+                random_state=self.random_state, n_init=self.n_init, max_iter=self.max_iter)
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", ConvergenceWarning)
+                gm.fit(Z)
+            score = gm.bic(Z) if len(candidates) > 1 else 0.0
+            if best is None or score < best[0]:
+                best = (score, gm)
+        return best
 
     def c_criterion(self, c, X=None):
         """The corrected eq. (5): ``L(c) = sum_i (sum_k exp(-r_ik^2 / (2c)) - 1)^2``.
@@ -364,6 +375,30 @@ class FlowField(BaseEstimator):
         self._inv_c = 1.0 / np.asarray(self.component_c_, dtype=float)
         r_in, r_out = self._pair("gate_radii")
         self._gate = (r_in ** 2, r_out ** 2 - r_in ** 2)
+        self._stack()
+
+    def _stack(self):
+        """Stack the K precisions and local systems side by side for one matrix product.
+
+        ``x @ _P_cat`` is (N, K d) with block k equal to ``S_k^-1 x`` (the
+        precisions are symmetric) and ``x @ _A_cat`` has block k equal to
+        ``A_k x``: one GEMM instead of K small products or an einsum.
+        """
+        K, d = np.shape(self.means_)
+        A = np.asarray(self.A_, dtype=float) if hasattr(self, "A_") else np.zeros((K, d, d))
+        b = np.asarray(self.b_, dtype=float) if hasattr(self, "b_") else np.zeros((K, d))
+        self._P_cat = np.ascontiguousarray(self._prec.transpose(2, 0, 1).reshape(d, K * d))
+        self._Pmu = np.einsum("kde,ke->kd", self._prec, self.means_)        # S_k^-1 mu_k
+        self._A_cat = np.ascontiguousarray(A.transpose(2, 0, 1).reshape(d, K * d))
+        self._b_flat = b.reshape(K * d).copy()
+        # The arrays the stack was built from (held, so that a reassigned A_ or
+        # b_ is noticed by identity).
+        self._stacked_for = (getattr(self, "A_", None), getattr(self, "b_", None))
+
+    def _stack_is_current(self) -> bool:
+        sf = getattr(self, "_stacked_for", None)
+        return sf is not None and sf[0] is getattr(self, "A_", None) and sf[0] is not None \
+            and sf[1] is getattr(self, "b_", None)
 
     def _r2(self, X):
         diff = X[:, None, :] - self.means_[None, :, :]
@@ -396,9 +431,16 @@ class FlowField(BaseEstimator):
         check_is_fitted(self, ["means_", "A_"])
         if not hasattr(self, "_prec"):
             self._prepare()
+        elif not self._stack_is_current():
+            self._stack()
 
-    def _evaluate(self, X, Xdot=None):
-        """Weights (N, K), velocity (N, d) and, if Xdot is given, acceleration."""
+    def _evaluate_reference(self, X, Xdot=None):
+        """Weights (N, K), velocity (N, d) and, if Xdot is given, acceleration.
+
+        The readable reference implementation (einsum per term), kept to test
+        the optimised :meth:`_evaluate` and :meth:`velocity_acceleration_weights`
+        against (``tests/test_perf.py``).
+        """
         N, d = X.shape
         K = self.n_components_
         H = np.empty((N, K))
@@ -447,6 +489,139 @@ class FlowField(BaseEstimator):
             Axd = np.einsum("kde,ne->nkd", self.A_, xd)
             Acc[sl] = np.einsum("nk,nkd->nd", dh, f) + np.einsum("nk,nkd->nd", h, Axd)
         return H, V, Acc
+
+    def _weights_and_derivative(self, r2, dr2):
+        """Weights h (n, K) from r2 (n, K) and, if dr2 = d(r2)/dt is given, dh/dt (n, K)."""
+        if self.weighting == "independent":
+            h = np.exp(-0.5 * r2 * self._inv_c)
+            return h, (None if dr2 is None else -0.5 * h * dr2 * self._inv_c)
+        logp = -0.5 * r2 - self._half_logdet
+        logp -= logp.max(axis=-1, keepdims=True)
+        hg = np.exp(logp)
+        hg /= hg.sum(axis=-1, keepdims=True)
+        if self.weighting == "gmm":
+            if dr2 is None:
+                return hg, None
+            dlogp = -0.5 * dr2
+            return hg, hg * (dlogp - np.sum(hg * dlogp, axis=-1, keepdims=True))
+        g, s, ds_dr2, one_minus = self._gate_terms(np.atleast_2d(r2))
+        g = g.reshape(r2.shape[:-1] + (1,))
+        h = hg * g
+        if dr2 is None:
+            return h, None
+        dlogp = -0.5 * dr2
+        dhg = hg * (dlogp - np.sum(hg * dlogp, axis=-1, keepdims=True))
+        n_, K_ = one_minus.shape
+        ones = np.ones((n_, 1))
+        prefix = np.cumprod(np.hstack([ones, one_minus[:, :-1]]), axis=1)
+        suffix = np.cumprod(np.hstack([ones, one_minus[:, :0:-1]]), axis=1)[:, ::-1]
+        dg = np.sum((ds_dr2 * np.atleast_2d(dr2)) * prefix * suffix, axis=1)
+        return h, dhg * g + hg * dg.reshape(g.shape)
+
+    def _evaluate(self, X, Xdot=None, *, along_own=False):
+        """Weights (N, K), velocity (N, d) and acceleration (N, d) or None.
+
+        The acceleration is taken along ``Xdot`` if given, along the field's
+        own velocity if ``along_own``, else not computed. Same formulas as
+        :meth:`_evaluate_reference`; the K precisions and local systems are
+        stacked (:meth:`_stack`) so that each term is one matrix product, and
+        intermediate terms are shared between velocity and acceleration.
+        """
+        N, d = X.shape
+        K = self.n_components_
+        H = np.empty((N, K))
+        V = np.empty((N, d))
+        want_acc = along_own or Xdot is not None
+        Acc = np.empty((N, d)) if want_acc else None
+        for start in range(0, N, _BLOCK):
+            sl = slice(start, min(start + _BLOCK, N))
+            x = X[sl]
+            n = x.shape[0]
+            diff = x[:, None, :] - self.means_                              # (n, K, d)
+            Pd = (x @ self._P_cat).reshape(n, K, d) - self._Pmu             # S^-1 (x - mu)
+            r2 = np.einsum("nkd,nkd->nk", diff, Pd)
+            f = (x @ self._A_cat + self._b_flat).reshape(n, K, d)           # A_k x + b_k
+            if not want_acc:
+                h = self._weights_and_derivative(r2, None)[0]
+                H[sl] = h
+                V[sl] = np.matmul(h[:, None, :], f)[:, 0, :]
+                continue
+            h = self._weights_and_derivative(r2, None)[0] if along_own else None
+            if along_own:
+                v = np.matmul(h[:, None, :], f)[:, 0, :]
+                xd = v
+            else:
+                xd = Xdot[sl]
+            dr2 = 2.0 * np.matmul(Pd, xd[:, :, None])[:, :, 0]             # d(r2)/dt
+            h, dh = self._weights_and_derivative(r2, dr2)
+            if not along_own:
+                v = np.matmul(h[:, None, :], f)[:, 0, :]
+            H[sl] = h
+            V[sl] = v
+            Axd = (xd @ self._A_cat).reshape(n, K, d)
+            Acc[sl] = np.matmul(dh[:, None, :], f)[:, 0, :] + np.matmul(h[:, None, :], Axd)[:, 0, :]
+        return H, V, Acc
+
+    def velocity_acceleration_weights(self, x, xdot=None):
+        """Velocity, acceleration and weights at one point: the control loop's fast path.
+
+        Equal (to rounding) to ``velocity(x)``, ``acceleration(x, xdot)`` (or
+        along ``velocity(x)`` when ``xdot`` is None) and ``weights(x)``, in one
+        pass without the per-call validation of arrays of points.
+
+        Parameters
+        ----------
+        x : array, shape (d,)
+            Position.
+        xdot : array, shape (d,), optional
+            Velocity along which to differentiate; default the field's own
+            velocity at x.
+
+        Returns
+        -------
+        v : ndarray, shape (d,)
+        a : ndarray, shape (d,)
+        h : ndarray, shape (K,)
+
+        Raises
+        ------
+        ValueError
+            If x or xdot is not a finite (d,) array, or a coordinate of x is
+            beyond 1e12 in magnitude.
+        """
+        if not self._stack_is_current():
+            self._check_fitted()     # (the full check once; then only a cheap one)
+        d, K = self.dim_, self.n_components_
+        x = self._point(x, "x")
+        diff = x - self.means_                                              # (K, d)
+        Pd = (x @ self._P_cat).reshape(K, d) - self._Pmu
+        r2 = np.einsum("kd,kd->k", diff, Pd)
+        f = (x @ self._A_cat + self._b_flat).reshape(K, d)
+        if xdot is None:
+            h = self._weights_and_derivative(r2, None)[0]
+            xd = h @ f
+        else:
+            xd = self._point(xdot, "xdot", check_range=False)
+        h, dh = self._weights_and_derivative(r2, 2.0 * (Pd @ xd))
+        v = h @ f
+        a = dh @ f + h @ (xd @ self._A_cat).reshape(K, d)
+        return v, a, h
+
+    def _point(self, x, name, check_range=True):
+        """A single point as a float (d,) array, validated cheaply."""
+        try:
+            arr = np.asarray(x, dtype=float)
+        except (TypeError, ValueError) as err:
+            raise ValueError(f"{name}: expected an array of numbers ({err})") from None
+        if arr.shape != (self.dim_,):
+            raise ValueError(f"{name}: a single point must have shape ({self.dim_},), "
+                             f"got shape {arr.shape}")
+        m = float(np.abs(arr).max())
+        if not math.isfinite(m):
+            raise ValueError(f"{name}: contains NaN or inf")
+        if check_range and m > _MAX_ABS_COORD:
+            raise ValueError(f"{name}: coordinates beyond {_MAX_ABS_COORD:g} in magnitude are refused")
+        return arr
 
     def weights(self, X):
         """The weights ``h_k(x)`` of the field's scheme.
@@ -514,8 +689,7 @@ class FlowField(BaseEstimator):
         """
         self._check_fitted()
         X, single = _as_points(X, "X", self.dim_)
-        V = self._evaluate(X)[1]
-        Acc = self._evaluate(X, V)[2]
+        _, V, Acc = self._evaluate(X, along_own=True)
         return (V[0], Acc[0]) if single else (V, Acc)
 
     def mahalanobis(self, X):

@@ -106,6 +106,8 @@ class FlowFieldSource(LeafSystem):
         super().__init__()
         self._K = _check_field(field)
         self._field = field
+        fast = getattr(field, "velocity_acceleration_weights", None)
+        self._fast = fast if callable(fast) else None
         try:
             period = float(period)
         except (TypeError, ValueError) as err:
@@ -170,15 +172,27 @@ class FlowFieldSource(LeafSystem):
 
     # --------------------------------------------------------------- update
     def _FieldAt(self, p, v_meas):
-        """v_d, a_d, weights at p, or None if anything is not finite."""
+        """v_d, a_d, weights at p, or None if anything is not finite.
+
+        A field with ``velocity_acceleration_weights(x, xdot=None)`` (e.g. a
+        :class:`~drake_flowfield.FlowField`) is evaluated in one pass (the
+        fast path); any other field through its three protocol calls.
+        """
         try:
-            v_d = np.asarray(self._field.velocity(p), dtype=float).reshape(3)
-            along = v_d if self._along == "desired" else v_meas
-            a_d = np.asarray(self._field.acceleration(p, along), dtype=float).reshape(3)
-            w = np.asarray(self._field.weights(p), dtype=float).reshape(self._K)
+            if self._fast is not None:
+                along = None if self._along == "desired" else v_meas
+                v_d, a_d, w = self._fast(p, along)
+                v_d = np.asarray(v_d, dtype=float).reshape(3)
+                a_d = np.asarray(a_d, dtype=float).reshape(3)
+                w = np.asarray(w, dtype=float).reshape(self._K)
+            else:
+                v_d = np.asarray(self._field.velocity(p), dtype=float).reshape(3)
+                along = v_d if self._along == "desired" else v_meas
+                a_d = np.asarray(self._field.acceleration(p, along), dtype=float).reshape(3)
+                w = np.asarray(self._field.weights(p), dtype=float).reshape(self._K)
         except (ValueError, ArithmeticError):
             return None
-        if not (np.all(np.isfinite(v_d)) and np.all(np.isfinite(a_d)) and np.all(np.isfinite(w))):
+        if not (np.isfinite(v_d).all() and np.isfinite(a_d).all() and np.isfinite(w).all()):
             return None
         return v_d, a_d, w
 
@@ -186,9 +200,12 @@ class FlowFieldSource(LeafSystem):
         old = context.get_discrete_state(self._state_index).get_value()
         x = old.copy()
         p = np.asarray(self._p_port.Eval(context), dtype=float)
-        v_meas = np.asarray(self._v_port.Eval(context), dtype=float)
-        p_ok = bool(np.all(np.isfinite(p)))
-        v_ok = bool(np.all(np.isfinite(v_meas))) or self._along == "desired"
+        p_ok = bool(np.isfinite(p).all())
+        if self._along == "desired":
+            v_meas, v_ok = None, True    # not needed: the tip velocity is not evaluated
+        else:
+            v_meas = np.asarray(self._v_port.Eval(context), dtype=float)
+            v_ok = bool(np.isfinite(v_meas).all())
         result = self._FieldAt(p, v_meas) if (p_ok and v_ok) else None
         if result is None:
             if p_ok:

@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from pydrake.math import RotationMatrix
+from scipy.linalg.lapack import dgesv as _dgesv, dsyevd as _dsyevd
 from pydrake.multibody.tree import Frame, JacobianWrtVariable
 from pydrake.systems.framework import BasicVector, LeafSystem
 
@@ -27,14 +30,19 @@ def rotation_error(R_WT, R_WD) -> np.ndarray:
         Axis times angle [rad] in the world frame, angle in [0, pi].
     """
     R = np.asarray(R_WT) @ np.asarray(R_WD).T
-    q = RotationMatrix(R).ToQuaternion()
-    w, xyz = q.w(), np.array([q.x(), q.y(), q.z()])
+    return _quaternion_rotation_vector(RotationMatrix(R).ToQuaternion())
+
+
+def _quaternion_rotation_vector(q) -> np.ndarray:
+    """Rotation vector (3,) [rad] of a unit quaternion, angle in [0, pi]."""
+    w, x, y, z = q.w(), q.x(), q.y(), q.z()
     if w < 0.0:
-        w, xyz = -w, -xyz
-    s = np.linalg.norm(xyz)
+        w, x, y, z = -w, -x, -y, -z
+    s = math.sqrt(x * x + y * y + z * z)
     if s < 1e-12:
-        return 2.0 * xyz  # small-angle limit
-    return (2.0 * np.arctan2(s, w) / s) * xyz
+        return np.array([2.0 * x, 2.0 * y, 2.0 * z])  # small-angle limit
+    k = 2.0 * math.atan2(s, w) / s
+    return np.array([k * x, k * y, k * z])
 
 
 def _gain_matrix(value, name: str) -> np.ndarray:
@@ -82,7 +90,11 @@ def damped_task_inertia(Lambda_inv: np.ndarray, damping: float) -> np.ndarray:
     diag = np.diag(Lambda_inv)
     s = 1.0 / np.sqrt(np.maximum(diag, 1e-300))
     S = s[:, None] * Lambda_inv * s[None, :]
-    e, U = np.linalg.eigh(0.5 * (S + S.T))
+    # LAPACK's dsyevd directly: the routine np.linalg.eigh calls (same
+    # numbers, bit for bit), without its per-call checks.
+    e, U, info = _dsyevd(0.5 * (S + S.T), compute_v=1, lower=1)
+    if info != 0:
+        e, U = np.linalg.eigh(0.5 * (S + S.T))
     e = np.maximum(e, 0.0)
     inv_e = e / (e * e + damping * damping)
     S_inv = (U * inv_e) @ U.T
@@ -299,6 +311,14 @@ class ImpedanceController(LeafSystem):
         self._effort = limits
 
         self._plant_context = plant.CreateDefaultContext()
+        self._p_TT = np.zeros(3)
+        # Scratch 6 x 6 gains: the translational blocks are constant, the
+        # rotational ones are rotated into the world frame at each update.
+        self._K6 = np.zeros((6, 6))
+        self._K6[3:, 3:] = self._K_trans
+        self._D6 = np.zeros((6, 6))
+        self._D6[3:, 3:] = self._D_trans
+        self._R_key, self._R_DW = None, None
         if R_WT_desired is not None:
             R = R_WT_desired.matrix() if isinstance(R_WT_desired, RotationMatrix) \
                 else np.asarray(R_WT_desired, dtype=float)
@@ -368,7 +388,7 @@ class ImpedanceController(LeafSystem):
         tau, fault = self.CalcGeneralizedForces(context, R_WD)
         u = self._B.T @ tau
         u = np.clip(u, -self._effort, self._effort)
-        if not np.all(np.isfinite(u)):  # cannot happen after the guards; belt and braces
+        if not np.isfinite(u).all():  # cannot happen after the guards; belt and braces
             u, fault = np.zeros_like(u), True
         discrete_state.get_mutable_vector(self._tau_index).SetFromVector(u)
         discrete_state.get_mutable_vector(self._fault_index).SetFromVector([float(fault)])
@@ -376,7 +396,7 @@ class ImpedanceController(LeafSystem):
     def CalcGeneralizedForces(self, context, R_WD):
         """Unsaturated generalized forces (nv,) [N m] and the fault flag."""
         x = np.asarray(self._state_port.Eval(context), dtype=float)
-        if not np.all(np.isfinite(x)):
+        if not np.isfinite(x).all():
             return np.zeros(self._nv), True
         plant, ctx = self._plant, self._plant_context
         plant.SetPositionsAndVelocities(ctx, self._instance, x)
@@ -386,38 +406,52 @@ class ImpedanceController(LeafSystem):
         p_d = np.asarray(self._p_port.Eval(context), dtype=float)
         v_d = np.asarray(self._v_port.Eval(context), dtype=float)
         a_d = np.asarray(self._a_port.Eval(context), dtype=float)
-        if not (np.all(np.isfinite(p_d)) and np.all(np.isfinite(v_d))
-                and np.all(np.isfinite(a_d))):
+        if not (np.isfinite(p_d).all() and np.isfinite(v_d).all() and np.isfinite(a_d).all()):
             return -tau_g, True
         tau = self._ImpedanceLaw(x[self._nq:], tau_g, p_d, v_d, a_d, R_WD)
-        if not np.all(np.isfinite(tau)):
-            return (-tau_g if np.all(np.isfinite(tau_g)) else np.zeros(self._nv)), True
+        if not np.isfinite(tau).all():
+            return (-tau_g if np.isfinite(tau_g).all() else np.zeros(self._nv)), True
         return tau, False
 
     def _ImpedanceLaw(self, v, tau_g, p_d, v_d, a_d, R_WD):
+        """eq. (8)-(12) at the state already set in the private plant context.
+
+        Kinematics and dynamics (M, C v, X_WT, J, Jdot v) come from one update
+        of that context (Drake caches the kinematics between the calls); the
+        6 x 6 gain matrices are filled in place rather than assembled.
+        """
         plant, ctx, W = self._plant, self._plant_context, self._world
         M = plant.CalcMassMatrix(ctx)
         Cv = plant.CalcBiasTerm(ctx)
         X_WT = self._frame.CalcPoseInWorld(ctx)
         J = plant.CalcJacobianSpatialVelocity(ctx, JacobianWrtVariable.kV, self._frame,
-                                              np.zeros(3), W, W)
-        A_bias = plant.CalcBiasSpatialAcceleration(ctx, JacobianWrtVariable.kV, self._frame,
-                                                   np.zeros(3), W, W)
-        Jdot_v = np.concatenate([A_bias.rotational(), A_bias.translational()])
+                                              self._p_TT, W, W)
+        Jdot_v = plant.CalcBiasSpatialAcceleration(ctx, JacobianWrtVariable.kV, self._frame,
+                                                   self._p_TT, W, W).get_coeffs()
         e_p = X_WT.translation() - p_d
         if self._task == "pose":
-            R_WT = X_WT.rotation().matrix()
-            e = np.concatenate([rotation_error(R_WT, R_WD), e_p])
-            V_d = np.concatenate([np.zeros(3), v_d])
-            A_d = np.concatenate([np.zeros(3), a_d])
-            Z = np.zeros((3, 3))
-            K = np.block([[R_WT @ self._K_rot @ R_WT.T, Z], [Z, self._K_trans]])
-            D = np.block([[R_WT @ self._D_rot @ R_WT.T, Z], [Z, self._D_trans]])
+            R_WT = X_WT.rotation()
+            Rm = R_WT.matrix()
+            e = np.empty(6)
+            e[:3] = _quaternion_rotation_vector(R_WT.multiply(self._Inverse(R_WD)).ToQuaternion())
+            e[3:] = e_p
+            V_d = np.zeros(6)
+            V_d[3:] = v_d
+            A_d = np.zeros(6)
+            A_d[3:] = a_d
+            K, D = self._K6, self._D6
+            K[:3, :3] = Rm @ self._K_rot @ Rm.T
+            D[:3, :3] = Rm @ self._D_rot @ Rm.T
         else:
             J, Jdot_v = J[3:], Jdot_v[3:]
             e, V_d, A_d = e_p, v_d, a_d
             K, D = self._K_trans, self._D_trans
-        Minv_JT = np.linalg.solve(M, J.T)
+        # M^-1 J^T by LAPACK's dgesv (np.linalg.solve's routine, without its
+        # per-call checks); a singular M (impossible for a physical arm) gives
+        # NaN, hence the fail-safe path of the caller.
+        Minv_JT, info = _dgesv(M, J.T)[2:]
+        if info != 0:
+            return np.full(self._nv, np.nan)
         Lambda = damped_task_inertia(J @ Minv_JT, self._singular_damping)
         V = J @ v
         if self._damping_ratio is not None:
@@ -425,3 +459,11 @@ class ImpedanceController(LeafSystem):
         F = Lambda @ (A_d + Minv_JT.T @ Cv - Jdot_v) - K @ e - D @ (V - V_d)
         tau_null = -self._null_damping * (M @ v - J.T @ (Lambda @ V))
         return -tau_g + J.T @ F + tau_null
+
+    def _Inverse(self, R_WD):
+        """R_WD^T as a RotationMatrix, cached for the held orientation."""
+        key = R_WD.tobytes()
+        if key != self._R_key:
+            self._R_key = key
+            self._R_DW = RotationMatrix(np.ascontiguousarray(R_WD)).inverse()
+        return self._R_DW
