@@ -1,0 +1,51 @@
+"""``python -m drake_flowfield.bench``: the performance benchmarks (issue 7).
+
+Usage::
+
+    python -m drake_flowfield.bench --json perf.json        # full sizes, a few minutes
+    python -m drake_flowfield.bench --json perf.json --tiny # every size shrunk (seconds)
+
+Prints one line per benchmark against its target and writes every number
+(medians with min and max, ratios measured side by side) to the JSON file.
+The LASA benchmark is ``drake-flowfield bench lasa --out DIR``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(
+        prog="python -m drake_flowfield.bench",
+        description="Performance benchmarks: control step, closed loop against Drake's C++ "
+                    "controller, field evaluation, fitting.")
+    parser.add_argument("--json", required=True, metavar="FILE", help="results file to write")
+    parser.add_argument("--tiny", action="store_true",
+                        help="shrink every size (a smoke run; the numbers mean little)")
+    args = parser.parse_args(argv)
+    from pathlib import Path
+
+    from .perf import format_report, run_perf_benchmarks, write_json
+
+    path = Path(args.json)
+    if path.is_dir() or not path.parent.is_dir():
+        print(f"python -m drake_flowfield.bench: error: --json: cannot write {str(path)!r} "
+              f"({'a folder' if path.is_dir() else 'its folder does not exist'})",
+              file=sys.stderr)
+        return 2
+    result = run_perf_benchmarks(tiny=args.tiny,
+                                 progress=lambda msg: print(msg, file=sys.stderr, flush=True))
+    try:
+        write_json(result, path)
+    except (ValueError, PermissionError) as err:
+        print(f"python -m drake_flowfield.bench: error: {err}", file=sys.stderr)
+        return 2
+    print(format_report(result))
+    print(f"wrote {path}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

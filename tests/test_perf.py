@@ -1,0 +1,134 @@
+"""The fast paths equal the readable ones, and the performance benchmarks run.
+
+No test here asserts a time (the machines are shared and noisy); the numbers
+go in the README's Benchmarks section. What is asserted is that each
+optimisation computes the same thing as the code it replaced.
+"""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from drake_flowfield import WEIGHTINGS, FlowField
+from drake_flowfield.bench.perf import loop_velocity_and_acceleration
+
+
+@pytest.fixture(scope="module")
+def fields3d():
+    """Three-dimensional fields, K = 6, on a helix (as a pen path on a board)."""
+    rng = np.random.default_rng(3)
+    t = np.linspace(0.0, 2.0 * np.pi, 400)
+    X = np.column_stack([0.1 * np.cos(t), 0.1 * np.sin(t), 0.02 * t]) + 1e-3 * rng.normal(
+        size=(400, 3))
+    Xdot = np.column_stack([-0.1 * np.sin(t), 0.1 * np.cos(t), 0.02 * np.ones_like(t)])
+    return {w: FlowField(6, w, min_std=0.006).fit(X, Xdot) for w in WEIGHTINGS}
+
+
+def _points(field, rng, n=500):
+    lo, hi = field.means_.min(axis=0), field.means_.max(axis=0)
+    X = rng.uniform(lo - 0.1, hi + 0.1, size=(n, 3))
+    return np.vstack([X, field.means_, [[1e3, -2e3, 5e2], [1e6, 1e6, 1e6]]])
+
+
+def _close(a, b, scale):
+    np.testing.assert_allclose(a, b, rtol=1e-9, atol=1e-12 * max(scale, 1.0))
+
+
+@pytest.mark.parametrize("weighting", WEIGHTINGS)
+def test_stacked_evaluation_equals_the_reference(fields3d, weighting):
+    f = fields3d[weighting]
+    rng = np.random.default_rng(0)
+    X = _points(f, rng)
+    Xdot = 0.2 * rng.normal(size=X.shape)
+    H0, V0, A0 = f._evaluate_reference(X, Xdot)
+    H, V, A = f._evaluate(X, Xdot)
+    scale = np.abs(A0).max()
+    _close(H, H0, 1.0)
+    _close(V, V0, np.abs(V0).max())
+    _close(A, A0, scale)
+    # Along the field's own velocity: velocity_and_acceleration's path.
+    _, _, A_own0 = f._evaluate_reference(X, V0)
+    V1, A_own = f.velocity_and_acceleration(X)
+    _close(V1, V0, np.abs(V0).max())
+    _close(A_own, A_own0, np.abs(A_own0).max())
+    assert np.all(np.isfinite(A_own))
+
+
+@pytest.mark.parametrize("weighting", WEIGHTINGS)
+def test_single_point_fast_path_equals_the_array_api(fields3d, weighting):
+    f = fields3d[weighting]
+    rng = np.random.default_rng(1)
+    X = _points(f, rng, n=40)
+    for x in X:
+        xdot = 0.1 * rng.normal(size=3)
+        v, a, h = f.velocity_acceleration_weights(x)
+        np.testing.assert_allclose(v, f.velocity(x), rtol=1e-12, atol=1e-15)
+        np.testing.assert_allclose(a, f.acceleration(x, f.velocity(x)), rtol=1e-9, atol=1e-12)
+        np.testing.assert_allclose(h, f.weights(x), rtol=1e-12, atol=1e-15)
+        v2, a2, _ = f.velocity_acceleration_weights(x, xdot)
+        np.testing.assert_allclose(v2, v, rtol=1e-12, atol=1e-15)
+        np.testing.assert_allclose(a2, f.acceleration(x, xdot), rtol=1e-9, atol=1e-12)
+
+
+def test_fast_path_refuses_bad_points(fields3d):
+    f = fields3d["gated"]
+    for bad, match in [([np.nan, 0, 0], "NaN"), ([0, 0], r"shape \(3,\)"),
+                       ([1e13, 0, 0], "beyond"), ("abc", "numbers")]:
+        with pytest.raises(ValueError, match=match):
+            f.velocity_acceleration_weights(bad)
+    with pytest.raises(ValueError, match="xdot"):
+        f.velocity_acceleration_weights([0.0, 0.0, 0.0], [np.inf, 0, 0])
+
+
+def test_reassigned_local_systems_are_used(fields3d):
+    f = FlowField(**fields3d["independent"].get_params())
+    f.__dict__.update({k: v for k, v in fields3d["independent"].__dict__.items()
+                       if k.endswith("_") and not k.startswith("_")})
+    x = f.means_[0] + 0.01
+    v_before = f.velocity_acceleration_weights(x)[0]
+    f.b_ = f.b_ + 1.0                       # a new array: the stacked copy must follow
+    v_after = f.velocity_acceleration_weights(x)[0]
+    np.testing.assert_allclose(v_after - v_before, np.full(3, f.weights(x).sum()), rtol=1e-9)
+    np.testing.assert_allclose(f.velocity(x), v_after, rtol=1e-12)
+
+
+@pytest.mark.parametrize("weighting", WEIGHTINGS)
+def test_per_point_loop_equals_the_vectorised_field(fields3d, weighting):
+    f = fields3d[weighting]
+    X = _points(f, np.random.default_rng(2), n=60)
+    V, A = f.velocity_and_acceleration(X)
+    V_loop, A_loop = loop_velocity_and_acceleration(f, X)
+    _close(V_loop, V, np.abs(V).max())
+    _close(A_loop, A, np.abs(A).max())
+
+
+def test_benchmark_command_writes_every_key(tmp_path):
+    path = tmp_path / "perf.json"
+    proc = subprocess.run([sys.executable, "-m", "drake_flowfield.bench", "--json", str(path),
+                           "--tiny"], capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    r = json.loads(path.read_text())
+    step, loop = r["control_step_us"], r["closed_loop"]
+    numbers = [step["median"], step["p99"], loop["rtf_1ms"], loop["rtf_10ms"],
+               loop["cpp_ratio_1ms"], r["field_points_per_s"], r["field_speedup_vs_loop"],
+               r["fit_s"]]
+    assert all(np.isfinite(numbers)) and all(x > 0 for x in numbers)
+    assert step["min"] <= step["median"] <= step["p99"] <= step["max"]
+    assert step["tau_checksum"] > 0                # torques were computed, not a no-op
+    assert r["field"]["K"] == 18 and r["field"]["d"] == 3
+    assert r["field"]["max_abs_diff"] < 1e-9       # the loop and the field agree
+    assert set(r["targets_met"]) == {"control_step_median_us", "cpp_ratio_1ms",
+                                     "field_speedup_vs_loop", "fit_s"}
+    assert "control step" in proc.stdout and "target" in proc.stdout
+
+
+@pytest.mark.parametrize("where", ["missing/perf.json", "."])
+def test_benchmark_command_refuses_unwritable_paths(tmp_path, where):
+    proc = subprocess.run([sys.executable, "-m", "drake_flowfield.bench", "--json",
+                           str(tmp_path / where), "--tiny"], capture_output=True, text=True,
+                          timeout=120)
+    assert proc.returncode == 2
+    assert "--json" in proc.stderr and "Traceback" not in proc.stderr
