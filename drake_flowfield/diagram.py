@@ -27,7 +27,6 @@ from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
 from drake_flowfield.arm import (
     ARM7_DRAWING_POSTURE,
     ARM7_MODEL_URL,
-    ARM7_TIP_FRAME,
     WAM_DRAWING_POSTURE,
     WAM_MODEL_URL,
     WAM_TIP_FRAME,

@@ -45,7 +45,6 @@ from __future__ import annotations
 import argparse
 import csv
 import math
-import os
 import sys
 import time
 from concurrent.futures import ProcessPoolExecutor
@@ -58,7 +57,6 @@ from drake_flowfield.bench import metrics as M
 from drake_flowfield.flowfield import FlowField
 from drake_flowfield.gmr import GMRField
 from drake_flowfield.lasa import (
-    LASA_EXTRA_HINT,
     lasa_motion_names,
     lasa_single_shape_names,
     load_lasa_motion,

@@ -8,7 +8,7 @@ import numpy as np
 from pydrake.math import RotationMatrix
 from scipy.linalg.lapack import dgesv as _dgesv, dsyevd as _dsyevd
 from pydrake.multibody.tree import Frame, JacobianWrtVariable
-from pydrake.systems.framework import BasicVector, LeafSystem
+from pydrake.systems.framework import LeafSystem
 
 __all__ = ["ImpedanceController", "TASKS", "critical_damping", "damped_task_inertia", "rotation_error"]
 
