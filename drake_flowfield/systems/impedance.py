@@ -2,11 +2,12 @@
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
 from pydrake.math import RotationMatrix
-from scipy.linalg.lapack import dgesv as _dgesv, dsyevd as _dsyevd
+from scipy.linalg.lapack import dposv as _dposv
 from pydrake.multibody.tree import Frame, JacobianWrtVariable
 from pydrake.systems.framework import LeafSystem
 
@@ -85,20 +86,30 @@ def damped_task_inertia(Lambda_inv: np.ndarray, damping: float) -> np.ndarray:
     Returns
     -------
     ndarray, shape (m, m)
-        The (damped) task-space inertia Lambda, symmetric.
+        The (damped) task-space inertia Lambda, symmetric to rounding.
     """
-    diag = np.diag(Lambda_inv)
-    s = 1.0 / np.sqrt(np.maximum(diag, 1e-300))
-    S = s[:, None] * Lambda_inv * s[None, :]
-    # LAPACK's dsyevd directly: the routine np.linalg.eigh calls (same
-    # numbers, bit for bit), without its per-call checks.
-    e, U, info = _dsyevd(0.5 * (S + S.T), compute_v=1, lower=1)
-    if info != 0:
+    s = 1.0 / np.sqrt(np.maximum(Lambda_inv.diagonal(), 1e-300))
+    ss = s[:, None] * s
+    S = Lambda_inv * ss
+    # (S^2 + damping^2 I)^-1 S has S's eigenvectors and the eigenvalues
+    # e / (e^2 + damping^2): the damped inverse without an eigendecomposition,
+    # by one Cholesky solve (LAPACK dposv; S^2 + damping^2 I is positive
+    # definite for damping > 0).
+    _, S_inv, info = _dposv(S @ S + _scaled_identity(len(s), damping * damping), S, lower=1)
+    if info != 0:      # damping == 0 at an exact singularity: the eigen route
         e, U = np.linalg.eigh(0.5 * (S + S.T))
-    e = np.maximum(e, 0.0)
-    inv_e = e / (e * e + damping * damping)
-    S_inv = (U * inv_e) @ U.T
-    return s[:, None] * S_inv * s[None, :]
+        e = np.maximum(e, 0.0)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            inv_e = np.where(e > 0.0, e / (e * e + damping * damping), 0.0)
+        S_inv = (U * inv_e) @ U.T
+    return S_inv * ss
+
+
+@functools.lru_cache(maxsize=16)
+def _scaled_identity(m: int, value: float) -> np.ndarray:
+    out = value * np.eye(m)
+    out.setflags(write=False)
+    return out
 
 
 def critical_damping(Lambda: np.ndarray, K: np.ndarray, zeta: float) -> np.ndarray:
@@ -296,6 +307,7 @@ class ImpedanceController(LeafSystem):
         B = plant.MakeActuationMatrix()
         cols = [plant.get_joint_actuator(a).input_start() for a in actuators]
         self._B = B[:, cols]
+        self._B_identity = bool(np.array_equal(self._B, np.eye(nv)))
         if not np.allclose(np.abs(self._B).sum(axis=0), 1.0) or \
                 np.linalg.matrix_rank(self._B) != nv:
             raise ValueError("instance: the actuators must drive distinct single-dof joints")
@@ -314,10 +326,19 @@ class ImpedanceController(LeafSystem):
         self._p_TT = np.zeros(3)
         # Scratch 6 x 6 gains: the translational blocks are constant, the
         # rotational ones are rotated into the world frame at each update.
-        self._K6 = np.zeros((6, 6))
-        self._K6[3:, 3:] = self._K_trans
-        self._D6 = np.zeros((6, 6))
-        self._D6[3:, 3:] = self._D_trans
+        m = 6 if task == "pose" else 3
+        # [K_T  D_T] (m, 2m): the stiffness and damping in the tip frame
+        # (rotational rows) and the world frame (translational rows), applied
+        # to [e; dV] at once; T = diag(R_WT, I) and [e, dV] are scratch.
+        Z = np.zeros((3, 3))
+        if task == "pose":
+            K_T = np.block([[self._K_rot, Z], [Z, self._K_trans]])
+            D_T = np.block([[self._D_rot, Z], [Z, self._D_trans]])
+        else:
+            K_T, D_T = self._K_trans, self._D_trans
+        self._KD = np.hstack([K_T, D_T])
+        self._T = np.eye(m)
+        self._ED = np.zeros((m, 2))
         self._R_key, self._R_DW = None, None
         if R_WT_desired is not None:
             R = R_WT_desired.matrix() if isinstance(R_WT_desired, RotationMatrix) \
@@ -384,41 +405,54 @@ class ImpedanceController(LeafSystem):
         discrete_state.get_mutable_vector(self._fault_index).SetFromVector([0.0])
 
     def _Update(self, context, discrete_state):
-        R_WD = discrete_state.get_vector(self._R_index).get_value().reshape(3, 3)
-        tau, fault = self.CalcGeneralizedForces(context, R_WD)
-        u = self._B.T @ tau
+        R_WD = discrete_state.get_vector(self._R_index).get_value()
+        tau, fault = self.CalcGeneralizedForces(context, R_WD.reshape(3, 3))
+        u = tau if self._B_identity else self._B.T @ tau
         u = np.clip(u, -self._effort, self._effort)
-        if not np.isfinite(u).all():  # cannot happen after the guards; belt and braces
-            u, fault = np.zeros_like(u), True
+        if not math.isfinite(u.sum()):  # cannot happen after the guards; belt and braces
+            u, fault = np.zeros(self._nv), True
         discrete_state.get_mutable_vector(self._tau_index).SetFromVector(u)
-        discrete_state.get_mutable_vector(self._fault_index).SetFromVector([float(fault)])
+        discrete_state.get_mutable_vector(self._fault_index).SetAtIndex(0, float(fault))
 
     def CalcGeneralizedForces(self, context, R_WD):
-        """Unsaturated generalized forces (nv,) [N m] and the fault flag."""
-        x = np.asarray(self._state_port.Eval(context), dtype=float)
-        if not np.isfinite(x).all():
+        """Unsaturated generalized forces (nv,) [N m] and the fault flag.
+
+        (A sum is finite exactly when every term is, unless it overflows, and
+        an overflow is treated as a fault too: one check per vector.)
+        """
+        x = self._state_port.Eval(context)
+        if not math.isfinite(x.sum()):
             return np.zeros(self._nv), True
         plant, ctx = self._plant, self._plant_context
         plant.SetPositionsAndVelocities(ctx, self._instance, x)
         tau_g = plant.CalcGravityGeneralizedForces(ctx)
         if self._gravity_only:
             return -tau_g, False
-        p_d = np.asarray(self._p_port.Eval(context), dtype=float)
-        v_d = np.asarray(self._v_port.Eval(context), dtype=float)
-        a_d = np.asarray(self._a_port.Eval(context), dtype=float)
-        if not (np.isfinite(p_d).all() and np.isfinite(v_d).all() and np.isfinite(a_d).all()):
+        p_d = self._p_port.Eval(context)
+        v_d = self._v_port.Eval(context)
+        a_d = self._a_port.Eval(context)
+        if not math.isfinite(p_d.sum() + v_d.sum() + a_d.sum()):
             return -tau_g, True
         tau = self._ImpedanceLaw(x[self._nq:], tau_g, p_d, v_d, a_d, R_WD)
-        if not np.isfinite(tau).all():
-            return (-tau_g if np.isfinite(tau_g).all() else np.zeros(self._nv)), True
+        if not math.isfinite(tau.sum()):
+            return (-tau_g if math.isfinite(tau_g.sum()) else np.zeros(self._nv)), True
         return tau, False
 
     def _ImpedanceLaw(self, v, tau_g, p_d, v_d, a_d, R_WD):
         """eq. (8)-(12) at the state already set in the private plant context.
 
         Kinematics and dynamics (M, C v, X_WT, J, Jdot v) come from one update
-        of that context (Drake caches the kinematics between the calls); the
-        6 x 6 gain matrices are filled in place rather than assembled.
+        of that context (Drake caches the kinematics between the calls). The
+        law is gathered into as few array operations as it takes:
+
+        - ``F = Lambda (A_d + (M^-1 J^T)^T C v - Jdot v) - K e - D (V - V_d)``,
+        - ``tau = -tau_g + J^T F - d_null (M v - J^T Lambda V)``
+          ``= J^T (F + d_null Lambda V) - tau_g - d_null M v``,
+
+        with, in the pose task, ``K = T K_T T^T`` and ``D = T D_T T^T`` where
+        ``T = diag(R_WT, I)`` and ``K_T = diag(K_rot, K_trans)`` (the rotational
+        gains are expressed in the tip frame): ``K e + D dV = T (K_T T^T e +
+        D_T T^T dV)``.
         """
         plant, ctx, W = self._plant, self._plant_context, self._world
         M = plant.CalcMassMatrix(ctx)
@@ -428,37 +462,58 @@ class ImpedanceController(LeafSystem):
                                               self._p_TT, W, W)
         Jdot_v = plant.CalcBiasSpatialAcceleration(ctx, JacobianWrtVariable.kV, self._frame,
                                                    self._p_TT, W, W).get_coeffs()
-        e_p = X_WT.translation() - p_d
-        if self._task == "pose":
-            R_WT = X_WT.rotation()
-            Rm = R_WT.matrix()
-            e = np.empty(6)
-            e[:3] = _quaternion_rotation_vector(R_WT.multiply(self._Inverse(R_WD)).ToQuaternion())
-            e[3:] = e_p
-            V_d = np.zeros(6)
-            V_d[3:] = v_d
-            A_d = np.zeros(6)
-            A_d[3:] = a_d
-            K, D = self._K6, self._D6
-            K[:3, :3] = Rm @ self._K_rot @ Rm.T
-            D[:3, :3] = Rm @ self._D_rot @ Rm.T
-        else:
+        if self._task != "pose":
             J, Jdot_v = J[3:], Jdot_v[3:]
-            e, V_d, A_d = e_p, v_d, a_d
-            K, D = self._K_trans, self._D_trans
-        # M^-1 J^T by LAPACK's dgesv (np.linalg.solve's routine, without its
-        # per-call checks); a singular M (impossible for a physical arm) gives
-        # NaN, hence the fail-safe path of the caller.
-        Minv_JT, info = _dgesv(M, J.T)[2:]
+        # M^-1 J^T by a Cholesky solve (LAPACK dposv; M is symmetric positive
+        # definite for a physical arm); a failed factorisation gives NaN,
+        # hence the fail-safe path of the caller.
+        _, Minv_JT, info = _dposv(M, J.T, lower=1)
         if info != 0:
             return np.full(self._nv, np.nan)
         Lambda = damped_task_inertia(J @ Minv_JT, self._singular_damping)
         V = J @ v
+        r = Cv @ Minv_JT - Jdot_v + self._null_damping * V
+        ED = self._ED                                # (m, 2): [e, V - V_d]
+        ED[:, 1] = V
+        if self._task == "pose":
+            R_WT = X_WT.rotation()
+            ED[:3, 0] = _quaternion_rotation_vector(
+                R_WT.multiply(self._Inverse(R_WD)).ToQuaternion())
+            ED[3:, 0] = X_WT.translation() - p_d
+            ED[3:, 1] -= v_d
+            r[3:] += a_d
+        else:
+            ED[:, 0] = X_WT.translation() - p_d
+            ED[:, 1] -= v_d
+            r += a_d
         if self._damping_ratio is not None:
-            D = critical_damping(Lambda, K, self._damping_ratio)
-        F = Lambda @ (A_d + Minv_JT.T @ Cv - Jdot_v) - K @ e - D @ (V - V_d)
-        tau_null = -self._null_damping * (M @ v - J.T @ (Lambda @ V))
-        return -tau_g + J.T @ F + tau_null
+            K, D = self._World_gains(X_WT)
+            F_fb = K @ ED[:, 0] + D @ ED[:, 1]
+        elif self._task == "pose":
+            T = self._T
+            T[:3, :3] = X_WT.rotation().matrix()
+            F_fb = T @ (self._KD @ (T.T @ ED).reshape(-1, order="F"))
+        else:
+            F_fb = self._KD @ ED.reshape(-1, order="F")
+        F = Lambda @ r - F_fb
+        return J.T @ F - tau_g - self._null_damping * (M @ v)
+
+    def _World_gains(self, X_WT):
+        """K and D (m, m) in the world frame; D critically damped if damping_ratio is set."""
+        if self._task == "pose":
+            Rm = X_WT.rotation().matrix()
+            Z = np.zeros((3, 3))
+            K = np.block([[Rm @ self._K_rot @ Rm.T, Z], [Z, self._K_trans]])
+        else:
+            K = self._K_trans
+        plant, ctx = self._plant, self._plant_context
+        M = plant.CalcMassMatrix(ctx)
+        J = plant.CalcJacobianSpatialVelocity(ctx, JacobianWrtVariable.kV, self._frame,
+                                              self._p_TT, self._world, self._world)
+        if self._task != "pose":
+            J = J[3:]
+        Lambda = damped_task_inertia(J @ np.linalg.solve(M, J.T), self._singular_damping)
+        return K, critical_damping(Lambda, K, self._damping_ratio)
 
     def _Inverse(self, R_WD):
         """R_WD^T as a RotationMatrix, cached for the held orientation."""
