@@ -34,6 +34,7 @@ from drake_flowfield.arm import (
     AddArm,
     AddWritingBoard,
 )
+from drake_flowfield.stiffness import CovarianceGains
 from drake_flowfield.systems import (
     FlowFieldSource,
     HumanForceScript,
@@ -104,6 +105,12 @@ def AddImpedanceController(builder, plant, instance, tip_frame, *, desired=None,
     else:
         for name in names:
             builder.Connect(desired.GetOutputPort(name), controller.GetInputPort(name))
+    if kwargs.get("variable_gains"):
+        if desired is None or not hasattr(desired, "HasOutputPort") or \
+                not desired.HasOutputPort("K_WT"):
+            raise ValueError("variable_gains: needs a FlowFieldSource built with gains")
+        builder.Connect(desired.GetOutputPort("K_WT"), controller.GetInputPort("K_trans"))
+        builder.Connect(desired.GetOutputPort("D_WT"), controller.GetInputPort("D_trans"))
     return controller
 
 
@@ -169,7 +176,7 @@ def MakeArmDiagram(field=None, model=WAM_MODEL_URL, tip_frame=WAM_TIP_FRAME, *,
                    time_step=1e-3, q0=None, segments=(), human_frame=None,
                    p_FH=(0.0, 0.0, 0.0), p_WT_hold=None, controller=None,
                    field_period=0.01, source=None, log_period=None, with_board=True,
-                   board=WAM_BOARD, estimator_cutoff_hz=None):
+                   board=WAM_BOARD, estimator_cutoff_hz=None, covariance_gains=None):
     """Build the closed-loop diagram of one arm.
 
     Parameters
@@ -210,6 +217,12 @@ def MakeArmDiagram(field=None, model=WAM_MODEL_URL, tip_frame=WAM_TIP_FRAME, *,
     estimator_cutoff_hz : float, optional
         Add a :class:`TipVelocityEstimator` (sampled at ``time_step``) with
         this cutoff and log its output (it is not fed to the controller).
+    covariance_gains : dict or CovarianceGains, optional
+        Take the translational stiffness and damping from the covariances of
+        the active components (:class:`drake_flowfield.stiffness.CovarianceGains`;
+        a dict holds its keyword arguments ``k_min``, ``k_max``; ``K_default``
+        and ``D_default`` default to the controller's gains). None (default):
+        the controller's constant gains, as in the paper's experiments.
 
     Returns
     -------
@@ -244,8 +257,22 @@ def MakeArmDiagram(field=None, model=WAM_MODEL_URL, tip_frame=WAM_TIP_FRAME, *,
     systems["tip"] = tip
 
     desired = None
+    controller = dict(controller or {})
+    source = dict(source or {})
+    if covariance_gains is not None:
+        if field is None:
+            raise ValueError("covariance_gains: needs a field")
+        if not isinstance(covariance_gains, CovarianceGains):
+            opts = dict(covariance_gains)
+            opts.setdefault("K_default", float(np.mean(np.diag(np.atleast_2d(
+                controller.get("K_trans", 1500.0))))))
+            opts.setdefault("D_default", float(np.mean(np.diag(np.atleast_2d(
+                controller.get("D_trans", 120.0))))))
+            covariance_gains = CovarianceGains(field, **opts)
+        source["gains"] = covariance_gains
+        controller["variable_gains"] = True
     if field is not None:
-        desired = AddFlowFieldSource(builder, field, tip, period=field_period, **(source or {}))
+        desired = AddFlowFieldSource(builder, field, tip, period=field_period, **source)
         systems["source"] = desired
     elif p_WT_hold is not None:
         if isinstance(p_WT_hold, str):
@@ -256,7 +283,7 @@ def MakeArmDiagram(field=None, model=WAM_MODEL_URL, tip_frame=WAM_TIP_FRAME, *,
             p_WT_hold = frame.CalcPoseInWorld(ctx).translation()
         desired = np.asarray(p_WT_hold, dtype=float)
     ctrl = AddImpedanceController(builder, plant, instance, frame, desired=desired,
-                                  **(controller or {}))
+                                  **controller)
     systems["controller"] = ctrl
 
     def log(name, port):

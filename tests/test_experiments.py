@@ -119,6 +119,7 @@ def test_cli_user_errors_print_one_line(tmp_path, capsys, argv, message):
     ("grasps:\n  - t_start: 0.0\n    t_end: 1.0\n    to: Z\n", "neither 'away' nor a skill"),
     ("skills:\n  - name: mine\n    file: nowhere.json\n", "does not exist"),
     ("gains:\n  K_rot: [1.0, 2.0]\n", "must have 3 values"),
+    ("gains:\n  from_covariances: true\n  k_min: 4000.0\n", "k_min must be > 0 and <= gains.k_max"),
     ("max_speed: -0.1\n", "max_speed must be >= 0"),
     ("name: [unclosed\n", "invalid scenario"),
 ])

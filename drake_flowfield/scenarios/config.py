@@ -68,6 +68,12 @@ class GainsConfig:
     K_rot: typing.List[float] = dc.field(default_factory=lambda: [400.0, 400.0, 40.0])  # [N m/rad], tip frame
     D_rot: typing.List[float] = dc.field(default_factory=lambda: [2.5, 2.5, 0.25])      # [N m s/rad]
     null_damping: float = 50.0    # null-space damping [1/s], mass-weighted
+    # Translational stiffness and damping from the covariances of the active
+    # components (drake_flowfield.stiffness.CovarianceGains), K_trans and
+    # D_trans where none is active; off by default, as in the paper.
+    from_covariances: bool = False
+    k_min: float = 500.0          # softest component stiffness [N/m]
+    k_max: float = 3000.0         # stiffest component stiffness [N/m]
 
 
 @dc.dataclass
@@ -159,6 +165,9 @@ class ScenarioConfig:
                 raise ValueError(f"{source}: gains.{name} must have 3 values (tip frame x, y, z)")
             if not (np.all(np.isfinite(vals)) and np.all(vals >= 0)):
                 raise ValueError(f"{source}: gains.{name} must be >= 0, got {v}")
+        if self.gains.from_covariances and not (0 < self.gains.k_min <= self.gains.k_max):
+            raise ValueError(f"{source}: gains.k_min must be > 0 and <= gains.k_max, got "
+                             f"{self.gains.k_min} and {self.gains.k_max}")
         t = self.teaching
         if t.demonstrations < 1 or t.n_components < 1:
             raise ValueError(f"{source}: teaching.demonstrations and n_components must be >= 1")

@@ -175,7 +175,8 @@ def format_table(summary: dict) -> str:
         cells = []
         for s in schemes:
             v = summary[s].get(key)
-            cells.append("never" if v is None and key == "release_settle_time" else
+            released = summary[s].get("release_displacement") is not None
+            cells.append("never" if v is None and key == "release_settle_time" and released else
                          "-" if v is None else fmt.format(v * scale))
         lines.append(f"{label:{width}s} " + " ".join(f"{c:>12s}" for c in cells))
     return "\n".join(lines)

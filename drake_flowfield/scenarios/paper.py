@@ -203,9 +203,15 @@ def run_scenario(cfg: ScenarioConfig, skills: dict, demos_by_skill: dict):
         from ..safety import BoundedField
         commanded = BoundedField(field, max_speed=cfg.max_speed,
                                  max_acceleration=cfg.max_acceleration or 2.0)
+    gains = None
+    if g.from_covariances:
+        from ..stiffness import CovarianceGains
+        gains = CovarianceGains(field, g.k_min, g.k_max, K_default=g.K_trans,
+                                D_default=g.D_trans)
     built = MakeArmDiagram(commanded, q0=q0, segments=_segments(cfg, demos_by_skill),
                            time_step=cfg.time_step, field_period=cfg.field_period,
-                           controller=controller, log_period=LOG_PERIOD)
+                           controller=controller, log_period=LOG_PERIOD,
+                           covariance_gains=gains)
     logs = simulate(built, cfg.duration)
     if "grasping" not in logs:
         logs["grasping"] = np.zeros((len(logs["t"]), 1))

@@ -99,12 +99,25 @@ class FlowFieldSource(LeafSystem):
     p_WT_initial : array, shape (3,), optional
         Anchor used before the first update if the measurement is not finite;
         default the origin.
+    gains : CovarianceGains, optional
+        Adds the outputs ``K_WT`` and ``D_WT`` (9 each: 3 x 3 row-major,
+        world frame [N/m], [N s/m]): the translational stiffness and damping
+        from the covariances of the active components
+        (:class:`drake_flowfield.stiffness.CovarianceGains`), for an
+        :class:`ImpedanceController` built with ``variable_gains=True``.
     """
 
     def __init__(self, field, period=0.01, *, presentation="polynomial",
-                 acceleration_along="desired", p_WT_initial=None):
+                 acceleration_along="desired", p_WT_initial=None, gains=None):
         super().__init__()
         self._K = _check_field(field)
+        if gains is not None:
+            if not callable(getattr(gains, "gains", None)) or \
+                    getattr(gains, "n_components", None) != self._K:
+                raise ValueError(
+                    "gains: expected an object with gains(weights) -> (K, D) and n_components "
+                    f"equal to the field's ({self._K}), e.g. a CovarianceGains of this field")
+        self._gains = gains
         self._field = field
         fast = getattr(field, "velocity_acceleration_weights", None)
         self._fast = fast if callable(fast) else None
@@ -158,6 +171,11 @@ class FlowFieldSource(LeafSystem):
             "weights", K, self.CalcWeights, prerequisites_of_calc={self.xd_ticket()})
         self._fault_port = self.DeclareVectorOutputPort(
             "fault", 1, self.CalcFault, prerequisites_of_calc={self.xd_ticket()})
+        if gains is not None:
+            self.DeclareVectorOutputPort("K_WT", 9, self.CalcStiffness,
+                                         prerequisites_of_calc={self.xd_ticket()})
+            self.DeclareVectorOutputPort("D_WT", 9, self.CalcDamping,
+                                         prerequisites_of_calc={self.xd_ticket()})
 
     # ----------------------------------------------------------------- info
     @property
@@ -248,6 +266,16 @@ class FlowFieldSource(LeafSystem):
     def CalcWeights(self, context, output: BasicVector):
         x = context.get_discrete_state(self._state_index).get_value()
         output.SetFromVector(x[self._i_w])
+
+    def CalcStiffness(self, context, output: BasicVector):
+        """K (3, 3) [N/m], row-major, from the weights of the last update (``gains`` only)."""
+        w = context.get_discrete_state(self._state_index).get_value()[self._i_w]
+        output.SetFromVector(self._gains.gains(w)[0].reshape(-1))
+
+    def CalcDamping(self, context, output: BasicVector):
+        """D (3, 3) [N s/m], row-major, from the weights of the last update (``gains`` only)."""
+        w = context.get_discrete_state(self._state_index).get_value()[self._i_w]
+        output.SetFromVector(self._gains.gains(w)[1].reshape(-1))
 
     def CalcFault(self, context, output: BasicVector):
         x = context.get_discrete_state(self._state_index).get_value()

@@ -238,6 +238,13 @@ class ImpedanceController(LeafSystem):
         Damping of the normalised eigenvalues of ``J M^-1 J^T``.
     effort_limits : array, shape (nu,), optional
         Override of the actuators' effort limits [N m].
+    variable_gains : bool, default=False
+        Adds the inputs ``K_trans`` and ``D_trans`` (9 each: 3 x 3
+        row-major, world frame [N/m], [N s/m]) that replace the constant
+        translational gains at every update, e.g. from a
+        :class:`FlowFieldSource` built with covariance gains. Inputs that are
+        not finite, or not symmetric positive definite, give gravity
+        compensation and the fault output, like any other bad input.
     """
 
     def __init__(self, plant, instance, tip_frame, *, period=None,
@@ -245,7 +252,7 @@ class ImpedanceController(LeafSystem):
                  D_rot=(2.5, 2.5, 0.25), damping_ratio=None,
                  null_damping=50.0,
                  task="pose", R_WT_desired=None, gravity_compensation_only=False,
-                 singular_damping=1e-3, effort_limits=None):
+                 singular_damping=1e-3, effort_limits=None, variable_gains=False):
         super().__init__()
         if not plant.is_finalized():
             raise ValueError("plant: must be finalized")
@@ -354,6 +361,13 @@ class ImpedanceController(LeafSystem):
         self._p_port = self.DeclareVectorInputPort("p_WT_desired", 3)
         self._v_port = self.DeclareVectorInputPort("v_WT_desired", 3)
         self._a_port = self.DeclareVectorInputPort("a_WT_desired", 3)
+        self._variable = bool(variable_gains)
+        if self._variable:
+            if self._damping_ratio is not None:
+                raise ValueError("variable_gains: cannot be combined with damping_ratio "
+                                 "(the damping comes with the stiffness)")
+            self._Kin_port = self.DeclareVectorInputPort("K_trans", 9)
+            self._Din_port = self.DeclareVectorInputPort("D_trans", 9)
 
         self._tau_index = self.DeclareDiscreteState(nu)
         self._fault_index = self.DeclareDiscreteState(1)
@@ -433,6 +447,8 @@ class ImpedanceController(LeafSystem):
         a_d = self._a_port.Eval(context)
         if not math.isfinite(p_d.sum() + v_d.sum() + a_d.sum()):
             return -tau_g, True
+        if self._variable and not self._SetVariableGains(context):
+            return -tau_g, True
         tau = self._ImpedanceLaw(x[self._nq:], tau_g, p_d, v_d, a_d, R_WD)
         if not math.isfinite(tau.sum()):
             return (-tau_g if math.isfinite(tau_g.sum()) else np.zeros(self._nv)), True
@@ -497,6 +513,22 @@ class ImpedanceController(LeafSystem):
             F_fb = self._KD @ ED.reshape(-1, order="F")
         F = Lambda @ r - F_fb
         return J.T @ F - tau_g - self._null_damping * (M @ v)
+
+    def _SetVariableGains(self, context) -> bool:
+        """Copy the K_trans, D_trans inputs into the gain matrix; False if not SPD."""
+        K = self._Kin_port.Eval(context).reshape(3, 3)
+        D = self._Din_port.Eval(context).reshape(3, 3)
+        for G in (K, D):
+            if not math.isfinite(G.sum()) or not np.allclose(G, G.T, rtol=1e-9, atol=1e-9):
+                return False
+            try:
+                np.linalg.cholesky(G)
+            except np.linalg.LinAlgError:
+                return False
+        m = self._ED.shape[0]
+        self._KD[m - 3:, m - 3:m] = K
+        self._KD[m - 3:, 2 * m - 3:] = D
+        return True
 
     def _World_gains(self, X_WT):
         """K and D (m, m) in the world frame; D critically damped if damping_ratio is set."""

@@ -1,0 +1,171 @@
+"""Stiffness and damping from the covariances of the active components (an option).
+
+Asserted: every stiffness is symmetric positive definite with eigenvalues in
+the documented bounds, stiffest along the direction in which the
+demonstrations vary least; the constant gains where no component is active;
+the controller applies the stiffness it is given and refuses a bad one; and
+the WAM draws letter A with it, stiffer normal to the board.
+"""
+
+import numpy as np
+import pytest
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.multibody.tree import JacobianWrtVariable
+from pydrake.systems.analysis import Simulator
+
+from drake_flowfield import FlowField
+from drake_flowfield.arm import WAM_DRAWING_POSTURE, WAM_TIP_FRAME, AddArm
+from drake_flowfield.stiffness import CovarianceGains, component_stiffness
+from drake_flowfield.systems import FlowFieldSource, ImpedanceController
+
+_KEEP = []
+
+
+def test_component_stiffness_is_stiff_where_the_data_agree():
+    R = np.linalg.qr(np.random.default_rng(0).normal(size=(3, 3)))[0]
+    cov = np.stack([R @ np.diag([1e-4, 1e-6, 1e-5]) @ R.T, np.diag([4e-4, 4e-4, 4e-4])])
+    K = component_stiffness(cov, 500.0, 3000.0)
+    lam, U = np.linalg.eigh(K[0])
+    print(f"\nstiffness eigenvalues {np.round(lam)} N/m")
+    np.testing.assert_allclose(lam, [500.0, 500.0, 3000.0])      # 3000 * 1e-6 / 1e-5 = 300 -> 500
+    assert abs(U[:, 2] @ R[:, 1]) == pytest.approx(1.0)          # stiff along the least variance
+    np.testing.assert_allclose(K[1], 3000.0 * np.eye(3), atol=1e-9)   # isotropic: k_max
+    for bad, match in [(dict(k_min=0.0), "k_min"), (dict(k_min=4000.0), "k_min"),
+                       (dict(k_max=np.nan), "k_max")]:
+        kw = {"k_min": 500.0, "k_max": 3000.0, **bad}
+        with pytest.raises(ValueError, match=match):
+            component_stiffness(cov, **kw)
+    with pytest.raises(ValueError, match="positive definite"):
+        component_stiffness(np.zeros((1, 3, 3)), 500.0, 3000.0)
+
+
+@pytest.fixture(scope="module")
+def field():
+    rng = np.random.default_rng(1)
+    t = np.linspace(0.0, 1.0, 300)
+    X = np.column_stack([0.8 + 1e-3 * rng.normal(size=300), 0.1 * t, 0.4 + 0.05 * np.sin(6 * t)])
+    Xdot = np.column_stack([np.zeros(300), 0.1 * np.ones(300), 0.3 * np.cos(6 * t)])
+    return FlowField(4, "gated", min_std=0.001).fit(X, Xdot)
+
+
+def test_blended_gains_are_spd_and_constant_far_away(field):
+    g = CovarianceGains(field, k_min=500.0, k_max=3000.0)
+    rng = np.random.default_rng(2)
+    points = np.vstack([field.means_ + 0.01 * rng.normal(size=field.means_.shape),
+                        rng.uniform([0.7, -0.1, 0.3], [0.9, 0.2, 0.5], size=(200, 3))])
+    lo, hi = np.inf, -np.inf
+    for x in points:
+        K, D = g.gains(field.weights(x))
+        lam = np.linalg.eigvalsh(K)
+        lo, hi = min(lo, lam.min()), max(hi, lam.max())
+        np.testing.assert_allclose(K, K.T, atol=1e-9)
+        np.testing.assert_allclose(D @ D, (120.0 ** 2 / 1500.0) * K, rtol=1e-9, atol=1e-6)
+    print(f"\nstiffness eigenvalues over {len(points)} points: {lo:.0f} .. {hi:.0f} N/m")
+    assert 500.0 - 1e-9 <= lo and hi <= 3000.0 + 1e-9
+    # Inside the region the board normal (x, where the data vary least) is stiffest.
+    K, _ = g.gains(field.weights(field.means_[1]))
+    assert K[0, 0] > 2900.0 and K[0, 0] > K[1, 1] and K[0, 0] > K[2, 2]
+    # Far from every component: exactly the constant gains.
+    K, D = g.gains(field.weights(np.array([5.0, 5.0, 5.0])))
+    np.testing.assert_array_equal(K, 1500.0 * np.eye(3))
+    np.testing.assert_allclose(D, 120.0 * np.eye(3), rtol=1e-12)
+    with pytest.raises(ValueError, match="weights"):
+        g.gains(np.full(field.n_components_, np.nan))
+    with pytest.raises(ValueError, match="weights: expected shape"):
+        g.gains(np.ones(2))
+
+
+def test_source_outputs_the_gains_of_its_weights(field):
+    g = CovarianceGains(field)
+    source = FlowFieldSource(field, 0.01, gains=g)
+    sim = Simulator(source)
+    _KEEP.append(sim)
+    ctx = sim.get_mutable_context()
+    p = field.means_[2]
+    source.GetInputPort("p_WT").FixValue(ctx, p)
+    source.GetInputPort("v_WT").FixValue(ctx, np.zeros(3))
+    sim.Initialize()
+    K = source.GetOutputPort("K_WT").Eval(ctx).reshape(3, 3)
+    D = source.GetOutputPort("D_WT").Eval(ctx).reshape(3, 3)
+    K_ref, D_ref = g.gains(field.weights(p))
+    np.testing.assert_allclose(K, K_ref, rtol=1e-12)
+    np.testing.assert_allclose(D, D_ref, rtol=1e-12)
+    with pytest.raises(ValueError, match="gains"):
+        FlowFieldSource(field, 0.01, gains=object())
+
+
+@pytest.fixture(scope="module")
+def wam():
+    plant = MultibodyPlant(1e-3)
+    instance = AddArm(plant)
+    plant.Finalize()
+    return plant, instance, plant.GetFrameByName(WAM_TIP_FRAME, instance)
+
+
+def _torque(ctrl, q, p_d, K, D):
+    sim = Simulator(ctrl)
+    _KEEP.append(sim)
+    ctx = sim.get_mutable_context()
+    for name, value in {"state": np.concatenate([q, np.zeros(7)]), "p_WT_desired": p_d,
+                        "v_WT_desired": np.zeros(3), "a_WT_desired": np.zeros(3),
+                        "K_trans": np.ravel(K), "D_trans": np.ravel(D)}.items():
+        ctrl.GetInputPort(name).FixValue(ctx, value)
+    sim.Initialize()
+    sim.AdvanceTo(1e-9)
+    return ctrl.GetOutputPort("tau").Eval(ctx).copy(), ctrl.GetOutputPort("fault").Eval(ctx)[0]
+
+
+def test_controller_applies_the_given_stiffness_and_refuses_a_bad_one(wam):
+    plant, instance, frame = wam
+    q = np.array(WAM_DRAWING_POSTURE)
+    ctx = plant.CreateDefaultContext()
+    plant.SetPositions(ctx, q)
+    X_WT = frame.CalcPoseInWorld(ctx)
+    tau_g = plant.CalcGravityGeneralizedForces(ctx)
+    J = plant.CalcJacobianSpatialVelocity(ctx, JacobianWrtVariable.kV, frame, np.zeros(3),
+                                          plant.world_frame(), plant.world_frame())
+    ctrl = ImpedanceController(plant, instance, frame, R_WT_desired=X_WT.rotation(),
+                               effort_limits=np.full(7, 1e6), variable_gains=True)
+    R = np.linalg.qr(np.random.default_rng(4).normal(size=(3, 3)))[0]
+    K = R @ np.diag([500.0, 1500.0, 3000.0]) @ R.T
+    delta = np.array([0.003, -0.002, 0.004])
+    tau, fault = _torque(ctrl, q, X_WT.translation() - delta, K, 100.0 * np.eye(3))
+    F = np.linalg.lstsq(J.T, tau + tau_g, rcond=None)[0]
+    print(f"\nforce {np.round(F[3:], 3)} N, expected {np.round(-K @ delta, 3)} N")
+    np.testing.assert_allclose(F[3:], -K @ delta, rtol=1e-6, atol=1e-9)
+    assert fault == 0.0
+    limits = np.clip(-tau_g, -1e6, 1e6)
+    for bad in (np.full((3, 3), np.nan), np.diag([1500.0, -10.0, 1500.0]),
+                np.array([[1500.0, 10.0, 0.0], [0.0, 1500.0, 0.0], [0.0, 0.0, 1500.0]])):
+        tau, fault = _torque(ctrl, q, X_WT.translation() - delta, bad, 100.0 * np.eye(3))
+        np.testing.assert_allclose(tau, limits, atol=1e-12)    # gravity compensation
+        assert fault == 1.0
+    with pytest.raises(ValueError, match="damping_ratio"):
+        ImpedanceController(plant, instance, frame, variable_gains=True, damping_ratio=1.0)
+
+
+def test_wam_draws_with_covariance_gains_stiffer_normal_to_the_board():
+    from drake_flowfield.bench.perf import _wam_at, letters_field
+    from drake_flowfield.diagram import MakeArmDiagram, simulate
+
+    f, p_start = letters_field(weighting="gated")
+    q0 = _wam_at(f, p_start)
+    out = {}
+    for name, gains in (("constant", None), ("covariance", dict(k_min=500.0, k_max=3000.0))):
+        built = MakeArmDiagram(f, q0=q0, covariance_gains=gains, log_period=0.01)
+        log = simulate(built, 4.0)
+        p, p_d = log["p_WT"], log["p_WT_desired"]
+        out[name] = (np.sqrt(np.mean(np.sum((p - p_d) ** 2, axis=1))),
+                     np.abs(log["tau"]).max(axis=0), np.ptp(p[:, 1]) + np.ptp(p[:, 2]))
+        assert np.all(np.isfinite(log["tau"])) and not np.any(log["fault"])
+        assert np.all(out[name][1] <= built.systems["controller"].effort_limits + 1e-9)
+    g = CovarianceGains(f, 500.0, 3000.0)
+    K = g.gains(f.weights(f.means_[3]))[0]
+    print(f"\nRMS |p - p_d|: constant {out['constant'][0] * 1000:.2f} mm, covariance "
+          f"{out['covariance'][0] * 1000:.2f} mm; K at a mean of A: "
+          f"diag {np.round(np.diag(K))} N/m")
+    # The board normal is world x: the pen paths vary least across the board.
+    assert K[0, 0] >= np.max(np.diag(K)) - 1e-6
+    # Both draw (the tip travels more than 5 cm on the board) and track to a few mm.
+    for name in out:
+        assert out[name][2] > 0.05 and out[name][0] < 0.005
