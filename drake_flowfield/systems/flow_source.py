@@ -7,6 +7,8 @@ import numbers
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
+from ._checks import all_finite
+
 __all__ = ["FlowFieldSource", "PRESENTATIONS", "ACCELERATION_ALONG"]
 
 #: How the desired position is presented between two updates.
@@ -210,20 +212,20 @@ class FlowFieldSource(LeafSystem):
                 w = np.asarray(self._field.weights(p), dtype=float).reshape(self._K)
         except (ValueError, ArithmeticError):
             return None
-        if not (np.isfinite(v_d).all() and np.isfinite(a_d).all() and np.isfinite(w).all()):
+        if not (all_finite(v_d) and all_finite(a_d) and all_finite(w)):
             return None
         return v_d, a_d, w
 
     def _Update(self, context, discrete_state):
-        old = context.get_discrete_state(self._state_index).get_value()
-        x = old.copy()
-        p = np.asarray(self._p_port.Eval(context), dtype=float)
-        p_ok = bool(np.isfinite(p).all())
+        # Written in place into the new state (it starts as a copy of the old).
+        x = discrete_state.get_mutable_vector(self._state_index).get_mutable_value()
+        p = self._p_port.Eval(context)
+        p_ok = all_finite(p)
         if self._along == "desired":
             v_meas, v_ok = None, True    # not needed: the tip velocity is not evaluated
         else:
-            v_meas = np.asarray(self._v_port.Eval(context), dtype=float)
-            v_ok = bool(np.isfinite(v_meas).all())
+            v_meas = self._v_port.Eval(context)
+            v_ok = all_finite(v_meas)
         result = self._FieldAt(p, v_meas) if (p_ok and v_ok) else None
         if result is None:
             if p_ok:
@@ -237,7 +239,6 @@ class FlowFieldSource(LeafSystem):
             x[self._i_v], x[self._i_a], x[self._i_w] = result
             x[self._i_fault] = 0.0
         x[self._i_t] = context.get_time()
-        discrete_state.get_mutable_vector(self._state_index).SetFromVector(x)
 
     # -------------------------------------------------------------- outputs
     def _StateAndTau(self, context):

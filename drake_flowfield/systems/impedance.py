@@ -11,6 +11,8 @@ from scipy.linalg.lapack import dposv as _dposv
 from pydrake.multibody.tree import Frame, JacobianWrtVariable
 from pydrake.systems.framework import LeafSystem
 
+from ._checks import all_finite
+
 __all__ = ["ImpedanceController", "TASKS", "critical_damping", "damped_task_inertia", "rotation_error"]
 
 #: Task-space choices: 6 rows (orientation held) or 3 rows (position only).
@@ -423,7 +425,7 @@ class ImpedanceController(LeafSystem):
         tau, fault = self.CalcGeneralizedForces(context, R_WD.reshape(3, 3))
         u = tau if self._B_identity else self._B.T @ tau
         u = np.clip(u, -self._effort, self._effort)
-        if not math.isfinite(u.sum()):  # cannot happen after the guards; belt and braces
+        if not all_finite(u):  # cannot happen after the guards; belt and braces
             u, fault = np.zeros(self._nv), True
         discrete_state.get_mutable_vector(self._tau_index).SetFromVector(u)
         discrete_state.get_mutable_vector(self._fault_index).SetAtIndex(0, float(fault))
@@ -435,7 +437,7 @@ class ImpedanceController(LeafSystem):
         an overflow is treated as a fault too: one check per vector.)
         """
         x = self._state_port.Eval(context)
-        if not math.isfinite(x.sum()):
+        if not all_finite(x):
             return np.zeros(self._nv), True
         plant, ctx = self._plant, self._plant_context
         plant.SetPositionsAndVelocities(ctx, self._instance, x)
@@ -445,13 +447,13 @@ class ImpedanceController(LeafSystem):
         p_d = self._p_port.Eval(context)
         v_d = self._v_port.Eval(context)
         a_d = self._a_port.Eval(context)
-        if not math.isfinite(p_d.sum() + v_d.sum() + a_d.sum()):
+        if not (all_finite(p_d) and all_finite(v_d) and all_finite(a_d)):
             return -tau_g, True
         if self._variable and not self._SetVariableGains(context):
             return -tau_g, True
         tau = self._ImpedanceLaw(x[self._nq:], tau_g, p_d, v_d, a_d, R_WD)
-        if not math.isfinite(tau.sum()):
-            return (-tau_g if math.isfinite(tau_g.sum()) else np.zeros(self._nv)), True
+        if not all_finite(tau):
+            return (-tau_g if all_finite(tau_g) else np.zeros(self._nv)), True
         return tau, False
 
     def _ImpedanceLaw(self, v, tau_g, p_d, v_d, a_d, R_WD):
@@ -519,7 +521,7 @@ class ImpedanceController(LeafSystem):
         K = self._Kin_port.Eval(context).reshape(3, 3)
         D = self._Din_port.Eval(context).reshape(3, 3)
         for G in (K, D):
-            if not math.isfinite(G.sum()) or not np.allclose(G, G.T, rtol=1e-9, atol=1e-9):
+            if not all_finite(G.reshape(-1)) or not np.allclose(G, G.T, rtol=1e-9, atol=1e-9):
                 return False
             try:
                 np.linalg.cholesky(G)

@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+
 import numpy as np
 from pydrake.multibody.tree import Frame, JacobianWrtVariable
 from pydrake.systems.framework import BasicVector, LeafSystem
+
+from ._checks import all_finite
 
 __all__ = ["TipStateSource", "TipVelocityEstimator"]
 
@@ -54,6 +57,7 @@ class TipStateSource(LeafSystem):
         self._plant = plant
         self._frame = frame
         self._p_FT = _point3(p_FT, "p_FT")
+        self._at_origin = not np.any(self._p_FT)
         self._plant_context = plant.CreateDefaultContext()
         self._world = plant.world_frame()
         nx = plant.num_positions() + plant.num_velocities()
@@ -72,7 +76,7 @@ class TipStateSource(LeafSystem):
     def _SetState(self, context) -> bool:
         """Copy the state into the private plant context; False if it is not finite."""
         x = self._state_port.Eval(context)
-        if not np.all(np.isfinite(x)):
+        if not all_finite(x):
             # Drake refuses a non-finite state; report NaN so downstream systems
             # (FlowFieldSource, HumanForceScript) take their fail-safe path.
             return False
@@ -90,6 +94,10 @@ class TipStateSource(LeafSystem):
     def CalcVelocity(self, context, output: BasicVector):
         if not self._SetState(context):
             output.SetFromVector(np.full(3, np.nan))
+            return
+        if self._at_origin:   # the frame's own origin: one kinematics call
+            output.SetFromVector(
+                self._frame.CalcSpatialVelocityInWorld(self._plant_context).translational())
             return
         Jv = self._plant.CalcJacobianTranslationalVelocity(
             self._plant_context, JacobianWrtVariable.kV, self._frame, self._p_FT,
