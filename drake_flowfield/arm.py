@@ -509,3 +509,18 @@ def SolveTipIK(plant: MultibodyPlant, plant_context, tip_frame, p_WT, R_WT=None,
         f"SolveTipIK: {tip_frame.name()} did not reach p_WT={p_WT.tolist()} "
         f"within {max_iters} iterations (position error {err_p:.3g} m, "
         f"rotation error {err_r:.3g} rad, tol {tol:g})")
+
+
+def WamPenIK(p_WT, q_guess=None) -> np.ndarray:
+    """Joint angles (7,) [rad] that put the WAM's pen tip at ``p_WT`` [m], pen level.
+
+    :func:`SolveTipIK` on a WAM of its own, with the pen pointing forward
+    (``R_WT_PEN_FORWARD``), from ``q_guess`` (default the drawing posture).
+    """
+    plant = MultibodyPlant(0.0)
+    instance = AddArm(plant)
+    plant.Finalize()
+    context = plant.CreateDefaultContext()
+    frame = plant.GetFrameByName(WAM_TIP_FRAME, instance)
+    return SolveTipIK(plant, context, frame, np.asarray(p_WT, float), R_WT_PEN_FORWARD,
+                      q_guess=WAM_DRAWING_POSTURE if q_guess is None else q_guess)

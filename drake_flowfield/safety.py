@@ -34,10 +34,10 @@ Everything here is plain numpy/scipy; no Drake import.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 from scipy.optimize import minimize
+
+from ._validate import positive_finite
 
 __all__ = ["BoundedField", "max_commanded_speed", "saturate", "speed_report"]
 
@@ -47,18 +47,6 @@ DEFAULT_MAX_SPEED = 0.25
 DEFAULT_MAX_ACCELERATION = 2.0
 #: Default knee, as a fraction of the bound, below which nothing is changed.
 DEFAULT_KNEE = 0.8
-
-
-def _positive_finite(value, name: str) -> float:
-    if isinstance(value, (bool, np.bool_)):
-        raise ValueError(f"{name}: expected a positive finite number, got {value!r}")
-    try:
-        val = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name}: expected a positive finite number, got {value!r}") from None
-    if not (math.isfinite(val) and val > 0.0):
-        raise ValueError(f"{name}: must be finite and > 0, got {value!r}")
-    return val
 
 
 def saturate(r, limit: float, knee: float):
@@ -145,8 +133,8 @@ class BoundedField:
         if not hasattr(field, "n_components_"):
             raise ValueError(f"field: has no n_components_ (is it fitted? "
                              f"{type(field).__name__})")
-        self.max_speed = _positive_finite(max_speed, "max_speed")
-        self.max_acceleration = _positive_finite(max_acceleration, "max_acceleration")
+        self.max_speed = positive_finite(max_speed, "max_speed")
+        self.max_acceleration = positive_finite(max_acceleration, "max_acceleration")
         if isinstance(knee, (bool, np.bool_)):
             raise ValueError(f"knee: expected a number in (0, 1), got {knee!r}")
         try:
@@ -413,7 +401,7 @@ def speed_report(field, lo=None, hi=None, *, margin=5.0, n=21) -> str:
         Several lines: the box, the maximum and where it is, and for a
         BoundedField the bound and the wrapped field's maximum.
     """
-    margin = _positive_finite(margin, "margin")
+    margin = positive_finite(margin, "margin")
     if lo is None or hi is None:
         if not (hasattr(field, "means_") and hasattr(field, "covariances_")):
             raise ValueError("lo, hi: required for a field without means_ and covariances_")

@@ -34,17 +34,9 @@ import math
 
 import numpy as np
 
+from ._validate import positive_finite
+
 __all__ = ["CovarianceGains", "component_stiffness"]
-
-
-def _positive(value, name):
-    try:
-        value = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name}: expected a number, got {value!r}") from None
-    if not (math.isfinite(value) and value > 0):
-        raise ValueError(f"{name}: must be finite and > 0, got {value!r}")
-    return value
 
 
 def component_stiffness(covariances, k_min: float, k_max: float) -> np.ndarray:
@@ -53,7 +45,7 @@ def component_stiffness(covariances, k_min: float, k_max: float) -> np.ndarray:
     ``K_k = U diag(clip(k_max lambda_min / lambda_i, k_min, k_max)) U^T`` with
     ``Sigma_k = U diag(lambda) U^T``: symmetric, eigenvalues in [k_min, k_max].
     """
-    k_min, k_max = _positive(k_min, "k_min"), _positive(k_max, "k_max")
+    k_min, k_max = positive_finite(k_min, "k_min"), positive_finite(k_max, "k_max")
     if k_min > k_max:
         raise ValueError(f"k_min: must be <= k_max, got k_min={k_min} > k_max={k_max}")
     S = np.asarray(covariances, dtype=float)
@@ -92,9 +84,9 @@ class CovarianceGains:
         cov = getattr(field, "covariances_", None)
         if cov is None:
             raise ValueError("field: has no covariances_ (is the FlowField fitted?)")
-        self.k_min, self.k_max = _positive(k_min, "k_min"), _positive(k_max, "k_max")
-        self.K_default = _positive(K_default, "K_default")
-        self.D_default = _positive(D_default, "D_default")
+        self.k_min, self.k_max = positive_finite(k_min, "k_min"), positive_finite(k_max, "k_max")
+        self.K_default = positive_finite(K_default, "K_default")
+        self.D_default = positive_finite(D_default, "D_default")
         self.component_K_ = component_stiffness(cov, self.k_min, self.k_max)
         if self.component_K_.shape[1] != 3:
             raise ValueError(f"field: the covariances are {self.component_K_.shape[1]}-D, "

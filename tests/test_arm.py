@@ -201,6 +201,17 @@ def test_ik_reaches_letter_region_within_limits(wam):
     assert np.all(np.max(tau_g, axis=0) < 0.35 * np.asarray(limits.effort))
 
 
+def test_wam_pen_ik_equals_solve_tip_ik_with_the_pen_level(wam):
+    p_WT = np.array([arm.WAM_BOARD.drawing_x, 0.1, 0.45])
+    q = arm.WamPenIK(p_WT)
+    wam.plant.SetPositions(wam.context, wam.instance, q)
+    X_WT = wam.X_W(arm.WAM_TIP_FRAME)
+    assert np.linalg.norm(X_WT.translation() - p_WT) < 1e-6
+    assert np.linalg.norm(X_WT.rotation().matrix()[:, 2] - [1, 0, 0]) < 1e-6
+    with pytest.raises(ValueError, match="p_WT"):
+        arm.WamPenIK([np.nan, 0.0, 0.4])
+
+
 def test_ik_position_only_and_failures(wam):
     plant, context = wam.plant, wam.context
     tip = plant.GetFrameByName(arm.WAM_TIP_FRAME, wam.instance)

@@ -69,9 +69,6 @@ TARGETS = {
     "fit_s": 1.0,
 }
 
-# Letter centres on the WAM's drawing plane (as the demo's scenario places them).
-_LETTER_Y = {"A": 0.13, "B": -0.13}
-_LETTER_Z = 0.43
 
 
 def _stats(samples) -> dict:
@@ -105,18 +102,14 @@ def letters_field(n_per_letter: int = 9, weighting: str = "independent", n_demos
     p_start_W : ndarray, shape (3,)
         Mean start point of A's paths, world frame [m].
     """
-    from ..arm import WAM_BOARD
     from ..demos import demonstrations_to_xy
     from ..flowfield import FlowField
-    from ..letters import load_letter
-    from ..strokes import BoardFrame, letter_to_board
+    from ..scenarios.paper import letter_paths
 
     fields, start = [], None
     for name in ("A", "B"):
-        letter = load_letter(name)
-        board = BoardFrame(origin_W=np.array([WAM_BOARD.drawing_x, _LETTER_Y[name], _LETTER_Z]))
-        paths = letter_to_board(letter.demos[:n_demos], board, height=0.16)
-        X, Xdot = demonstrations_to_xy(paths, dt=letter.dt * 4.0, smoothing_window=9)
+        paths, dt = letter_paths(name, n_demos, height=0.16)
+        X, Xdot = demonstrations_to_xy(paths, dt=dt * 4.0, smoothing_window=9)
         fields.append(FlowField(n_per_letter, weighting, min_std=0.006).fit(X, Xdot))
         if start is None:
             start = np.mean([p[0] for p in paths], axis=0)
@@ -199,16 +192,8 @@ def loop_velocity_and_acceleration(field, X):
 # ------------------------------------------------------------ control step
 def _wam_at(field, p_start_W):
     """IK of the WAM's pen tip at ``p_start_W`` with the pen level."""
-    from pydrake.multibody.plant import MultibodyPlant
-
-    from ..arm import R_WT_PEN_FORWARD, WAM_DRAWING_POSTURE, WAM_TIP_FRAME, AddArm, SolveTipIK
-    plant = MultibodyPlant(0.0)
-    instance = AddArm(plant)
-    plant.Finalize()
-    context = plant.CreateDefaultContext()
-    frame = plant.GetFrameByName(WAM_TIP_FRAME, instance)
-    return SolveTipIK(plant, context, frame, np.asarray(p_start_W, float), R_WT_PEN_FORWARD,
-                      q_guess=WAM_DRAWING_POSTURE)
+    from ..arm import WamPenIK
+    return WamPenIK(p_start_W)
 
 
 def bench_control_step(n_steps: int = 10_000, field=None, p_start_W=None, q0=None, *,

@@ -67,16 +67,8 @@ def letter_paths(name: str, n: int, height: float):
 
 
 def _ik(p_WT, q_guess=None):
-    from pydrake.multibody.plant import MultibodyPlant
-
-    from ..arm import R_WT_PEN_FORWARD, WAM_DRAWING_POSTURE, WAM_TIP_FRAME, AddArm, SolveTipIK
-    plant = MultibodyPlant(0.0)
-    instance = AddArm(plant)
-    plant.Finalize()
-    context = plant.CreateDefaultContext()
-    frame = plant.GetFrameByName(WAM_TIP_FRAME, instance)
-    return SolveTipIK(plant, context, frame, np.asarray(p_WT, float), R_WT_PEN_FORWARD,
-                      q_guess=WAM_DRAWING_POSTURE if q_guess is None else q_guess)
+    from ..arm import WamPenIK
+    return WamPenIK(p_WT, q_guess)
 
 
 def _teach_one(path, dt_path, hand_K, hand_D):
