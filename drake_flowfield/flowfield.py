@@ -263,6 +263,8 @@ class FlowField(BaseEstimator):
         with threadpool_limits(limits=1):
             best = self._search_components(Z, candidates)
         gm = best[1]
+        for name in ("A_", "b_"):      # a previous fit's systems (another K or d)
+            self.__dict__.pop(name, None)
         self.n_components_ = int(gm.n_components)
         self.dim_ = d
         self.means_ = center + scale * gm.means_
@@ -276,7 +278,7 @@ class FlowField(BaseEstimator):
         self.component_c_ = np.full(self.n_components_, self.c_)
         self._prepare()
         self.A_, self.b_ = self._fit_affine(X, Xdot, self._weights_from_r2(r2))
-        self._stack()
+        self._prepare()
         return self
 
     def _search_components(self, Z, candidates):
@@ -370,12 +372,33 @@ class FlowField(BaseEstimator):
         self._prec = 0.5 * (self._prec + np.swapaxes(self._prec, 1, 2))
         self._half_logdet = np.sum(np.log(np.diagonal(L, axis1=1, axis2=2)), axis=1)
 
+    #: The learned arrays the evaluation caches are computed from.
+    _CACHED_FROM = ("means_", "covariances_", "component_c_", "A_", "b_")
+
     def _prepare(self):
+        """Compute the evaluation caches (precisions, gate, stacked systems) from the
+        learned arrays, and remember which arrays they came from: a reassigned
+        array is noticed by identity (the learned arrays are made read-only, so
+        they cannot change in place)."""
+        self._freeze()
         self._set_geometry()
         self._inv_c = 1.0 / np.asarray(self.component_c_, dtype=float)
         r_in, r_out = self._pair("gate_radii")
         self._gate = (r_in ** 2, r_out ** 2 - r_in ** 2)
         self._stack()
+        self._prepared_for = tuple(getattr(self, name, None) for name in self._CACHED_FROM)
+
+    def _is_prepared(self) -> bool:
+        held = getattr(self, "_prepared_for", None)
+        return held is not None and all(
+            h is getattr(self, name, None) for h, name in zip(held, self._CACHED_FROM))
+
+    def _freeze(self):
+        """Make the learned arrays read-only (edits must reassign them)."""
+        for name in self._CACHED_FROM:
+            arr = getattr(self, name, None)
+            if isinstance(arr, np.ndarray):
+                arr.setflags(write=False)
 
     def _stack(self):
         """Stack the K precisions and local systems side by side for one matrix product.
@@ -391,14 +414,6 @@ class FlowField(BaseEstimator):
         self._Pmu = np.einsum("kde,ke->kd", self._prec, self.means_)        # S_k^-1 mu_k
         self._A_cat = np.ascontiguousarray(A.transpose(2, 0, 1).reshape(d, K * d))
         self._b_flat = b.reshape(K * d).copy()
-        # The arrays the stack was built from (held, so that a reassigned A_ or
-        # b_ is noticed by identity).
-        self._stacked_for = (getattr(self, "A_", None), getattr(self, "b_", None))
-
-    def _stack_is_current(self) -> bool:
-        sf = getattr(self, "_stacked_for", None)
-        return sf is not None and sf[0] is getattr(self, "A_", None) and sf[0] is not None \
-            and sf[1] is getattr(self, "b_", None)
 
     def _r2(self, X):
         diff = X[:, None, :] - self.means_[None, :, :]
@@ -429,10 +444,8 @@ class FlowField(BaseEstimator):
     # ----------------------------------------------------------- evaluate
     def _check_fitted(self):
         check_is_fitted(self, ["means_", "A_"])
-        if not hasattr(self, "_prec"):
+        if not self._is_prepared():
             self._prepare()
-        elif not self._stack_is_current():
-            self._stack()
 
     def _evaluate_reference(self, X, Xdot=None):
         """Weights (N, K), velocity (N, d) and, if Xdot is given, acceleration.
@@ -589,7 +602,7 @@ class FlowField(BaseEstimator):
             If x or xdot is not a finite (d,) array, or a coordinate of x is
             beyond 1e12 in magnitude.
         """
-        if not self._stack_is_current():
+        if not self._is_prepared():
             self._check_fitted()     # (the full check once; then only a cheap one)
         d, K = self.dim_, self.n_components_
         x = self._point(x, "x")

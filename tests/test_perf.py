@@ -58,19 +58,22 @@ def test_stacked_evaluation_equals_the_reference(fields3d, weighting):
 
 
 @pytest.mark.parametrize("weighting", WEIGHTINGS)
-def test_single_point_fast_path_equals_the_array_api(fields3d, weighting):
+def test_single_point_fast_path_equals_the_reference(fields3d, weighting):
     f = fields3d[weighting]
     rng = np.random.default_rng(1)
     X = _points(f, rng, n=40)
-    for x in X:
-        xdot = 0.1 * rng.normal(size=3)
+    Xdot = 0.1 * rng.normal(size=X.shape)
+    H0, V0, _ = f._evaluate_reference(X)
+    _, _, A_own0 = f._evaluate_reference(X, V0)
+    _, _, A0 = f._evaluate_reference(X, Xdot)
+    for i, x in enumerate(X):
         v, a, h = f.velocity_acceleration_weights(x)
-        np.testing.assert_allclose(v, f.velocity(x), rtol=1e-12, atol=1e-15)
-        np.testing.assert_allclose(a, f.acceleration(x, f.velocity(x)), rtol=1e-9, atol=1e-12)
-        np.testing.assert_allclose(h, f.weights(x), rtol=1e-12, atol=1e-15)
-        v2, a2, _ = f.velocity_acceleration_weights(x, xdot)
-        np.testing.assert_allclose(v2, v, rtol=1e-12, atol=1e-15)
-        np.testing.assert_allclose(a2, f.acceleration(x, xdot), rtol=1e-9, atol=1e-12)
+        _close(v, V0[i], np.abs(V0).max())
+        _close(a, A_own0[i], np.abs(A_own0).max())
+        _close(h, H0[i], 1.0)
+        v2, a2, _ = f.velocity_acceleration_weights(x, Xdot[i])
+        _close(v2, V0[i], np.abs(V0).max())
+        _close(a2, A0[i], np.abs(A0).max())
 
 
 def test_fast_path_refuses_bad_points(fields3d):
@@ -83,16 +86,44 @@ def test_fast_path_refuses_bad_points(fields3d):
         f.velocity_acceleration_weights([0.0, 0.0, 0.0], [np.inf, 0, 0])
 
 
-def test_reassigned_local_systems_are_used(fields3d):
-    f = FlowField(**fields3d["independent"].get_params())
-    f.__dict__.update({k: v for k, v in fields3d["independent"].__dict__.items()
+def _copy(field):
+    f = FlowField(**field.get_params())
+    f.__dict__.update({k: v for k, v in field.__dict__.items()
                        if k.endswith("_") and not k.startswith("_")})
+    return f
+
+
+def test_reassigned_learned_arrays_are_used_and_in_place_edits_refused(fields3d):
+    f = _copy(fields3d["gated"])
     x = f.means_[0] + 0.01
     v_before = f.velocity_acceleration_weights(x)[0]
-    f.b_ = f.b_ + 1.0                       # a new array: the stacked copy must follow
+    f.b_ = f.b_ + 1.0                       # a new array: the cached stack must follow
     v_after = f.velocity_acceleration_weights(x)[0]
     np.testing.assert_allclose(v_after - v_before, np.full(3, f.weights(x).sum()), rtol=1e-9)
-    np.testing.assert_allclose(f.velocity(x), v_after, rtol=1e-12)
+    f.means_ = f.means_ + np.array([0.05, 0.0, 0.0])   # moved components
+    X = _points(f, np.random.default_rng(5), n=50)
+    H0, V0, _ = f._evaluate_reference(X)
+    for i in range(0, len(X), 7):
+        v, _, h = f.velocity_acceleration_weights(X[i])
+        _close(v, V0[i], np.abs(V0).max())
+        _close(h, H0[i], 1.0)
+    for name in ("A_", "b_", "means_", "covariances_", "component_c_"):
+        with pytest.raises(ValueError, match="read-only"):
+            getattr(f, name)[...] *= 2.0
+
+
+def test_refit_with_another_k_and_dimension(fields3d):
+    rng = np.random.default_rng(6)
+    X3 = rng.normal(size=(300, 3))
+    f = FlowField(3, "gated").fit(X3, -X3)
+    f.set_params(n_components=8).fit(X3, -X3)
+    assert f.A_.shape == (8, 3, 3)
+    X2 = rng.normal(size=(300, 2))
+    f.set_params(n_components="bic", max_components=6).fit(X2, -X2)
+    assert f.dim_ == 2 and f.A_.shape == (f.n_components_, 2, 2)
+    np.testing.assert_allclose(f.velocity_acceleration_weights(X2[0])[0], f.velocity(X2[0]))
+    np.testing.assert_allclose(f.velocity(X2[:50]), f._evaluate_reference(X2[:50])[1],
+                               rtol=1e-9, atol=1e-12)
 
 
 @pytest.mark.parametrize("weighting", WEIGHTINGS)

@@ -102,17 +102,54 @@ def wam():
     return plant, instance, plant.GetFrameByName(WAM_TIP_FRAME, instance)
 
 
-def _torque(ctrl, q, p_d, K, D):
+def _torque(ctrl, q, p_d, K=None, D=None, v=None, v_d=None, a_d=None):
     sim = Simulator(ctrl)
     _KEEP.append(sim)
     ctx = sim.get_mutable_context()
-    for name, value in {"state": np.concatenate([q, np.zeros(7)]), "p_WT_desired": p_d,
-                        "v_WT_desired": np.zeros(3), "a_WT_desired": np.zeros(3),
-                        "K_trans": np.ravel(K), "D_trans": np.ravel(D)}.items():
+    inputs = {"state": np.concatenate([q, np.zeros(7) if v is None else v]), "p_WT_desired": p_d,
+              "v_WT_desired": np.zeros(3) if v_d is None else v_d,
+              "a_WT_desired": np.zeros(3) if a_d is None else a_d}
+    if K is not None:
+        inputs.update({"K_trans": np.ravel(K), "D_trans": np.ravel(D)})
+    for name, value in inputs.items():
         ctrl.GetInputPort(name).FixValue(ctx, value)
     sim.Initialize()
     sim.AdvanceTo(1e-9)
     return ctrl.GetOutputPort("tau").Eval(ctx).copy(), ctrl.GetOutputPort("fault").Eval(ctx)[0]
+
+
+def _spd(rng, lo, hi):
+    R = np.linalg.qr(rng.normal(size=(3, 3)))[0]
+    return R @ np.diag(rng.uniform(lo, hi, 3)) @ R.T
+
+
+@pytest.mark.parametrize("task", ["pose", "position"])
+def test_variable_gains_equal_constant_gains_of_the_same_value(wam, task):
+    """At moving states, the torque with K, D given on the inputs equals the torque of a
+    controller built with those constant K, D; another D gives another torque."""
+    plant, instance, frame = wam
+    rng = np.random.default_rng(7)
+    limits = np.full(7, 1e6)
+    for _ in range(4):
+        q = np.array(WAM_DRAWING_POSTURE) + 0.1 * rng.normal(size=7)
+        v = 0.3 * rng.normal(size=7)
+        v_d, a_d = 0.1 * rng.normal(size=3), rng.normal(size=3)
+        ctx = plant.CreateDefaultContext()
+        plant.SetPositions(ctx, q)
+        X_WT = frame.CalcPoseInWorld(ctx)
+        p_d = X_WT.translation() + 0.01 * rng.normal(size=3)
+        K, D = _spd(rng, 300.0, 3000.0), _spd(rng, 30.0, 200.0)
+        common = dict(task=task, effort_limits=limits)
+        if task == "pose":
+            common["R_WT_desired"] = X_WT.rotation()
+        var = ImpedanceController(plant, instance, frame, variable_gains=True, **common)
+        const = ImpedanceController(plant, instance, frame, K_trans=K, D_trans=D, **common)
+        tau_var, fault = _torque(var, q, p_d, K, D, v, v_d, a_d)
+        tau_const, _ = _torque(const, q, p_d, v=v, v_d=v_d, a_d=a_d)
+        np.testing.assert_allclose(tau_var, tau_const, rtol=1e-10, atol=1e-9)
+        assert fault == 0.0
+        tau_other, _ = _torque(var, q, p_d, K, 2.0 * D, v, v_d, a_d)
+        assert np.abs(tau_other - tau_var).max() > 1e-3
 
 
 def test_controller_applies_the_given_stiffness_and_refuses_a_bad_one(wam):
@@ -134,38 +171,48 @@ def test_controller_applies_the_given_stiffness_and_refuses_a_bad_one(wam):
     print(f"\nforce {np.round(F[3:], 3)} N, expected {np.round(-K @ delta, 3)} N")
     np.testing.assert_allclose(F[3:], -K @ delta, rtol=1e-6, atol=1e-9)
     assert fault == 0.0
-    limits = np.clip(-tau_g, -1e6, 1e6)
-    for bad in (np.full((3, 3), np.nan), np.diag([1500.0, -10.0, 1500.0]),
-                np.array([[1500.0, 10.0, 0.0], [0.0, 1500.0, 0.0], [0.0, 0.0, 1500.0]])):
-        tau, fault = _torque(ctrl, q, X_WT.translation() - delta, bad, 100.0 * np.eye(3))
-        np.testing.assert_allclose(tau, limits, atol=1e-12)    # gravity compensation
+    good = 100.0 * np.eye(3)
+    bad_ones = [np.full((3, 3), np.nan), np.diag([1500.0, -10.0, 1500.0]),
+                np.array([[1500.0, 10.0, 0.0], [0.0, 1500.0, 0.0], [0.0, 0.0, 1500.0]])]
+    for K_bad, D_bad in [(b, good) for b in bad_ones] + [(K, b / 15.0) for b in bad_ones]:
+        tau, fault = _torque(ctrl, q, X_WT.translation() - delta, K_bad, D_bad)
+        np.testing.assert_allclose(tau, -tau_g, atol=1e-12)    # gravity compensation
         assert fault == 1.0
     with pytest.raises(ValueError, match="damping_ratio"):
         ImpedanceController(plant, instance, frame, variable_gains=True, damping_ratio=1.0)
 
 
 def test_wam_draws_with_covariance_gains_stiffer_normal_to_the_board():
+    """Drawing A, a 20 N pull off the board for 0.3 s moves the pen less with covariance
+    gains (stiff and damped across the board, where the handwritings agree)."""
     from drake_flowfield.bench.perf import _wam_at, letters_field
     from drake_flowfield.diagram import MakeArmDiagram, simulate
+    from drake_flowfield.systems import PushSegment
 
     f, p_start = letters_field(weighting="gated")
     q0 = _wam_at(f, p_start)
-    out = {}
+    runs = {}
     for name, gains in (("constant", None), ("covariance", dict(k_min=500.0, k_max=3000.0))):
-        built = MakeArmDiagram(f, q0=q0, covariance_gains=gains, log_period=0.01)
-        log = simulate(built, 4.0)
-        p, p_d = log["p_WT"], log["p_WT_desired"]
-        out[name] = (np.sqrt(np.mean(np.sum((p - p_d) ** 2, axis=1))),
-                     np.abs(log["tau"]).max(axis=0), np.ptp(p[:, 1]) + np.ptp(p[:, 2]))
-        assert np.all(np.isfinite(log["tau"])) and not np.any(log["fault"])
-        assert np.all(out[name][1] <= built.systems["controller"].effort_limits + 1e-9)
-    g = CovarianceGains(f, 500.0, 3000.0)
-    K = g.gains(f.weights(f.means_[3]))[0]
-    print(f"\nRMS |p - p_d|: constant {out['constant'][0] * 1000:.2f} mm, covariance "
-          f"{out['covariance'][0] * 1000:.2f} mm; K at a mean of A: "
-          f"diag {np.round(np.diag(K))} N/m")
-    # The board normal is world x: the pen paths vary least across the board.
-    assert K[0, 0] >= np.max(np.diag(K)) - 1e-6
-    # Both draw (the tip travels more than 5 cm on the board) and track to a few mm.
-    for name in out:
-        assert out[name][2] > 0.05 and out[name][0] < 0.005
+        for push in (False, True):
+            segments = [PushSegment(1.0, 1.3, np.array([-20.0, 0.0, 0.0]), ramp=0.02)] \
+                if push else []
+            built = MakeArmDiagram(f, q0=q0, covariance_gains=gains, log_period=0.01,
+                                   segments=segments)
+            log = simulate(built, 2.0)
+            assert np.all(np.isfinite(log["tau"])) and not np.any(log["fault"])
+            assert np.all(np.abs(log["tau"]) <= built.systems["controller"].effort_limits + 1e-9)
+            runs[name, push] = log
+    deflection, rms = {}, {}
+    for name in ("constant", "covariance"):
+        free = runs[name, False]
+        p, p_d = free["p_WT"], free["p_WT_desired"]
+        rms[name] = np.sqrt(np.mean(np.sum((p - p_d) ** 2, axis=1)))
+        assert np.ptp(p[:, 1]) + np.ptp(p[:, 2]) > 0.05        # it draws
+        deflection[name] = np.abs(runs[name, True]["p_WT"][:, 0] - p[:, 0]).max()
+    print(f"\nRMS |p - p_d|: constant {rms['constant'] * 1000:.2f} mm, covariance "
+          f"{rms['covariance'] * 1000:.2f} mm; pen pulled off the board by "
+          f"{deflection['constant'] * 1000:.1f} mm (constant) and "
+          f"{deflection['covariance'] * 1000:.1f} mm (covariance)")
+    assert rms["constant"] < 0.005 and rms["covariance"] < 0.005
+    # Measured 57 mm against 38 mm.
+    assert deflection["covariance"] < 0.8 * deflection["constant"]

@@ -292,6 +292,10 @@ def test_nan_input_gives_finite_torque_and_fault(wam):
     tau, fault = _update(ctrl, c)
     np.testing.assert_array_equal(tau, np.zeros(7))
     assert fault == 1.0
+    # Huge but finite inputs (no overflow warning; the torque saturates).
+    c = _controller_context(ctrl, plant, q, np.zeros(7), [1e160, 0.0, 0.4], [0, 1e200, 0])
+    tau, _ = _update(ctrl, c)
+    assert np.all(np.isfinite(tau)) and np.all(np.abs(tau) <= ctrl.effort_limits)
 
 
 def test_task_dynamics_are_those_of_the_impedance(wam):

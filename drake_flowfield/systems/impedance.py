@@ -97,8 +97,12 @@ def damped_task_inertia(Lambda_inv: np.ndarray, damping: float) -> np.ndarray:
     # e / (e^2 + damping^2): the damped inverse without an eigendecomposition,
     # by one Cholesky solve (LAPACK dposv; S^2 + damping^2 I is positive
     # definite for damping > 0).
-    _, S_inv, info = _dposv(S @ S + _scaled_identity(len(s), damping * damping), S, lower=1)
-    if info != 0:      # damping == 0 at an exact singularity: the eigen route
+    info = 1
+    if damping > 0.0:
+        _, S_inv, info = _dposv(S @ S + _scaled_identity(len(s), damping * damping), S, lower=1)
+    if info != 0:
+        # No damping: the eigen route (squaring S would square its condition
+        # number), 1 / e and zero along exactly singular directions.
         e, U = np.linalg.eigh(0.5 * (S + S.T))
         e = np.maximum(e, 0.0)
         with np.errstate(divide="ignore", invalid="ignore"):
@@ -521,7 +525,7 @@ class ImpedanceController(LeafSystem):
         K = self._Kin_port.Eval(context).reshape(3, 3)
         D = self._Din_port.Eval(context).reshape(3, 3)
         for G in (K, D):
-            if not all_finite(G.reshape(-1)) or not np.allclose(G, G.T, rtol=1e-9, atol=1e-9):
+            if not all_finite(G) or not np.allclose(G, G.T, rtol=1e-9, atol=1e-9):
                 return False
             try:
                 np.linalg.cholesky(G)
