@@ -96,14 +96,14 @@ def cmd_bench(args, rest) -> int:
 def cmd_demo(args) -> int:
     from .scenarios import paper
 
-    return paper.main_demo(_out_dir(args.out), jobs=args.jobs, quick=args.quick)
+    return paper.main_demo(_out_dir(args.out), jobs=args.jobs, quick=args.quick, html=args.html)
 
 
 def cmd_run(args) -> int:
     from .scenarios import config, paper
 
     scenario = config.load_scenario(args.scenario)
-    return paper.main_run(scenario, _out_dir(args.out))
+    return paper.main_run(scenario, _out_dir(args.out), html=args.html)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -117,10 +117,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", required=True, help="output folder (created)")
     p.add_argument("--jobs", type=int, default=2, help="parallel processes (default 2)")
     p.add_argument("--quick", action="store_true", help="fewer demonstrations, shorter runs")
+    p.add_argument("--html", action="store_true",
+                   help="also write replay_<scenario>_<weighting>.html (Meshcat, opens offline)")
 
     p = sub.add_parser("run", help="run one scenario described in YAML")
     p.add_argument("scenario", help="scenario YAML file (see examples/)")
     p.add_argument("--out", required=True, help="output folder (created)")
+    p.add_argument("--html", action="store_true",
+                   help="also write replay_<scenario>_<weighting>.html (Meshcat, opens offline)")
 
     p = sub.add_parser("learn", help="fit a skill from a demonstration file (.npz or .csv)")
     p.add_argument("demos", help="demonstration file (format in the README)")

@@ -24,7 +24,7 @@ def demo_out(tmp_path_factory):
     out = tmp_path_factory.mktemp("demo")
     # A fresh process: Python LeafSystems are not freed in Drake 1.51.
     proc = subprocess.run([sys.executable, "-m", "drake_flowfield.cli", "demo", "--out", str(out),
-                           "--jobs", "2"], capture_output=True, text=True, timeout=900)
+                           "--jobs", "2", "--html"], capture_output=True, text=True, timeout=900)
     print(proc.stdout[-3000:])
     assert proc.returncode == 0, proc.stderr[-3000:]
     return out
@@ -71,6 +71,9 @@ def test_outputs_follow_the_documented_format(demo_out, summary):
     for name in ("fig2_fields_2d.png", "fig3_skills_weights.png", "fig4_tip_paths.png",
                  "fig5_tracking.png", "diagram.dot", "summary.json"):
         assert (demo_out / name).stat().st_size > 1000, name
+    for w in ("independent", "gmm", "gated"):     # --html: offline Meshcat replays
+        html = (demo_out / f"replay_stop_and_switch_{w}.html").read_text(encoding="utf-8")
+        assert len(html) > 1e6 and "meshcat" in html.lower()
     limits = np.array([62.6, 84.2, 50.1, 26.8, 6.9, 6.9, 1.36])
     for w in ("independent", "gmm", "gated"):
         assert np.all(np.array(summary[w]["peak_torque_abs"]) <= limits + 1e-9)

@@ -313,8 +313,23 @@ def teach_and_learn(cfg: ScenarioConfig, out: Path, progress, jobs=2):
     return demos_by_skill, per_scheme, teach_info
 
 
-def main_run(cfg: ScenarioConfig, out: Path) -> int:
-    """``drake-flowfield run SCENARIO.yaml --out DIR``."""
+#: Colours of the tip paths in figures and replays, per scheme.
+_COLOURS = {"gmm": (0.84, 0.15, 0.16, 1.0), "independent": (0.12, 0.47, 0.71, 1.0),
+            "gated": (0.17, 0.63, 0.17, 1.0)}
+
+
+def write_replay(out: Path, name: str, logs, demos_by_skill, weighting: str) -> Path:
+    """``DIR/replay_<name>.html``: the run in Meshcat, offline (demonstrations grey)."""
+    from ..replay import write_html_replay
+
+    lines = {f"demos/{skill}/{i}": (d, (0.6, 0.6, 0.6, 1.0))
+             for skill, demos in demos_by_skill.items() for i, d in enumerate(demos)}
+    lines["tip_path"] = (logs["p_WT"], _COLOURS.get(weighting, (0.0, 0.0, 0.0, 1.0)))
+    return write_html_replay(out / f"replay_{name}.html", logs["t"], logs["q"], lines=lines)
+
+
+def main_run(cfg: ScenarioConfig, out: Path, html: bool = False) -> int:
+    """``drake-flowfield run SCENARIO.yaml --out DIR [--html]``."""
     progress = Progress()
     demos_by_skill, per_scheme, _ = teach_and_learn(cfg, out, progress, jobs=2)
     for name, f in per_scheme[cfg.weighting].items():
@@ -326,12 +341,16 @@ def main_run(cfg: ScenarioConfig, out: Path) -> int:
     summary = M.scenario_metrics(cfg, logs, demos_by_skill)
     _atomic_text(out / f"summary_{cfg.name}_{cfg.weighting}.json", json.dumps(summary, indent=1))
     progress(f"wrote {path}")
+    if html:
+        replay = write_replay(out, f"{cfg.name}_{cfg.weighting}", logs, demos_by_skill,
+                              cfg.weighting)
+        progress(f"wrote {replay}")
     print(M.format_table({cfg.weighting: summary}))
     return 0
 
 
-def main_demo(out: Path, jobs: int = 2, quick: bool = False) -> int:
-    """``drake-flowfield demo --out DIR``: everything, for every scheme."""
+def main_demo(out: Path, jobs: int = 2, quick: bool = False, html: bool = False) -> int:
+    """``drake-flowfield demo --out DIR [--html]``: everything, for every scheme."""
     from ..diagram import write_graphviz
 
     progress = Progress()
@@ -369,6 +388,12 @@ def main_demo(out: Path, jobs: int = 2, quick: bool = False) -> int:
     from ..systems import GraspSegment
     built = MakeArmDiagram(fields["independent"], segments=[GraspSegment(0.0, 1.0, np.zeros(3))])
     write_graphviz(built.diagram, out / "diagram.dot")
+    if html:
+        progress("Meshcat replays")
+        for c in cfgs:
+            path = write_replay(out, f"{c.name}_{c.weighting}", results[c.weighting],
+                                demos_by_skill, c.weighting)
+            progress(f"  wrote {path}")
     print()
     print(M.format_table({w: summary[w] for w in WEIGHTINGS}))
     r = summary["_ratios"]

@@ -1,0 +1,127 @@
+"""Self-contained HTML replays of logged runs (Meshcat's StaticHtml).
+
+The arm is replayed from its logged joint angles, not re-simulated: a plant of
+the same model (and the board) is posed at each frame and published into a
+Meshcat animation, which ``Meshcat.StaticHtml()`` writes as one HTML file with
+its scripts inlined, so that it opens offline in a browser. Lines (the
+demonstrations, the tip path) are drawn as static geometry.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from pathlib import Path
+
+import numpy as np
+from pydrake.geometry import Meshcat, MeshcatVisualizer, Rgba
+from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
+from pydrake.systems.framework import DiagramBuilder
+
+from .arm import WAM_BOARD, WAM_MODEL_URL, AddArm, AddWritingBoard
+
+__all__ = ["write_html_replay"]
+
+_MESHCAT = None
+
+
+def _meshcat() -> Meshcat:
+    """One Meshcat server per process (each opens a local port), cleared per replay."""
+    global _MESHCAT
+    if _MESHCAT is None:
+        _MESHCAT = Meshcat()
+    _MESHCAT.Delete()
+    _MESHCAT.DeleteRecording()
+    return _MESHCAT
+
+
+def write_html_replay(path, t, q, *, model=WAM_MODEL_URL, with_board=True, board=WAM_BOARD,
+                      lines=None, fps: float = 30.0) -> Path:
+    """Write an offline HTML replay of a logged run.
+
+    Parameters
+    ----------
+    path : path-like
+        The ``.html`` file to write (its folder must exist). Written to a
+        temporary file first and renamed into place.
+    t : array, shape (N,)
+        Log times [s], increasing.
+    q : array, shape (N, nq)
+        Logged joint angles [rad] of the arm.
+    model : str
+        The arm's model file or URL (default the WAM).
+    with_board, board
+        Show the writing board.
+    lines : dict of str -> (array (M, 3), (r, g, b, a)), optional
+        Polylines to draw, world frame [m]: e.g. the demonstrations and the
+        tip path.
+    fps : float, default 30
+        Frames per second of the animation (the log is sampled at these
+        times, nearest earlier sample).
+
+    Returns
+    -------
+    Path
+        ``path``.
+
+    Raises
+    ------
+    ValueError
+        On shapes that do not match the model, non-finite or non-increasing
+        times, a missing folder.
+    """
+    path = Path(path)
+    if not path.parent.is_dir():
+        raise ValueError(f"path: the folder {str(path.parent)!r} does not exist")
+    t = np.asarray(t, dtype=float).reshape(-1)
+    q = np.asarray(q, dtype=float)
+    if len(t) < 1 or q.ndim != 2 or q.shape[0] != len(t):
+        raise ValueError(f"q: expected shape (N, nq) with N = len(t) = {len(t)}, got {q.shape}")
+    if not (np.all(np.isfinite(t)) and np.all(np.diff(t) > 0)):
+        raise ValueError("t: must be finite and increasing")
+    if not (np.isfinite(fps) and fps > 0):
+        raise ValueError(f"fps: must be finite and > 0, got {fps!r}")
+
+    builder = DiagramBuilder()
+    plant, scene_graph = AddMultibodyPlantSceneGraph(builder, 0.0)
+    instance = AddArm(plant, model)
+    if with_board:
+        AddWritingBoard(plant, board)
+    plant.Finalize()
+    nq = plant.num_positions(instance)
+    if q.shape[1] != nq:
+        raise ValueError(f"q: the model has {nq} joints, the log {q.shape[1]}")
+    meshcat = _meshcat()
+    visualizer = MeshcatVisualizer.AddToBuilder(builder, scene_graph, meshcat)
+    diagram = builder.Build()
+    context = diagram.CreateDefaultContext()
+    plant_context = plant.GetMyMutableContextFromRoot(context)
+
+    visualizer.StartRecording(set_transforms_while_recording=False)
+    frames = np.arange(t[0], t[-1] + 0.5 / fps, 1.0 / fps)
+    rows = np.clip(np.searchsorted(t, frames, side="right") - 1, 0, len(t) - 1)
+    for time, i in zip(frames, rows):
+        if not np.all(np.isfinite(q[i])):
+            continue
+        context.SetTime(float(time))
+        plant.SetPositions(plant_context, instance, q[i])
+        diagram.ForcedPublish(context)
+    visualizer.StopRecording()
+    visualizer.PublishRecording()
+    for name, (points, rgba) in (lines or {}).items():
+        points = np.asarray(points, dtype=float)
+        if points.ndim != 2 or points.shape[1] != 3 or len(points) < 2:
+            raise ValueError(f"lines[{name!r}]: expected an (M >= 2, 3) array, got {points.shape}")
+        finite = np.all(np.isfinite(points), axis=1)
+        meshcat.SetLine(f"/lines/{name}", np.ascontiguousarray(points[finite].T), 2.0,
+                        Rgba(*map(float, rgba)))
+    html = meshcat.StaticHtml()
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as fh:
+            fh.write(html)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return path
