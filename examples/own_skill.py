@@ -1,0 +1,171 @@
+"""Your own skill on your own arm, in a diagram you compose (headless).
+
+1. Demonstrations: a file in the documented format (``.npz`` or ``.csv``, see
+   ``drake_flowfield.demos.load_demonstrations``), or, without one, five
+   noisy circles of 6 cm radius in a vertical plane in front of the arm's
+   initial tip position, written to ``OUT/demos_circle.npz`` as a user would
+   record them.
+2. Learning: ``FlowField(n_components="bic", weighting=...)``, saved as JSON.
+3. The diagram, composed by hand from the package's building blocks: a
+   discrete MultibodyPlant of any arm model with a named tip frame, the tip
+   state, ``FlowFieldSource``, ``ImpedanceController``, a scripted hand
+   (``HumanForceScript``) that pulls the tip 25 cm away midway and releases
+   it, and ``VectorLogSink`` loggers.
+4. Headless simulation and a few numbers: tracking error while the skill
+   runs, and how far the arm moves after it is released outside the region.
+
+Run::
+
+    python examples/own_skill.py --out out_own                     # the WAM
+    python examples/own_skill.py --out out_own --arm arm7          # another arm
+    python examples/own_skill.py --out out_own --demos my_demos.csv --weighting independent
+    python examples/own_skill.py --out out_own --model my_arm.urdf --tip-frame tool0 \
+        --q0 0,0.5,0,1.2,0,0.6,0
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+import numpy as np
+from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import LogVectorOutput
+
+from drake_flowfield import FlowField, demonstrations_to_xy
+from drake_flowfield.arm import (
+    ARM7_DRAWING_POSTURE,
+    ARM7_MODEL_URL,
+    ARM7_TIP_FRAME,
+    WAM_DRAWING_POSTURE,
+    WAM_MODEL_URL,
+    WAM_TIP_FRAME,
+    AddArm,
+)
+from drake_flowfield.demos import load_demonstrations, save_demonstrations
+from drake_flowfield.diagram import (
+    AddFlowFieldSource,
+    AddHumanForceScript,
+    AddImpedanceController,
+    AddTipStateSource,
+)
+from drake_flowfield.systems import GraspSegment
+
+ARMS = {"wam": (WAM_MODEL_URL, WAM_TIP_FRAME, WAM_DRAWING_POSTURE),
+        "arm7": (ARM7_MODEL_URL, ARM7_TIP_FRAME, ARM7_DRAWING_POSTURE)}
+
+
+def circle_demonstrations(center_W, n=5, radius=0.06, period=4.0, dt=0.01, seed=0):
+    """Five noisy circles (T, 3) [m] in the world's y-z plane around ``center_W``."""
+    rng = np.random.default_rng(seed)
+    t = np.arange(0.0, period, dt)
+    demos = []
+    for _ in range(n):
+        r = radius * (1.0 + 0.05 * rng.normal())
+        phase = 2.0 * np.pi * t / period + 0.05 * rng.normal()
+        p = np.column_stack([np.zeros_like(t), r * np.cos(phase), r * np.sin(phase)])
+        demos.append(center_W + p + 0.001 * rng.normal(size=p.shape))
+    return demos, dt
+
+
+def initial_tip(model, tip_frame, q0=None):
+    """(q0 (nq,) [rad], p_WT (3,) [m]): the posture (default zeros) and its tip position."""
+    builder = DiagramBuilder()
+    plant, _ = AddMultibodyPlantSceneGraph(builder, 0.0)
+    instance = AddArm(plant, model)
+    plant.Finalize()
+    q0 = np.zeros(plant.num_positions(instance)) if q0 is None else np.asarray(q0, float)
+    ctx = plant.CreateDefaultContext()
+    plant.SetPositions(ctx, instance, q0)
+    return q0, plant.GetFrameByName(tip_frame, instance).CalcPoseInWorld(ctx).translation()
+
+
+def build(model, tip_frame, q0, field, grasp_start, grasp_end, away_W, time_step=1e-3):
+    """The closed-loop diagram, composed from the package's Add* helpers."""
+    builder = DiagramBuilder()
+    plant, _ = AddMultibodyPlantSceneGraph(builder, time_step)
+    instance = AddArm(plant, model)
+    plant.Finalize()
+    plant.SetDefaultPositions(instance, q0)
+    frame = plant.GetFrameByName(tip_frame, instance)
+    tip = AddTipStateSource(builder, plant, frame)
+    source = AddFlowFieldSource(builder, field, tip, period=0.01)
+    AddImpedanceController(builder, plant, instance, frame, desired=source)
+    hand = AddHumanForceScript(
+        builder, plant, [GraspSegment(grasp_start, grasp_end, away_W[None, :],
+                                      times=[grasp_start + 0.7 * (grasp_end - grasp_start)],
+                                      K_h=500.0, D_h=30.0, from_tip=True)], frame)
+    logs = {name: LogVectorOutput(port, builder, 0.01) for name, port in (
+        ("p_WT", tip.GetOutputPort("p_WT")),
+        ("p_WT_desired", source.GetOutputPort("p_WT_desired")),
+        ("weights", source.GetOutputPort("weights")),
+        ("f_human", hand.GetOutputPort("f_human_W")))}
+    return builder.Build(), plant, frame, logs
+
+
+def main(argv=None) -> dict:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--out", type=Path, required=True, help="output folder (created)")
+    p.add_argument("--arm", choices=sorted(ARMS), default="wam")
+    p.add_argument("--model", help="any arm model file (URDF/SDFormat); overrides --arm")
+    p.add_argument("--tip-frame", help="the model's tip frame (with --model)")
+    p.add_argument("--q0", help="initial posture, comma-separated [rad] (with --model)")
+    p.add_argument("--demos", type=Path, help="your demonstrations (.npz or .csv), 3-D [m]")
+    p.add_argument("--weighting", default="gated", choices=["independent", "gmm", "gated"])
+    p.add_argument("--duration", type=float, default=12.0, help="simulated time [s]")
+    args = p.parse_args(argv)
+    args.out.mkdir(parents=True, exist_ok=True)
+
+    model, tip_frame, q0 = ARMS[args.arm]
+    if args.model:
+        if not args.tip_frame:
+            p.error("--model needs --tip-frame")
+        model, tip_frame = args.model, args.tip_frame
+        q0 = np.array([float(x) for x in args.q0.split(",")]) if args.q0 else None
+    q0, p0 = initial_tip(model, tip_frame, q0)
+
+    if args.demos:
+        demos, times = load_demonstrations(args.demos)
+    else:   # circles through the initial tip position, as a user would have recorded them
+        demos, dt = circle_demonstrations(p0 - np.array([0.0, 0.06, 0.0]))
+        save_demonstrations(args.out / "demos_circle.npz", demos, dt=dt)
+        demos, times = load_demonstrations(args.out / "demos_circle.npz")
+    X, Xdot = demonstrations_to_xy(demos, times=times)
+    field = FlowField("bic", args.weighting, max_components=12, min_std=0.005).fit(X, Xdot)
+    field.save(args.out / f"skill_{args.weighting}.json")
+    print(f"learned: {field.describe()}")
+
+    half = 0.5 * args.duration
+    away = X.mean(axis=0) + np.array([-0.25, 0.0, 0.1])          # towards the robot and up
+    diagram, plant, frame, logs = build(model, tip_frame, q0, field, half - 2.0, half, away)
+    simulator = Simulator(diagram)
+    simulator.AdvanceTo(args.duration)
+    root = simulator.get_context()
+    data = {k: lg.FindLog(root) for k, lg in logs.items()}
+    t = data["p_WT"].sample_times()
+    p, p_d = data["p_WT"].data().T, data["p_WT_desired"].data().T
+    w = data["weights"].data().T.sum(axis=1)
+
+    running = (t < half - 2.0) & (w > 0.1)
+    after = t >= half
+    if running.sum() < 2:
+        raise SystemExit("the skill never became active from the initial posture: the "
+                         "demonstrations must pass near the arm's initial tip position "
+                         f"{np.round(p0, 3).tolist()} m (or give --q0)")
+    tracking = float(np.sqrt(np.mean(np.sum((p[running] - p_d[running]) ** 2, axis=1))))
+    moved = float(np.linalg.norm(p[after] - p[after][0], axis=1).max())
+    far = float(np.min(np.linalg.norm(X - p[after][0], axis=1)))
+    drawn = float(np.sum(np.linalg.norm(np.diff(p[running], axis=0), axis=1)))
+    result = {"tracking_rms_m": tracking, "drawn_m": drawn, "released_distance_m": far,
+              "moved_after_release_m": moved, "K": int(field.n_components_)}
+    print(f"while the skill ran: drawn {drawn * 100:.1f} cm, RMS |p - p_d| = "
+          f"{tracking * 1000:.2f} mm")
+    print(f"released {far * 100:.1f} cm from the demonstrations; it then moved "
+          f"{moved * 1000:.2f} mm in {args.duration - half:.1f} s ({args.weighting} weights)")
+    return result
+
+
+if __name__ == "__main__":
+    main()

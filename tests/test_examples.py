@@ -1,0 +1,46 @@
+"""The Python examples run and do what they say (short runs)."""
+
+import importlib.util
+
+import numpy as np
+import pytest
+
+from drake_flowfield.resources import examples_dir
+
+
+def _load(name):
+    spec = importlib.util.spec_from_file_location(name, examples_dir() / f"{name}.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+@pytest.mark.parametrize("arm", ["wam", "arm7"])
+def test_own_skill_example_draws_then_stays_where_released(tmp_path, arm):
+    r = _load("own_skill").main(["--out", str(tmp_path), "--arm", arm, "--duration", "10"])
+    print(f"\n{arm}: {r}")
+    assert (tmp_path / "demos_circle.npz").is_file() and (tmp_path / "skill_gated.json").is_file()
+    assert r["drawn_m"] > 0.15                      # more than 40 % of a 6 cm circle
+    assert r["tracking_rms_m"] < 0.002
+    assert r["released_distance_m"] > 0.2
+    assert r["moved_after_release_m"] < 0.002
+
+
+def test_own_skill_example_reads_a_users_csv(tmp_path):
+    own = _load("own_skill")
+    _, p0 = own.initial_tip(*own.ARMS["wam"])
+    demos, dt = own.circle_demonstrations(p0 - np.array([0.0, 0.06, 0.0]), seed=3)
+    rows = ["demo,t,x,y,z"] + [f"{i},{k * dt:.3f},{p[0]:.6f},{p[1]:.6f},{p[2]:.6f}"
+                               for i, d in enumerate(demos) for k, p in enumerate(d)]
+    (tmp_path / "mine.csv").write_text("\n".join(rows) + "\n")
+    r = own.main(["--out", str(tmp_path / "o"), "--demos", str(tmp_path / "mine.csv"),
+                  "--weighting", "independent", "--duration", "10"])
+    assert (tmp_path / "o" / "skill_independent.json").is_file()
+    assert r["drawn_m"] > 0.1 and r["tracking_rms_m"] < 0.002
+    assert r["moved_after_release_m"] < 0.002
+    # Demonstrations far from where the arm starts: a clear message, not a NaN.
+    far = [d + np.array([0.0, 2.0, 0.0]) for d in demos]
+    np.savez(tmp_path / "far.npz", **{f"demo_{i}": d for i, d in enumerate(far)}, dt=dt)
+    with pytest.raises(SystemExit, match="never became active"):
+        own.main(["--out", str(tmp_path / "f"), "--demos", str(tmp_path / "far.npz"),
+                  "--duration", "2"])
