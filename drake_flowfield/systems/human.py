@@ -12,6 +12,8 @@ from pydrake.multibody.plant import ExternallyAppliedSpatialForce_
 from pydrake.multibody.tree import Frame
 from pydrake.systems.framework import BasicVector, LeafSystem
 
+from ._checks import all_finite
+
 __all__ = ["GraspSegment", "PushSegment", "HumanForceScript", "min_jerk"]
 
 
@@ -279,6 +281,12 @@ class HumanForceScript(LeafSystem):
         self._body_index = frame.body().index()
         X_BF = frame.GetFixedPoseInBodyFrame()
         self._p_BT = X_BF.multiply(p_FT)
+        # Reused output values (set_value copies them into the port's cache).
+        self._force = ExternallyAppliedSpatialForce_[float]()
+        self._force.body_index = self._body_index
+        self._force.p_BoBq_B = self._p_BT
+        self._zero3 = np.zeros(3)
+        self._no_forces = []
 
         self._p_port = self.DeclareVectorInputPort("p_WT", 3)
         self._v_port = self.DeclareVectorInputPort("v_WT", 3)
@@ -327,17 +335,17 @@ class HumanForceScript(LeafSystem):
             return np.zeros(3)
         p_WT = np.asarray(p_WT, dtype=float)
         v_WT = np.asarray(v_WT, dtype=float)
-        if not (np.all(np.isfinite(p_WT)) and np.all(np.isfinite(v_WT))):
+        if not (all_finite(p_WT) and all_finite(v_WT)):
             return np.zeros(3)
-        if getattr(seg, "from_tip", False) and (p_start is None or
-                                                not np.all(np.isfinite(p_start))):
+        if getattr(seg, "from_tip", False) and (p_start is None or not all_finite(p_start)):
             return np.zeros(3)
         F = seg.force(t, p_WT, v_WT, p_start)
-        return F if np.all(np.isfinite(F)) else np.zeros(3)
+        return F if all_finite(F) else np.zeros(3)
 
-    def _ForceFromContext(self, context):
+    def _ForceFromContext(self, context, i=None):
         t = context.get_time()
-        i = self._ActiveIndex(t)
+        if i is None:
+            i = self._ActiveIndex(t)
         if i is None:
             return np.zeros(3)
         anchors = context.get_discrete_state(self._anchors).get_value()
@@ -345,10 +353,13 @@ class HumanForceScript(LeafSystem):
                           anchors[3 * i:3 * i + 3])
 
     def CalcSpatialForces(self, context, output):
-        f = ExternallyAppliedSpatialForce_[float]()
-        f.body_index = self._body_index
-        f.p_BoBq_B = self._p_BT
-        f.F_Bq_W = SpatialForce(np.zeros(3), self._ForceFromContext(context))
+        # Outside every segment: no force at all (the common case, every plant step).
+        i = self._ActiveIndex(context.get_time())
+        if i is None:
+            output.set_value(self._no_forces)
+            return
+        f = self._force
+        f.F_Bq_W = SpatialForce(self._zero3, self._ForceFromContext(context, i))
         output.set_value([f])
 
     def CalcForceVector(self, context, output: BasicVector):
