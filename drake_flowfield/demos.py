@@ -23,6 +23,8 @@ import math
 import numpy as np
 from scipy.signal import savgol_filter
 
+from ._files import atomic_path
+
 __all__ = ["demonstrations_to_xy", "differentiate", "load_demonstrations", "save_demonstrations"]
 
 
@@ -259,8 +261,6 @@ def _load_csv(path):
 
 def save_demonstrations(path, demos, dt=None, times=None):
     """Write demonstrations as ``.npz`` in the format :func:`load_demonstrations` reads."""
-    import os
-    import tempfile
     from pathlib import Path
 
     arrays = {f"demo_{i}": np.asarray(d, dtype=float) for i, d in enumerate(demos)}
@@ -270,11 +270,5 @@ def save_demonstrations(path, demos, dt=None, times=None):
         arrays.update({f"t_{i}": np.asarray(t, dtype=float) for i, t in enumerate(times)})
     path = Path(path)
     # Written to a temporary file and renamed, so an existing file is never left half-written.
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".npz", dir=path.parent)
-    os.close(fd)
-    try:
+    with atomic_path(path, suffix=".npz") as tmp:
         np.savez(tmp, **arrays)
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)

@@ -38,8 +38,6 @@ from __future__ import annotations
 
 import json
 import math
-import os
-import tempfile
 import warnings
 from pathlib import Path
 
@@ -50,6 +48,8 @@ from sklearn.exceptions import ConvergenceWarning
 from sklearn.mixture import GaussianMixture
 from sklearn.utils.validation import check_is_fitted
 from threadpoolctl import threadpool_limits
+
+from ._files import atomic_write_text
 
 __all__ = ["FlowField", "WEIGHTINGS", "FORMAT_NAME", "FORMAT_VERSION"]
 
@@ -888,16 +888,7 @@ class FlowField(BaseEstimator):
         if not path.parent.is_dir():
             raise ValueError(f"path: the folder {str(path.parent)!r} does not exist")
         text = json.dumps(data, indent=1, allow_nan=False)
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
-        try:
-            with os.fdopen(fd, "w", encoding="utf-8") as fh:
-                fh.write(text)
-            os.replace(tmp, path)
-        except BaseException:
-            if os.path.exists(tmp):
-                os.unlink(tmp)
-            raise
-        return path
+        return atomic_write_text(path, text)
 
     @classmethod
     def load(cls, path) -> "FlowField":

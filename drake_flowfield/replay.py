@@ -9,8 +9,6 @@ demonstrations, the tip path) are drawn as static geometry.
 
 from __future__ import annotations
 
-import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -18,6 +16,7 @@ from pydrake.geometry import Meshcat, MeshcatVisualizer, Rgba
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
 from pydrake.systems.framework import DiagramBuilder
 
+from ._files import atomic_write_text
 from .arm import WAM_BOARD, WAM_MODEL_URL, AddArm, AddWritingBoard
 
 __all__ = ["write_html_replay"]
@@ -30,7 +29,8 @@ def _meshcat() -> Meshcat:
     global _MESHCAT
     if _MESHCAT is None:
         _MESHCAT = Meshcat()
-    _MESHCAT.Delete()
+    _MESHCAT.Delete()              # the scene under /drake
+    _MESHCAT.Delete("/lines")      # the lines of an earlier replay
     _MESHCAT.DeleteRecording()
     return _MESHCAT
 
@@ -79,8 +79,14 @@ def write_html_replay(path, t, q, *, model=WAM_MODEL_URL, with_board=True, board
         raise ValueError(f"q: expected shape (N, nq) with N = len(t) = {len(t)}, got {q.shape}")
     if not (np.all(np.isfinite(t)) and np.all(np.diff(t) > 0)):
         raise ValueError("t: must be finite and increasing")
+    try:
+        fps = float(fps)
+    except (TypeError, ValueError):
+        raise ValueError(f"fps: expected a number, got {fps!r}") from None
     if not (np.isfinite(fps) and fps > 0):
         raise ValueError(f"fps: must be finite and > 0, got {fps!r}")
+    if not np.any(np.all(np.isfinite(q), axis=1)):
+        raise ValueError("q: no row of the log is finite; nothing to replay")
 
     builder = DiagramBuilder()
     plant, scene_graph = AddMultibodyPlantSceneGraph(builder, 0.0)
@@ -110,18 +116,12 @@ def write_html_replay(path, t, q, *, model=WAM_MODEL_URL, with_board=True, board
     visualizer.PublishRecording()
     for name, (points, rgba) in (lines or {}).items():
         points = np.asarray(points, dtype=float)
-        if points.ndim != 2 or points.shape[1] != 3 or len(points) < 2:
-            raise ValueError(f"lines[{name!r}]: expected an (M >= 2, 3) array, got {points.shape}")
-        finite = np.all(np.isfinite(points), axis=1)
-        meshcat.SetLine(f"/lines/{name}", np.ascontiguousarray(points[finite].T), 2.0,
+        if points.ndim != 2 or points.shape[1] != 3:
+            raise ValueError(f"lines[{name!r}]: expected an (M, 3) array, got {points.shape}")
+        points = points[np.all(np.isfinite(points), axis=1)]
+        if len(points) < 2:
+            raise ValueError(f"lines[{name!r}]: needs at least 2 finite points")
+        meshcat.SetLine(f"/lines/{name}", np.ascontiguousarray(points.T), 2.0,
                         Rgba(*map(float, rgba)))
     html = meshcat.StaticHtml()
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            fh.write(html)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
+    return atomic_write_text(path, html)

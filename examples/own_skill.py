@@ -71,12 +71,22 @@ def circle_demonstrations(center_W, n=5, radius=0.06, period=4.0, dt=0.01, seed=
 
 
 def initial_tip(model, tip_frame, q0=None):
-    """(q0 (nq,) [rad], p_WT (3,) [m]): the posture (default zeros) and its tip position."""
+    """(q0 (nq,) [rad], p_WT (3,) [m]): the posture (default zeros) and its tip position.
+
+    Raises ValueError for a tip frame the model does not have or a q0 of the
+    wrong size.
+    """
     builder = DiagramBuilder()
     plant, _ = AddMultibodyPlantSceneGraph(builder, 0.0)
     instance = AddArm(plant, model)
     plant.Finalize()
-    q0 = np.zeros(plant.num_positions(instance)) if q0 is None else np.asarray(q0, float)
+    nq = plant.num_positions(instance)
+    if not plant.HasFrameNamed(tip_frame, instance):
+        raise ValueError(f"--tip-frame: the model has no frame named {tip_frame!r}")
+    q0 = np.zeros(nq) if q0 is None else np.asarray(q0, float)
+    if q0.shape != (nq,) or not np.all(np.isfinite(q0)):
+        raise ValueError(f"--q0: the model has {nq} joints; give {nq} finite angles, "
+                         f"got {q0.size} values")
     ctx = plant.CreateDefaultContext()
     plant.SetPositions(ctx, instance, q0)
     return q0, plant.GetFrameByName(tip_frame, instance).CalcPoseInWorld(ctx).translation()
@@ -116,19 +126,33 @@ def main(argv=None) -> dict:
     p.add_argument("--weighting", default="gated", choices=["independent", "gmm", "gated"])
     p.add_argument("--duration", type=float, default=12.0, help="simulated time [s]")
     args = p.parse_args(argv)
-    args.out.mkdir(parents=True, exist_ok=True)
-
+    if not args.duration > 4.0:
+        p.error("--duration: needs more than 4 s (the hand grasps the tip 2 s before half-time)")
     model, tip_frame, q0 = ARMS[args.arm]
     if args.model:
         if not args.tip_frame:
             p.error("--model needs --tip-frame")
         model, tip_frame = args.model, args.tip_frame
-        q0 = np.array([float(x) for x in args.q0.split(",")]) if args.q0 else None
-    q0, p0 = initial_tip(model, tip_frame, q0)
-
+        try:
+            q0 = np.array([float(x) for x in args.q0.split(",")]) if args.q0 else None
+        except ValueError:
+            p.error(f"--q0: expected comma-separated numbers [rad], got {args.q0!r}")
+    elif args.tip_frame or args.q0:
+        p.error("--tip-frame and --q0 go with --model")
+    try:
+        q0, p0 = initial_tip(model, tip_frame, q0)
+    except (ValueError, FileNotFoundError) as err:
+        p.error(str(err))
+    demos = times = None
     if args.demos:
-        demos, times = load_demonstrations(args.demos)
-    else:   # circles through the initial tip position, as a user would have recorded them
+        try:
+            demos, times = load_demonstrations(args.demos)
+        except (ValueError, FileNotFoundError) as err:
+            p.error(f"--demos: {err}")
+        if any(np.shape(d)[1] != 3 for d in demos):
+            p.error("--demos: the arm's tip moves in 3-D: each demonstration must be (T, 3) [m]")
+    args.out.mkdir(parents=True, exist_ok=True)
+    if demos is None:   # circles through the initial tip position, as a user would have recorded them
         demos, dt = circle_demonstrations(p0 - np.array([0.0, 0.06, 0.0]))
         save_demonstrations(args.out / "demos_circle.npz", demos, dt=dt)
         demos, times = load_demonstrations(args.out / "demos_circle.npz")

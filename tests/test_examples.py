@@ -42,5 +42,29 @@ def test_own_skill_example_reads_a_users_csv(tmp_path):
     far = [d + np.array([0.0, 2.0, 0.0]) for d in demos]
     np.savez(tmp_path / "far.npz", **{f"demo_{i}": d for i, d in enumerate(far)}, dt=dt)
     with pytest.raises(SystemExit, match="never became active"):
-        own.main(["--out", str(tmp_path / "f"), "--demos", str(tmp_path / "far.npz"),
-                  "--duration", "2"])
+        own.main(["--out", str(tmp_path / "f"), "--demos", str(tmp_path / "far.npz")])
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--duration", "4"], "more than 4 s"),
+    (["--model", "x.urdf"], "needs --tip-frame"),
+    (["--q0", "0,1"], "go with --model"),
+    (["--arm", "wam", "--tip-frame", "tool0"], "go with --model"),
+    (["--model", "{arm7}", "--tip-frame", "nope"], "no frame named 'nope'"),
+    (["--model", "{arm7}", "--tip-frame", "tool_tip", "--q0", "0,1"], "7 joints"),
+    (["--model", "{arm7}", "--tip-frame", "tool_tip", "--q0", "a,b"], "comma-separated"),
+    (["--demos", "missing.npz"], "no file"),
+    (["--demos", "{flat}"], "3-D"),
+])
+def test_own_skill_example_refuses_bad_arguments(tmp_path, capsys, argv, message):
+    from drake_flowfield.resources import models_dir
+
+    flat = tmp_path / "flat.npz"
+    np.savez(flat, demo_0=np.zeros((50, 2)) + np.arange(50)[:, None] * 1e-3, dt=0.01)
+    argv = [a.replace("{arm7}", str(models_dir() / "arm7" / "arm7.urdf"))
+             .replace("{flat}", str(flat)) for a in argv]
+    with pytest.raises(SystemExit) as exc:
+        _load("own_skill").main(["--out", str(tmp_path / "o"), *argv])
+    assert exc.value.code == 2
+    assert message in capsys.readouterr().err
+    assert not (tmp_path / "o").exists()          # nothing written before the checks

@@ -169,6 +169,25 @@ def test_save_load_round_trip_bit_identical(tmp_path, fields_a):
         np.testing.assert_array_equal(back.acceleration(X, V), field.acceleration(X, V))
 
 
+def test_saved_files_get_the_usual_permissions_and_no_temporary_is_left(tmp_path, fields_a):
+    import os
+
+    from drake_flowfield._files import atomic_path
+
+    mask = os.umask(0o022)
+    try:
+        path = fields_a["gated"].save(tmp_path / "s.json")
+        assert path.stat().st_mode & 0o777 == 0o644      # not mkstemp's 0600
+    finally:
+        os.umask(mask)
+    before = path.read_bytes()
+    with pytest.raises(RuntimeError, match="midway"):
+        with atomic_path(path) as tmp:
+            open(tmp, "w").write("half")
+            raise RuntimeError("midway")
+    assert path.read_bytes() == before and sorted(p.name for p in tmp_path.iterdir()) == ["s.json"]
+
+
 def test_single_point_shapes(fields_a):
     field = fields_a["gated"]
     x = field.means_[0]

@@ -42,10 +42,25 @@ def test_replay_holds_the_animation_and_the_lines(tmp_path):
     (dict(t=np.arange(3.0), q=np.zeros((3, 7)), fps=0.0), "fps"),
     (dict(t=np.arange(3.0), q=np.zeros((3, 7)), lines={"x": (np.zeros((1, 3)), (0, 0, 0, 1))}),
      "lines"),
+    (dict(t=np.arange(3.0), q=np.zeros((3, 7)),
+          lines={"x": (np.full((5, 3), np.nan), (0, 0, 0, 1))}), "2 finite points"),
+    (dict(t=np.arange(3.0), q=np.full((3, 7), np.nan)), "no row"),
+    (dict(t=np.arange(3.0), q=np.zeros((3, 7)), fps="a"), "fps"),
 ])
 def test_replay_refuses_bad_input(tmp_path, kwargs, match):
     with pytest.raises(ValueError, match=match):
         write_html_replay(tmp_path / "r.html", **kwargs)
+
+
+def test_a_second_replay_holds_none_of_the_first(tmp_path):
+    t, q = np.arange(0.0, 1.0, 0.1), np.tile(WAM_DRAWING_POSTURE, (10, 1))
+    line = (np.array([[0.8, 0.0, 0.4], [0.8, 0.1, 0.4]]), (1, 0, 0, 1))
+    write_html_replay(tmp_path / "a.html", t, q, lines={"first_only": line})
+    write_html_replay(tmp_path / "b.html", t, q, lines={"second": line})
+    a = b"".join(_commands((tmp_path / "a.html").read_text(encoding="utf-8")))
+    b = b"".join(_commands((tmp_path / "b.html").read_text(encoding="utf-8")))
+    assert b"/lines/first_only" in a and b"/lines/first_only" not in b
+    assert b"/lines/second" in b
 
 
 def test_replay_refuses_a_missing_folder(tmp_path):

@@ -538,8 +538,7 @@ def write_json(result: dict, path) -> Path:
     The JSON goes to a temporary file beside ``path`` that is renamed into
     place, so an earlier result is never left half overwritten.
     """
-    import os
-    import tempfile
+    from .._files import atomic_write_text
 
     path = Path(path)
     if path.is_dir():
@@ -548,17 +547,9 @@ def write_json(result: dict, path) -> Path:
         raise ValueError(f"path: the folder {str(path.parent)!r} does not exist")
     text = json.dumps(result, indent=1, allow_nan=False) + "\n"
     try:
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
+        return atomic_write_text(path, text)
     except PermissionError:
         raise ValueError(f"path: the folder {str(path.parent)!r} is not writable") from None
-    try:
-        with os.fdopen(fd, "w") as fh:
-            fh.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
 
 
 def format_report(result: dict) -> str:

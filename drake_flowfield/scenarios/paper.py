@@ -17,9 +17,7 @@ from __future__ import annotations
 
 import copy
 import json
-import os
 import sys
-import tempfile
 import time
 from concurrent.futures import ProcessPoolExecutor
 from multiprocessing import get_context
@@ -27,6 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .._files import atomic_path, atomic_write_text
 from ..demos import demonstrations_to_xy, save_demonstrations
 from ..flowfield import WEIGHTINGS, FlowField
 from ..letters import load_letter
@@ -226,14 +225,8 @@ RUN_KEYS = ("t", "q", "p_WT", "v_WT", "p_WT_desired", "v_WT_desired", "a_WT_desi
 
 
 def _atomic_savez(path: Path, **arrays):
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".npz", dir=path.parent)
-    os.close(fd)
-    try:
+    with atomic_path(path, suffix=".npz") as tmp:
         np.savez(tmp, **arrays)
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
 
 
 def write_run(out: Path, cfg: ScenarioConfig, logs) -> Path:
@@ -246,10 +239,7 @@ def write_run(out: Path, cfg: ScenarioConfig, logs) -> Path:
 
 
 def _atomic_text(path: Path, text: str):
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
-    with os.fdopen(fd, "w") as fh:
-        fh.write(text)
-    os.replace(tmp, path)
+    atomic_write_text(path, text)
 
 
 class Progress:
