@@ -17,6 +17,7 @@ from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
 from pydrake.systems.framework import DiagramBuilder
 
 from ._files import atomic_write_text
+from ._validate import positive_finite
 from .arm import WAM_BOARD, WAM_MODEL_URL, AddArm, AddWritingBoard
 
 __all__ = ["write_html_replay"]
@@ -79,12 +80,7 @@ def write_html_replay(path, t, q, *, model=WAM_MODEL_URL, with_board=True, board
         raise ValueError(f"q: expected shape (N, nq) with N = len(t) = {len(t)}, got {q.shape}")
     if not (np.all(np.isfinite(t)) and np.all(np.diff(t) > 0)):
         raise ValueError("t: must be finite and increasing")
-    try:
-        fps = float(fps)
-    except (TypeError, ValueError):
-        raise ValueError(f"fps: expected a number, got {fps!r}") from None
-    if not (np.isfinite(fps) and fps > 0):
-        raise ValueError(f"fps: must be finite and > 0, got {fps!r}")
+    fps = positive_finite(fps, "fps")
     if not np.any(np.all(np.isfinite(q), axis=1)):
         raise ValueError("q: no row of the log is finite; nothing to replay")
 
