@@ -68,3 +68,24 @@ def test_own_skill_example_refuses_bad_arguments(tmp_path, capsys, argv, message
     assert exc.value.code == 2
     assert message in capsys.readouterr().err
     assert not (tmp_path / "o").exists()          # nothing written before the checks
+
+
+def test_compare_weightings_example_on_a_letter_and_on_3d_demonstrations(tmp_path):
+    cmp = _load("compare_weightings")
+    r = cmp.main(["--letter", "A", "--folds", "2", "--out", str(tmp_path / "a")])
+    print(f"\n{r}")
+    assert (tmp_path / "a" / "compare.png").stat().st_size > 10_000
+    assert (tmp_path / "a" / "compare.json").is_file()
+    assert r["gated"]["far_max_speed_rel"] == 0.0
+    assert r["gmm"]["far_max_speed_rel"] > 1.0 and r["independent"]["far_max_speed_rel"] < 0.1
+    # gated shares gmm's mixture and local systems inside the region.
+    assert r["gated"]["velocity_rmse"] <= 1.1 * r["gmm"]["velocity_rmse"]
+    own = _load("own_skill")
+    demos, dt = own.circle_demonstrations(np.array([0.8, 0.0, 0.45]))
+    np.savez(tmp_path / "c.npz", **{f"demo_{i}": d for i, d in enumerate(demos)}, dt=dt)
+    r3 = cmp.main(["--demos", str(tmp_path / "c.npz"), "--folds", "1", "--out",
+                   str(tmp_path / "c")])
+    assert r3["gated"]["rollout_mean_distance"] < 0.01          # [m], a 6 cm circle
+    assert not (tmp_path / "c" / "compare.png").exists()        # d = 3: no 2-D figure
+    with pytest.raises(SystemExit):
+        cmp.main(["--components", "many", "--out", str(tmp_path / "x")])
