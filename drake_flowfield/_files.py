@@ -38,6 +38,15 @@ def atomic_path(path, suffix: str = ""):
             os.unlink(tmp)
 
 
+def atomic_savez(path, **arrays) -> Path:
+    """``numpy.savez`` to ``path`` atomically (uncompressed, no pickles); return ``path``."""
+    import numpy as np
+
+    with atomic_path(path, suffix=".npz") as tmp:
+        np.savez(tmp, **arrays)
+    return Path(path)
+
+
 def atomic_write_text(path, text: str) -> Path:
     """Write ``text`` (UTF-8) to ``path`` atomically; return ``path``."""
     with atomic_path(path) as tmp:

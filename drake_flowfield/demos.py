@@ -23,7 +23,7 @@ import math
 import numpy as np
 from scipy.signal import savgol_filter
 
-from ._files import atomic_path
+from ._files import atomic_savez
 
 __all__ = ["demonstrations_to_xy", "differentiate", "load_demonstrations", "save_demonstrations"]
 
@@ -261,14 +261,10 @@ def _load_csv(path):
 
 def save_demonstrations(path, demos, dt=None, times=None):
     """Write demonstrations as ``.npz`` in the format :func:`load_demonstrations` reads."""
-    from pathlib import Path
-
     arrays = {f"demo_{i}": np.asarray(d, dtype=float) for i, d in enumerate(demos)}
     if dt is not None:
         arrays["dt"] = np.float64(dt)
     elif times is not None:
         arrays.update({f"t_{i}": np.asarray(t, dtype=float) for i, t in enumerate(times)})
-    path = Path(path)
     # Written to a temporary file and renamed, so an existing file is never left half-written.
-    with atomic_path(path, suffix=".npz") as tmp:
-        np.savez(tmp, **arrays)
+    atomic_savez(path, **arrays)

@@ -503,33 +503,34 @@ class FlowField(BaseEstimator):
             Acc[sl] = np.einsum("nk,nkd->nd", dh, f) + np.einsum("nk,nkd->nd", h, Axd)
         return H, V, Acc
 
-    def _weights_and_derivative(self, r2, dr2):
-        """Weights h (n, K) from r2 (n, K) and, if dr2 = d(r2)/dt is given, dh/dt (n, K)."""
+    def _weights_parts(self, r2):
+        """Weights h (n, K) (or (K,)) from r2, and what their rate needs (see _weights_rate)."""
         if self.weighting == "independent":
-            h = np.exp(-0.5 * r2 * self._inv_c)
-            return h, (None if dr2 is None else -0.5 * h * dr2 * self._inv_c)
+            return np.exp(-0.5 * r2 * self._inv_c), None
         logp = -0.5 * r2 - self._half_logdet
         logp -= logp.max(axis=-1, keepdims=True)
         hg = np.exp(logp)
         hg /= hg.sum(axis=-1, keepdims=True)
         if self.weighting == "gmm":
-            if dr2 is None:
-                return hg, None
-            dlogp = -0.5 * dr2
-            return hg, hg * (dlogp - np.sum(hg * dlogp, axis=-1, keepdims=True))
-        g, s, ds_dr2, one_minus = self._gate_terms(np.atleast_2d(r2))
+            return hg, hg
+        g, _, ds_dr2, one_minus = self._gate_terms(np.atleast_2d(r2))
         g = g.reshape(r2.shape[:-1] + (1,))
-        h = hg * g
-        if dr2 is None:
-            return h, None
+        return hg * g, (hg, g, ds_dr2, one_minus)
+
+    def _weights_rate(self, h, parts, dr2):
+        """dh/dt (as h) from the weights, their parts and dr2 = d(r2)/dt."""
+        if self.weighting == "independent":
+            return -0.5 * h * dr2 * self._inv_c
         dlogp = -0.5 * dr2
+        if self.weighting == "gmm":
+            return h * (dlogp - np.sum(h * dlogp, axis=-1, keepdims=True))
+        hg, g, ds_dr2, one_minus = parts
         dhg = hg * (dlogp - np.sum(hg * dlogp, axis=-1, keepdims=True))
-        n_, K_ = one_minus.shape
-        ones = np.ones((n_, 1))
+        ones = np.ones((one_minus.shape[0], 1))
         prefix = np.cumprod(np.hstack([ones, one_minus[:, :-1]]), axis=1)
         suffix = np.cumprod(np.hstack([ones, one_minus[:, :0:-1]]), axis=1)[:, ::-1]
         dg = np.sum((ds_dr2 * np.atleast_2d(dr2)) * prefix * suffix, axis=1)
-        return h, dhg * g + hg * dg.reshape(g.shape)
+        return dhg * g + hg * dg.reshape(g.shape)
 
     def _evaluate(self, X, Xdot=None, *, along_own=False):
         """Weights (N, K), velocity (N, d) and acceleration (N, d) or None.
@@ -554,23 +555,15 @@ class FlowField(BaseEstimator):
             Pd = (x @ self._P_cat).reshape(n, K, d) - self._Pmu             # S^-1 (x - mu)
             r2 = np.einsum("nkd,nkd->nk", diff, Pd)
             f = (x @ self._A_cat + self._b_flat).reshape(n, K, d)           # A_k x + b_k
-            if not want_acc:
-                h = self._weights_and_derivative(r2, None)[0]
-                H[sl] = h
-                V[sl] = np.matmul(h[:, None, :], f)[:, 0, :]
-                continue
-            h = self._weights_and_derivative(r2, None)[0] if along_own else None
-            if along_own:
-                v = np.matmul(h[:, None, :], f)[:, 0, :]
-                xd = v
-            else:
-                xd = Xdot[sl]
-            dr2 = 2.0 * np.matmul(Pd, xd[:, :, None])[:, :, 0]             # d(r2)/dt
-            h, dh = self._weights_and_derivative(r2, dr2)
-            if not along_own:
-                v = np.matmul(h[:, None, :], f)[:, 0, :]
+            h, parts = self._weights_parts(r2)
+            v = np.matmul(h[:, None, :], f)[:, 0, :]
             H[sl] = h
             V[sl] = v
+            if not want_acc:
+                continue
+            xd = v if along_own else Xdot[sl]
+            dr2 = 2.0 * np.matmul(Pd, xd[:, :, None])[:, :, 0]             # d(r2)/dt
+            dh = self._weights_rate(h, parts, dr2)
             Axd = (xd @ self._A_cat).reshape(n, K, d)
             Acc[sl] = np.matmul(dh[:, None, :], f)[:, 0, :] + np.matmul(h[:, None, :], Axd)[:, 0, :]
         return H, V, Acc
@@ -610,13 +603,10 @@ class FlowField(BaseEstimator):
         Pd = (x @ self._P_cat).reshape(K, d) - self._Pmu
         r2 = np.einsum("kd,kd->k", diff, Pd)
         f = (x @ self._A_cat + self._b_flat).reshape(K, d)
-        if xdot is None:
-            h = self._weights_and_derivative(r2, None)[0]
-            xd = h @ f
-        else:
-            xd = self._point(xdot, "xdot", check_range=False)
-        h, dh = self._weights_and_derivative(r2, 2.0 * (Pd @ xd))
+        h, parts = self._weights_parts(r2)
         v = h @ f
+        xd = v if xdot is None else self._point(xdot, "xdot", check_range=False)
+        dh = self._weights_rate(h, parts, 2.0 * (Pd @ xd))
         a = dh @ f + h @ (xd @ self._A_cat).reshape(K, d)
         return v, a, h
 

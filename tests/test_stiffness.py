@@ -185,12 +185,13 @@ def test_controller_applies_the_given_stiffness_and_refuses_a_bad_one(wam):
 def test_wam_draws_with_covariance_gains_stiffer_normal_to_the_board():
     """Drawing A, a 20 N pull off the board for 0.3 s moves the pen less with covariance
     gains (stiff and damped across the board, where the handwritings agree)."""
-    from drake_flowfield.bench.perf import _wam_at, letters_field
+    from drake_flowfield.arm import WamPenIK
+    from drake_flowfield.bench.perf import letters_field
     from drake_flowfield.diagram import MakeArmDiagram, simulate
     from drake_flowfield.systems import PushSegment
 
     f, p_start = letters_field(weighting="gated")
-    q0 = _wam_at(f, p_start)
+    q0 = WamPenIK(p_start)
     runs = {}
     for name, gains in (("constant", None), ("covariance", dict(k_min=500.0, k_max=3000.0))):
         for push in (False, True):

@@ -190,12 +190,6 @@ def loop_velocity_and_acceleration(field, X):
 
 
 # ------------------------------------------------------------ control step
-def _wam_at(field, p_start_W):
-    """IK of the WAM's pen tip at ``p_start_W`` with the pen level."""
-    from ..arm import WamPenIK
-    return WamPenIK(p_start_W)
-
-
 def bench_control_step(n_steps: int = 10_000, field=None, p_start_W=None, q0=None, *,
                        seed: int = 0) -> dict:
     """Benchmark 1: one FlowFieldSource update plus one ImpedanceController update.
@@ -220,7 +214,8 @@ def bench_control_step(n_steps: int = 10_000, field=None, p_start_W=None, q0=Non
     if field is None:
         field, p_start_W = letters_field()
     if q0 is None:
-        q0 = _wam_at(field, p_start_W)
+        from ..arm import WamPenIK
+        q0 = WamPenIK(p_start_W)
     built = MakeArmDiagram(field, q0=q0, controller=dict(period=1e-3), log_period=0.01)
     plant, instance = built.plant, built.instance
     source, controller = built.systems["source"], built.systems["controller"]
@@ -340,7 +335,8 @@ def bench_closed_loop(duration: float = 3.0, repeats: int = 3, field=None, p_sta
     if field is None:
         field, p_start_W = letters_field()
     if q0 is None:
-        q0 = _wam_at(field, p_start_W)
+        from ..arm import WamPenIK
+        q0 = WamPenIK(p_start_W)
     cpp = _cpp_reference_diagram(q0, time_step)
     ours = {}
     for period in torque_periods:
@@ -478,7 +474,8 @@ def run_perf_benchmarks(*, tiny: bool = False, progress=None) -> dict:
     """
     say = progress or (lambda msg: None)
     field, p_start = letters_field()
-    q0 = _wam_at(field, p_start)
+    from ..arm import WamPenIK
+    q0 = WamPenIK(p_start)
     if tiny:
         sizes = dict(n_steps=200, duration=0.2, repeats=1, n_points=2000, n_loop=50,
                      fit_samples=200, fit_max=3)

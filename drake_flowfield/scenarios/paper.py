@@ -25,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .._files import atomic_path, atomic_write_text
+from .._files import atomic_savez, atomic_write_text
 from ..demos import demonstrations_to_xy, save_demonstrations
 from ..flowfield import WEIGHTINGS, FlowField
 from ..letters import load_letter
@@ -224,22 +224,13 @@ RUN_KEYS = ("t", "q", "p_WT", "v_WT", "p_WT_desired", "v_WT_desired", "a_WT_desi
             "weights", "tau", "f_human")
 
 
-def _atomic_savez(path: Path, **arrays):
-    with atomic_path(path, suffix=".npz") as tmp:
-        np.savez(tmp, **arrays)
-
-
 def write_run(out: Path, cfg: ScenarioConfig, logs) -> Path:
     """Write ``<scenario>_<weighting>.npz`` with the README's arrays."""
     path = out / f"{cfg.name}_{cfg.weighting}.npz"
     arrays = {k: np.asarray(logs[k]) for k in RUN_KEYS}
     arrays["t"] = arrays["t"].reshape(-1)
-    _atomic_savez(path, **arrays)
+    atomic_savez(path, **arrays)
     return path
-
-
-def _atomic_text(path: Path, text: str):
-    atomic_write_text(path, text)
 
 
 class Progress:
@@ -303,18 +294,16 @@ def teach_and_learn(cfg: ScenarioConfig, out: Path, progress, jobs=2):
     return demos_by_skill, per_scheme, teach_info
 
 
-#: Colours of the tip paths in figures and replays, per scheme.
-_COLOURS = {"gmm": (0.84, 0.15, 0.16, 1.0), "independent": (0.12, 0.47, 0.71, 1.0),
-            "gated": (0.17, 0.63, 0.17, 1.0)}
-
-
 def write_replay(out: Path, name: str, logs, demos_by_skill, weighting: str) -> Path:
     """``DIR/replay_<name>.html``: the run in Meshcat, offline (demonstrations grey)."""
+    from matplotlib.colors import to_rgba
+
+    from ..figures import SCHEME_COLORS
     from ..replay import write_html_replay
 
     lines = {f"demos/{skill}/{i}": (d, (0.6, 0.6, 0.6, 1.0))
              for skill, demos in demos_by_skill.items() for i, d in enumerate(demos)}
-    lines["tip_path"] = (logs["p_WT"], _COLOURS.get(weighting, (0.0, 0.0, 0.0, 1.0)))
+    lines["tip_path"] = (logs["p_WT"], to_rgba(SCHEME_COLORS.get(weighting, "k")))
     return write_html_replay(out / f"replay_{name}.html", logs["t"], logs["q"], lines=lines)
 
 
@@ -329,7 +318,7 @@ def main_run(cfg: ScenarioConfig, out: Path, html: bool = False) -> int:
     logs, field, built = run_scenario(cfg, per_scheme[cfg.weighting], demos_by_skill)
     path = write_run(out, cfg, logs)
     summary = M.scenario_metrics(cfg, logs, demos_by_skill)
-    _atomic_text(out / f"summary_{cfg.name}_{cfg.weighting}.json", json.dumps(summary, indent=1))
+    atomic_write_text(out / f"summary_{cfg.name}_{cfg.weighting}.json", json.dumps(summary, indent=1))
     progress(f"wrote {path}")
     if html:
         replay = write_replay(out, f"{cfg.name}_{cfg.weighting}", logs, demos_by_skill,
@@ -370,7 +359,7 @@ def main_demo(out: Path, jobs: int = 2, quick: bool = False, html: bool = False)
     summary["_ratios"] = M.ratios(summary)
     summary["_info"] = {"wall_time_s": walls, "demonstrations": {k: len(v) for k, v in
                                                                    demos_by_skill.items()}}
-    _atomic_text(out / "summary.json", json.dumps(summary, indent=1))
+    atomic_write_text(out / "summary.json", json.dumps(summary, indent=1))
     progress("figures")
     _demo_figures(out, base, per_scheme, fields, results, demos_by_skill, summary)
     # The diagram, for the docs.

@@ -144,15 +144,21 @@ class FlowFieldSource(LeafSystem):
         self._along = acceleration_along
         K = self._K
 
-        # Discrete state: [anchor p (3), v_d (3), a_d (3), weights (K), fault, t_k].
+        # Discrete state: [anchor p (3), v_d (3), a_d (3), weights (K), fault, t_k]
+        # (+ [K_WT (9), D_WT (9)] with gains).
         self._i_p = slice(0, 3)
         self._i_v = slice(3, 6)
         self._i_a = slice(6, 9)
         self._i_w = slice(9, 9 + K)
         self._i_fault = 9 + K
         self._i_t = 10 + K
-        x0 = np.zeros(11 + K)
+        # With gains: [K_WT (9), D_WT (9)] of the weights, once per update.
+        n_gains = 18 if gains is not None else 0
+        self._i_gains = slice(11 + K, 11 + K + n_gains)
+        x0 = np.zeros(11 + K + n_gains)
         x0[self._i_p] = p_WT_initial
+        if gains is not None:
+            x0[self._i_gains] = self._Gains(np.zeros(K))
         self._state_index = self.DeclareDiscreteState(x0)
 
         self._p_port = self.DeclareVectorInputPort("p_WT", 3)
@@ -239,6 +245,13 @@ class FlowFieldSource(LeafSystem):
             x[self._i_v], x[self._i_a], x[self._i_w] = result
             x[self._i_fault] = 0.0
         x[self._i_t] = context.get_time()
+        if self._gains is not None:
+            x[self._i_gains] = self._Gains(x[self._i_w])
+
+    def _Gains(self, weights) -> np.ndarray:
+        """[K (9), D (9)] row-major from the gains object, for the state."""
+        K, D = self._gains.gains(weights)
+        return np.concatenate([np.ravel(K), np.ravel(D)])
 
     # -------------------------------------------------------------- outputs
     def _StateAndTau(self, context):
@@ -270,13 +283,13 @@ class FlowFieldSource(LeafSystem):
 
     def CalcStiffness(self, context, output: BasicVector):
         """K (3, 3) [N/m], row-major, from the weights of the last update (``gains`` only)."""
-        w = context.get_discrete_state(self._state_index).get_value()[self._i_w]
-        output.SetFromVector(self._gains.gains(w)[0].reshape(-1))
+        x = context.get_discrete_state(self._state_index).get_value()
+        output.SetFromVector(x[self._i_gains][:9])
 
     def CalcDamping(self, context, output: BasicVector):
         """D (3, 3) [N s/m], row-major, from the weights of the last update (``gains`` only)."""
-        w = context.get_discrete_state(self._state_index).get_value()[self._i_w]
-        output.SetFromVector(self._gains.gains(w)[1].reshape(-1))
+        x = context.get_discrete_state(self._state_index).get_value()
+        output.SetFromVector(x[self._i_gains][9:])
 
     def CalcFault(self, context, output: BasicVector):
         x = context.get_discrete_state(self._state_index).get_value()

@@ -337,8 +337,6 @@ class ImpedanceController(LeafSystem):
 
         self._plant_context = plant.CreateDefaultContext()
         self._p_TT = np.zeros(3)
-        # Scratch 6 x 6 gains: the translational blocks are constant, the
-        # rotational ones are rotated into the world frame at each update.
         m = 6 if task == "pose" else 3
         # [K_T  D_T] (m, 2m): the stiffness and damping in the tip frame
         # (rotational rows) and the world frame (translational rows), applied
@@ -435,11 +433,7 @@ class ImpedanceController(LeafSystem):
         discrete_state.get_mutable_vector(self._fault_index).SetAtIndex(0, float(fault))
 
     def CalcGeneralizedForces(self, context, R_WD):
-        """Unsaturated generalized forces (nv,) [N m] and the fault flag.
-
-        (A sum is finite exactly when every term is, unless it overflows, and
-        an overflow is treated as a fault too: one check per vector.)
-        """
+        """Unsaturated generalized forces (nv,) [N m] and the fault flag."""
         x = self._state_port.Eval(context)
         if not all_finite(x):
             return np.zeros(self._nv), True
@@ -497,8 +491,8 @@ class ImpedanceController(LeafSystem):
         r = Cv @ Minv_JT - Jdot_v + self._null_damping * V
         ED = self._ED                                # (m, 2): [e, V - V_d]
         ED[:, 1] = V
+        R_WT = X_WT.rotation()
         if self._task == "pose":
-            R_WT = X_WT.rotation()
             ED[:3, 0] = _quaternion_rotation_vector(
                 R_WT.multiply(self._Inverse(R_WD)).ToQuaternion())
             ED[3:, 0] = X_WT.translation() - p_d
@@ -509,11 +503,11 @@ class ImpedanceController(LeafSystem):
             ED[:, 1] -= v_d
             r += a_d
         if self._damping_ratio is not None:
-            K, D = self._World_gains(X_WT)
-            F_fb = K @ ED[:, 0] + D @ ED[:, 1]
+            K = self._WorldStiffness(R_WT)
+            F_fb = K @ ED[:, 0] + critical_damping(Lambda, K, self._damping_ratio) @ ED[:, 1]
         elif self._task == "pose":
             T = self._T
-            T[:3, :3] = X_WT.rotation().matrix()
+            T[:3, :3] = R_WT.matrix()
             F_fb = T @ (self._KD @ (T.T @ ED).reshape(-1, order="F"))
         else:
             F_fb = self._KD @ ED.reshape(-1, order="F")
@@ -536,22 +530,13 @@ class ImpedanceController(LeafSystem):
         self._KD[m - 3:, 2 * m - 3:] = D
         return True
 
-    def _World_gains(self, X_WT):
-        """K and D (m, m) in the world frame; D critically damped if damping_ratio is set."""
-        if self._task == "pose":
-            Rm = X_WT.rotation().matrix()
-            Z = np.zeros((3, 3))
-            K = np.block([[Rm @ self._K_rot @ Rm.T, Z], [Z, self._K_trans]])
-        else:
-            K = self._K_trans
-        plant, ctx = self._plant, self._plant_context
-        M = plant.CalcMassMatrix(ctx)
-        J = plant.CalcJacobianSpatialVelocity(ctx, JacobianWrtVariable.kV, self._frame,
-                                              self._p_TT, self._world, self._world)
+    def _WorldStiffness(self, R_WT):
+        """K (m, m) in the world frame: the rotational gains turned out of the tip frame."""
         if self._task != "pose":
-            J = J[3:]
-        Lambda = damped_task_inertia(J @ np.linalg.solve(M, J.T), self._singular_damping)
-        return K, critical_damping(Lambda, K, self._damping_ratio)
+            return self._K_trans
+        Rm = R_WT.matrix()
+        Z = np.zeros((3, 3))
+        return np.block([[Rm @ self._K_rot @ Rm.T, Z], [Z, self._K_trans]])
 
     def _Inverse(self, R_WD):
         """R_WD^T as a RotationMatrix, cached for the held orientation."""
