@@ -386,12 +386,19 @@ class FlowField(BaseEstimator):
         r_in, r_out = self._pair("gate_radii")
         self._gate = (r_in ** 2, r_out ** 2 - r_in ** 2)
         self._stack()
-        self._prepared_for = tuple(getattr(self, name, None) for name in self._CACHED_FROM)
+        self._prepared_for = self._current_arrays()
 
     def _is_prepared(self) -> bool:
-        held = getattr(self, "_prepared_for", None)
-        return held is not None and all(
-            h is getattr(self, name, None) for h, name in zip(held, self._CACHED_FROM))
+        attrs = self.__dict__
+        held = attrs.get("_prepared_for")
+        if held is None:
+            return False
+        get = attrs.get
+        return all(h is get(name) for h, name in zip(held, self._CACHED_FROM))
+
+    def _current_arrays(self) -> tuple:
+        """The arrays the caches were computed from, as they are now (None if unset)."""
+        return tuple(self.__dict__.get(name) for name in self._CACHED_FROM)
 
     def _freeze(self):
         """Make the learned arrays read-only (edits must reassign them)."""
@@ -414,6 +421,11 @@ class FlowField(BaseEstimator):
         self._Pmu = np.einsum("kde,ke->kd", self._prec, self.means_)        # S_k^-1 mu_k
         self._A_cat = np.ascontiguousarray(A.transpose(2, 0, 1).reshape(d, K * d))
         self._b_flat = b.reshape(K * d).copy()
+        # Single points: [S_k^-1 (x - mu_k) | A_k x + b_k] in one product.
+        self._PA_cat = np.ascontiguousarray(np.hstack([self._P_cat, self._A_cat]))
+        self._PA_off = np.concatenate([-self._Pmu.reshape(K * d), self._b_flat])
+        self._neg_half_inv_c = -0.5 * self._inv_c
+        self._neg_inv_c = -self._inv_c
 
     def _r2(self, X):
         diff = X[:, None, :] - self.means_[None, :, :]
@@ -599,14 +611,19 @@ class FlowField(BaseEstimator):
             self._check_fitted()     # (the full check once; then only a cheap one)
         d, K = self.dim_, self.n_components_
         x = self._point(x, "x")
-        diff = x - self.means_                                              # (K, d)
-        Pd = (x @ self._P_cat).reshape(K, d) - self._Pmu
-        r2 = np.einsum("kd,kd->k", diff, Pd)
-        f = (x @ self._A_cat + self._b_flat).reshape(K, d)
-        h, parts = self._weights_parts(r2)
-        v = h @ f
-        xd = v if xdot is None else self._point(xdot, "xdot", check_range=False)
-        dh = self._weights_rate(h, parts, 2.0 * (Pd @ xd))
+        Pd, f = (x @ self._PA_cat + self._PA_off).reshape(2, K, d)   # S_k^-1 (x - mu_k), A_k x + b_k
+        r2 = np.add.reduce((x - self.means_) * Pd, axis=1)
+        if self.weighting == "independent":
+            # As _weights_parts and _weights_rate, with their constants folded.
+            h = np.exp(r2 * self._neg_half_inv_c)
+            v = h @ f
+            xd = v if xdot is None else self._point(xdot, "xdot", check_range=False)
+            dh = (Pd @ xd) * (h * self._neg_inv_c)
+        else:
+            h, parts = self._weights_parts(r2)
+            v = h @ f
+            xd = v if xdot is None else self._point(xdot, "xdot", check_range=False)
+            dh = self._weights_rate(h, parts, 2.0 * (Pd @ xd))
         a = dh @ f + h @ (xd @ self._A_cat).reshape(K, d)
         return v, a, h
 
@@ -619,9 +636,13 @@ class FlowField(BaseEstimator):
         if arr.shape != (self.dim_,):
             raise ValueError(f"{name}: a single point must have shape ({self.dim_},), "
                              f"got shape {arr.shape}")
-        m = float(np.abs(arr).max())
-        if not math.isfinite(m):
-            raise ValueError(f"{name}: contains NaN or inf")
+        vals = arr.tolist()
+        if not math.isfinite(sum(vals)):        # (a NaN or inf makes the sum non-finite)
+            if not all(map(math.isfinite, vals)):
+                raise ValueError(f"{name}: contains NaN or inf")
+            m = math.inf                       # finite entries whose sum overflows
+        else:
+            m = max(map(abs, vals))
         if check_range and m > _MAX_ABS_COORD:
             raise ValueError(f"{name}: coordinates beyond {_MAX_ABS_COORD:g} in magnitude are refused")
         return arr

@@ -356,6 +356,34 @@ def test_rotation_error():
     np.testing.assert_allclose(rotation_error(R, Rd), 0.7 * axis, atol=1e-12)
 
 
+def test_matrix_rotation_vector_matches_drakes_quaternion_route():
+    """The control loop's Shepperd route equals Drake's ToQuaternion route at every angle."""
+    from pydrake.common.eigen_geometry import AngleAxis
+    from pydrake.math import RotationMatrix
+
+    from drake_flowfield.systems.impedance import _matrix_rotation_vector, _quaternion_rotation_vector
+
+    rng = np.random.default_rng(3)
+    # Every branch of Shepperd's method: small angles, about pi around each
+    # axis (the largest diagonal entry), and random rotations.
+    angles = np.concatenate([[0.0, 1e-9, 1e-4, np.pi - 1e-6, np.pi], rng.uniform(0, np.pi, 200)])
+    worst = 0.0
+    for i, angle in enumerate(angles):
+        axis = np.eye(3)[i % 3] if i < 15 else rng.standard_normal(3)
+        axis = axis / np.linalg.norm(axis)
+        R = RotationMatrix(AngleAxis(angle, axis)).matrix()
+        ours = _matrix_rotation_vector(R)
+        drakes = _quaternion_rotation_vector(RotationMatrix(R).ToQuaternion())
+        if angle > np.pi - 1e-5:
+            # At pi the sign of the axis is arbitrary (both are the same
+            # rotation), and near it the axis is ill-conditioned in R.
+            np.testing.assert_allclose(np.abs(ours), np.abs(drakes), atol=1e-7)
+            continue
+        worst = max(worst, float(np.max(np.abs(ours - drakes))))
+        assert np.linalg.norm(ours) == pytest.approx(angle, abs=1e-7)
+    assert worst < 1e-12
+
+
 def test_controller_validation(wam):
     plant, instance, frame = wam
     with pytest.raises(ValueError, match="K_trans"):

@@ -218,7 +218,7 @@ class FlowFieldSource(LeafSystem):
                 w = np.asarray(self._field.weights(p), dtype=float).reshape(self._K)
         except (ValueError, ArithmeticError):
             return None
-        if not (all_finite(v_d) and all_finite(a_d) and all_finite(w)):
+        if not all_finite(v_d, a_d, w):
             return None
         return v_d, a_d, w
 
@@ -254,24 +254,27 @@ class FlowFieldSource(LeafSystem):
         return np.concatenate([np.ravel(K), np.ravel(D)])
 
     # -------------------------------------------------------------- outputs
-    def _StateAndTau(self, context):
+    def _PolynomialAndTau(self, context):
+        """The state's anchor p, v_d, a_d as 9 floats, and the time since the update [s]."""
         x = context.get_discrete_state(self._state_index).get_value()
         if self._presentation == "hold":
-            tau = self._period
-        else:
-            tau = min(max(context.get_time() - x[self._i_t], 0.0), self._period)
-        return x, tau
+            return x[:9].tolist(), self._period
+        return x[:9].tolist(), min(max(context.get_time() - x[self._i_t], 0.0), self._period)
 
+    # The three presentations are written in Python floats: for 3 entries that
+    # is several times cheaper than numpy, and they run at every control step.
     def CalcDesiredPosition(self, context, output: BasicVector):
-        x, tau = self._StateAndTau(context)
-        output.SetFromVector(x[self._i_p] + tau * x[self._i_v] + 0.5 * tau**2 * x[self._i_a])
+        (px, py, pz, vx, vy, vz, ax, ay, az), tau = self._PolynomialAndTau(context)
+        t2 = 0.5 * tau * tau
+        output.SetFromVector([px + tau * vx + t2 * ax, py + tau * vy + t2 * ay,
+                              pz + tau * vz + t2 * az])
 
     def CalcDesiredVelocity(self, context, output: BasicVector):
-        x, tau = self._StateAndTau(context)
+        (_, _, _, vx, vy, vz, ax, ay, az), tau = self._PolynomialAndTau(context)
         if self._presentation == "hold":
-            output.SetFromVector(x[self._i_v])
+            output.SetFromVector([vx, vy, vz])
         else:
-            output.SetFromVector(x[self._i_v] + tau * x[self._i_a])
+            output.SetFromVector([vx + tau * ax, vy + tau * ay, vz + tau * az])
 
     def CalcDesiredAcceleration(self, context, output: BasicVector):
         x = context.get_discrete_state(self._state_index).get_value()

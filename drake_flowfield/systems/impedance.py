@@ -38,7 +38,10 @@ def rotation_error(R_WT, R_WD) -> np.ndarray:
 
 def _quaternion_rotation_vector(q) -> np.ndarray:
     """Rotation vector (3,) [rad] of a unit quaternion, angle in [0, pi]."""
-    w, x, y, z = q.w(), q.x(), q.y(), q.z()
+    return _rotation_vector_wxyz(q.w(), q.x(), q.y(), q.z())
+
+
+def _rotation_vector_wxyz(w, x, y, z) -> np.ndarray:
     if w < 0.0:
         w, x, y, z = -w, -x, -y, -z
     s = math.sqrt(x * x + y * y + z * z)
@@ -46,6 +49,29 @@ def _quaternion_rotation_vector(q) -> np.ndarray:
         return np.array([2.0 * x, 2.0 * y, 2.0 * z])  # small-angle limit
     k = 2.0 * math.atan2(s, w) / s
     return np.array([k * x, k * y, k * z])
+
+
+def _matrix_rotation_vector(R: np.ndarray) -> np.ndarray:
+    """Rotation vector (3,) [rad] of a rotation matrix (3, 3), angle in [0, pi].
+
+    The control loop's path: the unit quaternion by Shepperd's method (from
+    the largest of its four components, stable at every angle) in Python
+    floats, then as :func:`_quaternion_rotation_vector`. Equal to Drake's
+    ``RotationMatrix(R).ToQuaternion()`` route to rounding (tested).
+    """
+    (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = R.tolist()
+    trace = r00 + r11 + r22
+    if trace >= r00 and trace >= r11 and trace >= r22:
+        t = 2.0 * math.sqrt(max(1.0 + trace, 0.0))
+        return _rotation_vector_wxyz(0.25 * t, (r21 - r12) / t, (r02 - r20) / t, (r10 - r01) / t)
+    if r00 >= r11 and r00 >= r22:
+        t = 2.0 * math.sqrt(max(1.0 + r00 - r11 - r22, 0.0))
+        return _rotation_vector_wxyz((r21 - r12) / t, 0.25 * t, (r01 + r10) / t, (r02 + r20) / t)
+    if r11 >= r22:
+        t = 2.0 * math.sqrt(max(1.0 + r11 - r00 - r22, 0.0))
+        return _rotation_vector_wxyz((r02 - r20) / t, (r01 + r10) / t, 0.25 * t, (r12 + r21) / t)
+    t = 2.0 * math.sqrt(max(1.0 + r22 - r00 - r11, 0.0))
+    return _rotation_vector_wxyz((r10 - r01) / t, (r02 + r20) / t, (r12 + r21) / t, 0.25 * t)
 
 
 def _gain_matrix(value, name: str) -> np.ndarray:
@@ -334,6 +360,7 @@ class ImpedanceController(LeafSystem):
         if np.any(np.isnan(limits)) or np.any(limits <= 0):
             raise ValueError(f"effort_limits: must be > 0 (inf for none), got {limits}")
         self._effort = limits
+        self._neg_effort = -limits
 
         self._plant_context = plant.CreateDefaultContext()
         self._p_TT = np.zeros(3)
@@ -350,7 +377,6 @@ class ImpedanceController(LeafSystem):
         self._KD = np.hstack([K_T, D_T])
         self._T = np.eye(m)
         self._ED = np.zeros((m, 2))
-        self._R_key, self._R_DW = None, None
         if R_WT_desired is not None:
             R = R_WT_desired.matrix() if isinstance(R_WT_desired, RotationMatrix) \
                 else np.asarray(R_WT_desired, dtype=float)
@@ -426,7 +452,7 @@ class ImpedanceController(LeafSystem):
         R_WD = discrete_state.get_vector(self._R_index).get_value()
         tau, fault = self.CalcGeneralizedForces(context, R_WD.reshape(3, 3))
         u = tau if self._B_identity else self._B.T @ tau
-        u = np.clip(u, -self._effort, self._effort)
+        u = np.minimum(np.maximum(u, self._neg_effort), self._effort)  # (np.clip, faster)
         if not all_finite(u):  # cannot happen after the guards; belt and braces
             u, fault = np.zeros(self._nv), True
         discrete_state.get_mutable_vector(self._tau_index).SetFromVector(u)
@@ -445,7 +471,7 @@ class ImpedanceController(LeafSystem):
         p_d = self._p_port.Eval(context)
         v_d = self._v_port.Eval(context)
         a_d = self._a_port.Eval(context)
-        if not (all_finite(p_d) and all_finite(v_d) and all_finite(a_d)):
+        if not all_finite(p_d, v_d, a_d):
             return -tau_g, True
         if self._variable and not self._SetVariableGains(context):
             return -tau_g, True
@@ -473,7 +499,7 @@ class ImpedanceController(LeafSystem):
         plant, ctx, W = self._plant, self._plant_context, self._world
         M = plant.CalcMassMatrix(ctx)
         Cv = plant.CalcBiasTerm(ctx)
-        X_WT = self._frame.CalcPoseInWorld(ctx)
+        X_WT = self._frame.CalcPoseInWorld(ctx).GetAsMatrix34()         # [R_WT | p_WT]
         J = plant.CalcJacobianSpatialVelocity(ctx, JacobianWrtVariable.kV, self._frame,
                                               self._p_TT, W, W)
         Jdot_v = plant.CalcBiasSpatialAcceleration(ctx, JacobianWrtVariable.kV, self._frame,
@@ -491,15 +517,14 @@ class ImpedanceController(LeafSystem):
         r = Cv @ Minv_JT - Jdot_v + self._null_damping * V
         ED = self._ED                                # (m, 2): [e, V - V_d]
         ED[:, 1] = V
-        R_WT = X_WT.rotation()
+        R_WT = X_WT[:, :3]
         if self._task == "pose":
-            ED[:3, 0] = _quaternion_rotation_vector(
-                R_WT.multiply(self._Inverse(R_WD)).ToQuaternion())
-            ED[3:, 0] = X_WT.translation() - p_d
+            ED[:3, 0] = _matrix_rotation_vector(R_WT @ R_WD.T)
+            ED[3:, 0] = X_WT[:, 3] - p_d
             ED[3:, 1] -= v_d
             r[3:] += a_d
         else:
-            ED[:, 0] = X_WT.translation() - p_d
+            ED[:, 0] = X_WT[:, 3] - p_d
             ED[:, 1] -= v_d
             r += a_d
         if self._damping_ratio is not None:
@@ -507,7 +532,7 @@ class ImpedanceController(LeafSystem):
             F_fb = K @ ED[:, 0] + critical_damping(Lambda, K, self._damping_ratio) @ ED[:, 1]
         elif self._task == "pose":
             T = self._T
-            T[:3, :3] = R_WT.matrix()
+            T[:3, :3] = R_WT
             F_fb = T @ (self._KD @ (T.T @ ED).reshape(-1, order="F"))
         else:
             F_fb = self._KD @ ED.reshape(-1, order="F")
@@ -531,17 +556,11 @@ class ImpedanceController(LeafSystem):
         return True
 
     def _WorldStiffness(self, R_WT):
-        """K (m, m) in the world frame: the rotational gains turned out of the tip frame."""
+        """K (m, m) in the world frame: the rotational gains turned out of the tip frame.
+
+        ``R_WT``: the tip orientation, a (3, 3) array.
+        """
         if self._task != "pose":
             return self._K_trans
-        Rm = R_WT.matrix()
         Z = np.zeros((3, 3))
-        return np.block([[Rm @ self._K_rot @ Rm.T, Z], [Z, self._K_trans]])
-
-    def _Inverse(self, R_WD):
-        """R_WD^T as a RotationMatrix, cached for the held orientation."""
-        key = R_WD.tobytes()
-        if key != self._R_key:
-            self._R_key = key
-            self._R_DW = RotationMatrix(np.ascontiguousarray(R_WD)).inverse()
-        return self._R_DW
+        return np.block([[R_WT @ self._K_rot @ R_WT.T, Z], [Z, self._K_trans]])
