@@ -38,18 +38,16 @@ from __future__ import annotations
 
 import json
 import math
-import warnings
 from pathlib import Path
 
 import numpy as np
 from scipy.optimize import minimize_scalar
 from sklearn.base import BaseEstimator
-from sklearn.exceptions import ConvergenceWarning
-from sklearn.mixture import GaussianMixture
 from sklearn.utils.validation import check_is_fitted
 from threadpoolctl import threadpool_limits
 
 from ._files import atomic_write_text
+from .mixture import fit_gaussian_mixture
 
 __all__ = ["FlowField", "WEIGHTINGS", "FORMAT_NAME", "FORMAT_VERSION"]
 
@@ -282,15 +280,16 @@ class FlowField(BaseEstimator):
         return self
 
     def _search_components(self, Z, candidates):
-        """Fit a GaussianMixture for each candidate K; return (score, best mixture)."""
+        """Fit a Gaussian mixture for each candidate K; return (score, best mixture).
+
+        The EM of scikit-learn's GaussianMixture (full covariances, k-means
+        start), batched over the components (:mod:`drake_flowfield.mixture`).
+        """
         best = None
         for k in candidates:
-            gm = GaussianMixture(
-                n_components=k, covariance_type="full", reg_covar=self.reg_covar + 1e-9,
-                random_state=self.random_state, n_init=self.n_init, max_iter=self.max_iter)
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore", ConvergenceWarning)
-                gm.fit(Z)
+            gm = fit_gaussian_mixture(Z, k, reg_covar=self.reg_covar + 1e-9,
+                                      random_state=self.random_state, n_init=self.n_init,
+                                      max_iter=self.max_iter)
             score = gm.bic(Z) if len(candidates) > 1 else 0.0
             if best is None or score < best[0]:
                 best = (score, gm)

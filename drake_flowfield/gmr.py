@@ -23,7 +23,8 @@ import numbers
 import numpy as np
 from sklearn.base import BaseEstimator
 from sklearn.exceptions import NotFittedError
-from sklearn.mixture import GaussianMixture
+
+from .mixture import GaussianMixtureFit, fit_gaussian_mixture
 
 __all__ = ["GMRField"]
 
@@ -117,15 +118,10 @@ class GMRField(BaseEstimator):
         if not (np.isfinite(self.reg_covar) and self.reg_covar >= 0):
             raise ValueError(f"reg_covar: expected a finite float >= 0, got {self.reg_covar!r}")
 
-    def _fit_mixture(self, Z: np.ndarray, k: int) -> GaussianMixture:
-        return GaussianMixture(
-            n_components=k,
-            covariance_type="full",
-            reg_covar=self.reg_covar,
-            n_init=self.n_init,
-            max_iter=self.max_iter,
-            random_state=self.random_state,
-        ).fit(Z)
+    def _fit_mixture(self, Z: np.ndarray, k: int) -> GaussianMixtureFit:
+        """scikit-learn's GaussianMixture EM (full), batched (:mod:`drake_flowfield.mixture`)."""
+        return fit_gaussian_mixture(Z, k, reg_covar=self.reg_covar, n_init=self.n_init,
+                                    max_iter=self.max_iter, random_state=self.random_state)
 
     def fit(self, X, Xdot):
         """Fit the joint mixture.

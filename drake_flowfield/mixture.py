@@ -1,0 +1,271 @@
+"""Gaussian mixture EM with full covariances, batched over the components.
+
+The algorithm of scikit-learn's ``GaussianMixture(covariance_type="full")``,
+step for step: the k-means initialisation (``sklearn.cluster.KMeans``, one
+run, the same random stream), the same E and M steps, the same ``reg_covar``
+on the diagonals, the same stopping rule (the change of the mean
+log-likelihood below ``tol``), the best of ``n_init`` runs, and the same BIC.
+What differs is the arithmetic, written for the low dimensions of flow fields
+(d = 2 to 6) and thousands of samples. Each sample's quadratic features
+``phi(z) = [z z^T, z, 1]`` (N, d^2 + d + 1) are formed once per fit; then
+
+- the E step is one matrix product ``phi @ Q`` (Q holds every component's
+  precision, precision times mean and log-normaliser), giving all N x K
+  weighted log-densities at once, and one exponential of that array (the
+  responsibilities and the log-likelihood both come from it);
+- the M step is one matrix product ``resp^T @ phi``: every component's count,
+  first and second moments, hence its mean and covariance
+  ``E[z z^T] - mu mu^T``.
+
+sklearn loops over the K components in both steps. The results equal
+scikit-learn's to about 1e-10 with the same iteration counts
+(``tests/test_mixture.py``): the moment form of the covariance rounds
+differently from sklearn's centred sum, by about ``eps |mu|^2`` relative to
+the covariance, and the moments are taken about the data's mean.
+
+No Drake import.
+"""
+
+from __future__ import annotations
+
+import math
+import numbers
+from dataclasses import dataclass
+
+import numpy as np
+from sklearn.cluster import KMeans
+from sklearn.utils import check_random_state
+
+__all__ = ["GaussianMixtureFit", "fit_gaussian_mixture"]
+
+_LOG_2PI = math.log(2.0 * math.pi)
+
+_ILL_DEFINED = (
+    "Fitting the mixture model failed because some components have ill-defined empirical "
+    "covariance (for instance caused by singleton or collapsed samples). Try to decrease "
+    "the number of components, increase reg_covar, or scale the input data.")
+
+
+@dataclass(frozen=True)
+class GaussianMixtureFit:
+    """A fitted Gaussian mixture (full covariances), as :func:`fit_gaussian_mixture` returns it.
+
+    Attributes
+    ----------
+    weights_ : ndarray, shape (K,)
+        Mixing proportions (sum 1).
+    means_ : ndarray, shape (K, d)
+    covariances_ : ndarray, shape (K, d, d)
+        Symmetric positive definite, ``reg_covar`` included.
+    precisions_cholesky_ : ndarray, shape (K, d, d)
+        ``L_k^-T`` where ``covariances_[k] = L_k L_k^T``.
+    lower_bound_ : float
+        Mean log-likelihood per sample at the last E step of the best run.
+    n_iter_ : int
+        EM iterations of the best run.
+    converged_ : bool
+        Whether the best run met ``tol`` within ``max_iter``.
+    """
+
+    weights_: np.ndarray
+    means_: np.ndarray
+    covariances_: np.ndarray
+    precisions_cholesky_: np.ndarray
+    lower_bound_: float
+    n_iter_: int
+    converged_: bool
+
+    @property
+    def n_components(self) -> int:
+        return int(self.means_.shape[0])
+
+    def score_samples(self, Z) -> np.ndarray:
+        """Log-density (N,) of each sample under the mixture."""
+        Z = _as_samples(Z, self.means_.shape[1])
+        c = self.weights_ @ self.means_              # (moments about the mixture's mean)
+        return _log_prob_norm_and_resp(_features(Z - c), self.weights_, self.means_ - c,
+                                       self.precisions_cholesky_)[0]
+
+    def score(self, Z) -> float:
+        """Mean log-density per sample (sklearn's ``GaussianMixture.score``)."""
+        return float(np.mean(self.score_samples(Z)))
+
+    def n_parameters(self) -> int:
+        """Free parameters: K d (d + 1) / 2 covariance, K d mean, K - 1 weight."""
+        K, d = self.means_.shape
+        return int(K * d * (d + 1) // 2 + K * d + K - 1)
+
+    def bic(self, Z) -> float:
+        """Bayesian information criterion on Z: ``-2 N score(Z) + n_parameters log N``."""
+        Z = _as_samples(Z, self.means_.shape[1])
+        n = Z.shape[0]
+        return float(-2.0 * self.score(Z) * n + self.n_parameters() * math.log(n))
+
+
+def fit_gaussian_mixture(Z, n_components: int, *, reg_covar: float = 1e-6, n_init: int = 1,
+                         max_iter: int = 100, tol: float = 1e-3,
+                         random_state=None) -> GaussianMixtureFit:
+    """EM for a K-component Gaussian mixture with full covariances.
+
+    Same parameters and defaults as scikit-learn's ``GaussianMixture`` with
+    ``covariance_type="full"`` and ``init_params="kmeans"``; the same fit to
+    rounding for the same ``random_state``.
+
+    Parameters
+    ----------
+    Z : array, shape (N, d)
+        Samples, finite; N >= max(2, n_components).
+    n_components : int
+        K >= 1.
+    reg_covar : float, default=1e-6
+        Added to every covariance's diagonal (>= 0).
+    n_init : int, default=1
+        Runs from successive k-means initialisations; the one with the largest
+        final lower bound is kept.
+    max_iter : int, default=100
+        EM iterations per run (>= 1).
+    tol : float, default=1e-3
+        Stop when the mean log-likelihood changes by less than this (>= 0).
+    random_state : int, RandomState or None
+        Seeds the k-means initialisations.
+
+    Returns
+    -------
+    GaussianMixtureFit
+
+    Raises
+    ------
+    ValueError
+        For bad arguments, or a covariance that is not positive definite
+        during EM (collapsed components), with scikit-learn's message.
+    """
+    K = _positive_int(n_components, "n_components")
+    n_init = _positive_int(n_init, "n_init")
+    max_iter = _positive_int(max_iter, "max_iter")
+    reg_covar = _nonnegative(reg_covar, "reg_covar")
+    tol = _nonnegative(tol, "tol")
+    Z = _as_samples(Z)
+    n = Z.shape[0]
+    if n < 2 or n < K:
+        raise ValueError(f"Z: {n} samples are too few for {K} components "
+                         f"(need at least max(2, n_components))")
+    rng = check_random_state(random_state)
+    # Moments about the data's mean (EM is shift-equivariant): the moment form
+    # of the covariances then rounds like a centred sum, wherever the data lie.
+    center = Z.mean(axis=0)
+    phi = _features(Z - center)
+    best = None
+    for _ in range(n_init):
+        labels = KMeans(n_clusters=K, n_init=1, random_state=rng).fit(Z).labels_  # as sklearn
+        resp_T = np.zeros((K, n))
+        resp_T[labels, np.arange(n)] = 1.0
+        nk, means, covariances = _estimate_parameters(phi, resp_T, reg_covar)
+        weights = nk / n
+        prec_chol = _precision_cholesky(covariances)
+        lower_bound = -math.inf
+        converged = False
+        for n_iter in range(1, max_iter + 1):
+            previous = lower_bound
+            log_prob_norm, resp_T = _log_prob_norm_and_resp(phi, weights, means, prec_chol)
+            nk, means, covariances = _estimate_parameters(phi, resp_T, reg_covar)
+            weights = nk / nk.sum()
+            prec_chol = _precision_cholesky(covariances)
+            lower_bound = float(np.mean(log_prob_norm))
+            if abs(lower_bound - previous) < tol:
+                converged = True
+                break
+        if best is None or lower_bound > best.lower_bound_:
+            best = GaussianMixtureFit(weights, means + center, covariances, prec_chol,
+                                      lower_bound, n_iter, converged)
+    return best
+
+
+# ------------------------------------------------------------------ steps
+def _features(Z):
+    """phi (N, d^2 + d + 1): each sample's ``[vec(z z^T), z, 1]``."""
+    n, d = Z.shape
+    return np.hstack([(Z[:, :, None] * Z[:, None, :]).reshape(n, d * d), Z, np.ones((n, 1))])
+
+
+def _dimension(phi) -> int:
+    """d from phi's d^2 + d + 1 columns."""
+    return int(round((math.sqrt(4 * phi.shape[1] - 3) - 1) / 2))
+
+
+def _estimate_parameters(phi, resp_T, reg_covar):
+    """M step from the responsibilities, transposed (K, N): counts nk (K,), means (K, d),
+    covariances (K, d, d)."""
+    d = _dimension(phi)
+    moments = resp_T @ phi                          # (K, d^2 + d + 1): sum r zz^T, sum r z, sum r
+    K = moments.shape[0]
+    nk = moments[:, -1] + 10.0 * np.finfo(float).eps
+    means = moments[:, d * d:d * d + d] / nk[:, None]
+    covariances = moments[:, :d * d].reshape(K, d, d) / nk[:, None, None] \
+        - means[:, :, None] * means[:, None, :]
+    covariances[:, np.arange(d), np.arange(d)] += reg_covar
+    return nk, means, covariances
+
+
+def _precision_cholesky(covariances):
+    """``L_k^-T`` (K, d, d) for ``covariances[k] = L_k L_k^T``."""
+    try:
+        L = np.linalg.cholesky(covariances)
+    except np.linalg.LinAlgError:
+        raise ValueError(_ILL_DEFINED) from None
+    eye = np.broadcast_to(np.eye(covariances.shape[1]), covariances.shape)
+    return np.linalg.solve(L, eye).transpose(0, 2, 1)
+
+
+def _log_prob_norm_and_resp(phi, weights, means, prec_chol):
+    """E step: log p(z_n) (N,) and the responsibilities, transposed (K, N).
+
+    ``log(w_k N(z; mu_k, S_k)) = phi(z) . q_k`` with q_k holding
+    ``-S_k^-1 / 2``, ``S_k^-1 mu_k`` and ``-mu_k^T S_k^-1 mu_k / 2 -
+    d log(2 pi) / 2 + log det(L_k^-T) + log w_k``.
+    """
+    K, d = means.shape
+    precision = prec_chol @ prec_chol.transpose(0, 2, 1)                  # S_k^-1
+    prec_mu = np.einsum("kde,ke->kd", precision, means)
+    log_det = np.log(np.diagonal(prec_chol, axis1=1, axis2=2)).sum(axis=1)
+    Q = np.empty((d * d + d + 1, K))
+    Q[:d * d] = -0.5 * precision.reshape(K, d * d).T
+    Q[d * d:d * d + d] = prec_mu.T
+    Q[-1] = (-0.5 * np.einsum("kd,kd->k", means, prec_mu) - 0.5 * d * _LOG_2PI + log_det
+             + np.log(weights))
+    # (K, N): the reductions over the components then run along whole rows.
+    weighted = Q.T @ phi.T
+    top = weighted.max(axis=0)
+    E = np.exp(weighted - top)
+    total = E.sum(axis=0)
+    return np.log(total) + top, E / total
+
+
+# ------------------------------------------------------------- arguments
+def _as_samples(Z, d=None) -> np.ndarray:
+    try:
+        Z = np.asarray(Z, dtype=float)
+    except (TypeError, ValueError) as err:
+        raise ValueError(f"Z: expected a numeric array ({err})") from None
+    if Z.ndim != 2 or Z.shape[0] == 0 or Z.shape[1] == 0:
+        raise ValueError(f"Z: expected a non-empty (N, d) array, got shape {Z.shape}")
+    if d is not None and Z.shape[1] != d:
+        raise ValueError(f"Z: expected {d} columns, got {Z.shape[1]}")
+    if not np.all(np.isfinite(Z)):
+        raise ValueError("Z: contains NaN or inf")
+    return Z
+
+
+def _positive_int(value, name) -> int:
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Integral) or value < 1:
+        raise ValueError(f"{name}: expected an int >= 1, got {value!r}")
+    return int(value)
+
+
+def _nonnegative(value, name) -> float:
+    try:
+        value = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name}: expected a number >= 0, got {value!r}") from None
+    if not (math.isfinite(value) and value >= 0.0):
+        raise ValueError(f"{name}: expected a finite number >= 0, got {value!r}")
+    return value
