@@ -113,7 +113,10 @@ class FlowField(BaseEstimator):
     n_components : int or "bic", default=8
         Number of Gaussian components K, or ``"bic"`` to choose K in
         ``1 .. max_components`` by the Bayesian information criterion of the
-        position mixture (sklearn's ``GaussianMixture.bic``).
+        position mixture. The mixtures are fitted by scikit-learn's
+        ``GaussianMixture`` EM (full covariances, k-means start), batched over
+        the components (:func:`drake_flowfield.mixture.fit_gaussian_mixture`,
+        equal to sklearn's fit to about 1e-9), and scored by its BIC.
     weighting : {"independent", "gmm", "gated"}, default="independent"
         The weighting scheme (see the module docstring).
     random_state : int, default=0

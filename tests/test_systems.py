@@ -361,7 +361,10 @@ def test_matrix_rotation_vector_matches_drakes_quaternion_route():
     from pydrake.common.eigen_geometry import AngleAxis
     from pydrake.math import RotationMatrix
 
-    from drake_flowfield.systems.impedance import _matrix_rotation_vector, _quaternion_rotation_vector
+    from drake_flowfield.systems.impedance import (
+        _matrix_rotation_vector,
+        _quaternion_rotation_vector,
+    )
 
     rng = np.random.default_rng(3)
     # Every branch of Shepperd's method: small angles, about pi around each
