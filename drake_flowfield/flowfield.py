@@ -46,6 +46,7 @@ from sklearn.base import BaseEstimator
 from sklearn.utils.validation import check_is_fitted
 from threadpoolctl import threadpool_limits
 
+from . import _kernels
 from ._files import atomic_write_text
 from .mixture import fit_gaussian_mixture
 
@@ -428,6 +429,7 @@ class FlowField(BaseEstimator):
         self._PA_off = np.concatenate([-self._Pmu.reshape(K * d), self._b_flat])
         self._neg_half_inv_c = -0.5 * self._inv_c
         self._neg_inv_c = -self._inv_c
+        self._scheme_code = _kernels.SCHEMES[self.weighting]
 
     def _r2(self, X):
         diff = X[:, None, :] - self.means_[None, :, :]
@@ -587,7 +589,10 @@ class FlowField(BaseEstimator):
 
         Equal (to rounding) to ``velocity(x)``, ``acceleration(x, xdot)`` (or
         along ``velocity(x)`` when ``xdot`` is None) and ``weights(x)``, in one
-        pass without the per-call validation of arrays of points.
+        pass without the per-call validation of arrays of points. With numba
+        installed (the ``fast`` extra) the arithmetic is a compiled kernel
+        (:func:`drake_flowfield._kernels.field_point`), equal to this numpy
+        code to rounding.
 
         Parameters
         ----------
@@ -613,6 +618,13 @@ class FlowField(BaseEstimator):
             self._check_fitted()     # (the full check once; then only a cheap one)
         d, K = self.dim_, self.n_components_
         x = self._point(x, "x")
+        if _kernels.ENABLED:
+            along_own = xdot is None
+            xd = x if along_own else self._point(xdot, "xdot", check_range=False)
+            a2, span = self._gate
+            return _kernels.field_point(x, xd, along_own, self.means_, self._P_cat, self._Pmu,
+                                        self._A_cat, self._b_flat, self._inv_c,
+                                        self._half_logdet, a2, span, self._scheme_code)
         Pd, f = (x @ self._PA_cat + self._PA_off).reshape(2, K, d)   # S_k^-1 (x - mu_k), A_k x + b_k
         r2 = np.add.reduce((x - self.means_) * Pd, axis=1)
         if self.weighting == "independent":

@@ -11,6 +11,7 @@ from scipy.linalg.lapack import dposv as _dposv
 from pydrake.multibody.tree import Frame, JacobianWrtVariable
 from pydrake.systems.framework import LeafSystem
 
+from .. import _kernels
 from ._checks import all_finite
 
 __all__ = ["ImpedanceController", "TASKS", "critical_damping", "damped_task_inertia", "rotation_error"]
@@ -210,6 +211,10 @@ class ImpedanceController(LeafSystem):
       so compensation is ``-tau_g``. ``gravity_compensation_only=True`` gives
       ``tau = -tau_g`` (the teaching mode); the desired inputs are then ignored
       and need not be connected.
+    - Speed: with numba installed (the ``fast`` extra) the arithmetic after
+      Drake's calls is a compiled kernel
+      (:func:`drake_flowfield._kernels.impedance_law`), equal to the numpy code
+      to rounding; ``damping_ratio`` and ``singular_damping=0`` stay in numpy.
     - Saturation: each joint torque is clipped to the actuator's effort limit
       (``JointActuator.effort_limit()``, or ``effort_limits``).
     - Fail-safe: a non-finite desired input (or a non-finite result) gives
@@ -399,6 +404,9 @@ class ImpedanceController(LeafSystem):
             self._Kin_port = self.DeclareVectorInputPort("K_trans", 9)
             self._Din_port = self.DeclareVectorInputPort("D_trans", 9)
 
+        # The compiled law covers every case but the damping_ratio variant and
+        # singular_damping = 0 (whose eigen route stays in numpy).
+        self._use_kernel = self._damping_ratio is None and self._singular_damping > 0.0
         self._tau_index = self.DeclareDiscreteState(nu)
         self._fault_index = self.DeclareDiscreteState(1)
         R0 = self._R_fixed if self._R_fixed is not None else np.eye(3)
@@ -506,6 +514,10 @@ class ImpedanceController(LeafSystem):
                                                    self._p_TT, W, W).get_coeffs()
         if self._task != "pose":
             J, Jdot_v = J[3:], Jdot_v[3:]
+        if self._use_kernel and _kernels.ENABLED:
+            # The same arithmetic compiled (drake_flowfield._kernels, numba).
+            return _kernels.impedance_law(M, Cv, X_WT, J, Jdot_v, v, tau_g, p_d, v_d, a_d, R_WD,
+                                          self._KD, self._null_damping, self._singular_damping)
         # M^-1 J^T by a Cholesky solve (LAPACK dposv; M is symmetric positive
         # definite for a physical arm); a failed factorisation gives NaN,
         # hence the fail-safe path of the caller.
