@@ -396,8 +396,10 @@ class FlowField(BaseEstimator):
         held = attrs.get("_prepared_for")
         if held is None:
             return False
-        get = attrs.get
-        return all(h is get(name) for h, name in zip(held, self._CACHED_FROM))
+        get = attrs.get          # (written out: this runs at every control step)
+        return (held[0] is get("means_") and held[1] is get("covariances_")
+                and held[2] is get("component_c_") and held[3] is get("A_")
+                and held[4] is get("b_"))
 
     def _current_arrays(self) -> tuple:
         """The arrays the caches were computed from, as they are now (None if unset)."""

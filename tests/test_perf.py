@@ -110,6 +110,12 @@ def test_reassigned_learned_arrays_are_used_and_in_place_edits_refused(fields3d)
     for name in ("A_", "b_", "means_", "covariances_", "component_c_"):
         with pytest.raises(ValueError, match="read-only"):
             getattr(f, name)[...] *= 2.0
+    # Reassigning any one of the arrays the caches come from is noticed.
+    for name in FlowField._CACHED_FROM:
+        f.velocity_acceleration_weights(x)
+        assert f._is_prepared()
+        setattr(f, name, getattr(f, name).copy())
+        assert not f._is_prepared(), name
 
 
 def test_refit_with_another_k_and_dimension(fields3d):
