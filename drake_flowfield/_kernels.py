@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import math
 import os
+import warnings
 
 import numpy as np
 
@@ -31,13 +32,18 @@ try:  # optional dependency
     import numba
 except ImportError:  # pragma: no cover - exercised where numba is absent
     numba = None
+except Exception as err:  # pragma: no cover - a broken install must not break the package
+    warnings.warn(f"numba failed to import ({err}); the control loop uses numpy",
+                  RuntimeWarning, stacklevel=2)
+    numba = None
 
-__all__ = ["AVAILABLE", "ENABLED", "field_point", "impedance_law"]
+__all__ = ["AVAILABLE", "ENABLED", "field_point", "impedance_law", "ready"]
 
 #: numba is importable.
 AVAILABLE = numba is not None
 #: The kernels are used (numba importable and not switched off).
 ENABLED = AVAILABLE and os.environ.get("DRAKE_FLOWFIELD_NUMBA", "1") != "0"
+_READY = None   # None: not tried yet; then True, or False if compiling failed
 
 #: Weighting scheme codes of :func:`field_point`.
 SCHEMES = {"independent": 0, "gmm": 1, "gated": 2}
@@ -287,3 +293,45 @@ def impedance_law(M, Cv, X34, J, Jdot_v, v, tau_g, p_d, v_d, a_d, R_WD, KD, null
         F_fb = _gains_times(KD, e, dV)
     F = Lam @ r - F_fb
     return JT @ F - tau_g - null_damping * (M @ v)
+
+
+def ready() -> bool:
+    """True once the kernels have compiled (the first call compiles them).
+
+    If compiling fails (an unsupported numba), :data:`ENABLED` is switched
+    off with a RuntimeWarning and the callers keep the numpy path, so a
+    control loop never stops on it.
+    """
+    global _READY, ENABLED
+    if _READY is None:
+        try:
+            _compile()
+            _READY = True
+        except Exception as err:  # pragma: no cover - depends on the installed numba
+            _READY = False
+            ENABLED = False
+            warnings.warn(f"numba kernels failed to compile ({type(err).__name__}: {err}); "
+                          "the control loop uses numpy", RuntimeWarning, stacklevel=2)
+    return _READY
+
+
+def _compile():
+    """Call both kernels once on small arrays laid out as their callers pass them."""
+    def readonly(a):      # the learned arrays and Drake's state views are read-only
+        a.setflags(write=False)
+        return a
+
+    K, d = 2, 3
+    z = np.zeros
+    for scheme in (0, 1, 2):
+        field_point(z(d), z(d), True, readonly(z((K, d))), z((d, K * d)), z((K, d)),
+                    z((d, K * d)), z(K * d), np.ones(K), z(K), 9.0, 16.0, scheme)
+    nv = 7
+    # Drake returns M, J and the pose column-major; the position task passes
+    # the last 3 rows of J (not contiguous).
+    J6 = np.asfortranarray(np.ones((6, nv)))
+    for J in (J6, J6[3:]):
+        m = J.shape[0]
+        impedance_law(np.asfortranarray(np.eye(nv)), z(nv), np.asfortranarray(z((3, 4))),
+                      J, z(m), z(nv), z(nv), z(3), z(3), z(3), readonly(np.eye(3)),
+                      z((m, 2 * m)), 1.0, 1e-3)

@@ -620,7 +620,7 @@ class FlowField(BaseEstimator):
             self._check_fitted()     # (the full check once; then only a cheap one)
         d, K = self.dim_, self.n_components_
         x = self._point(x, "x")
-        if _kernels.ENABLED:
+        if _kernels.ENABLED and _kernels.ready():
             along_own = xdot is None
             xd = x if along_own else self._point(xdot, "xdot", check_range=False)
             a2, span = self._gate

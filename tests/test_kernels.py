@@ -137,3 +137,22 @@ def test_closed_loop_is_the_same_with_and_without_kernels(kernels):
     travelled = float(np.sum(np.linalg.norm(np.diff(paths[False], axis=0), axis=1)))
     assert travelled > 0.01                                  # it drew something [m]
     assert float(np.max(np.abs(paths[True] - paths[False]))) < 1e-12      # [m]
+
+
+def test_a_kernel_that_fails_to_compile_falls_back_to_numpy(monkeypatch):
+    field = _field("gated")
+    x = field.means_[0] + 0.01
+    monkeypatch.setattr(_kernels, "ENABLED", False)
+    ref = field.velocity_acceleration_weights(x)
+
+    def broken():
+        raise RuntimeError("no LLVM today")
+
+    monkeypatch.setattr(_kernels, "ENABLED", True)
+    monkeypatch.setattr(_kernels, "_READY", None)
+    monkeypatch.setattr(_kernels, "_compile", broken)
+    with pytest.warns(RuntimeWarning, match="failed to compile.*no LLVM today"):
+        out = field.velocity_acceleration_weights(x)
+    assert _kernels.ENABLED is False
+    for a, b in zip(out, ref):
+        np.testing.assert_array_equal(a, b)       # the numpy path, bit for bit

@@ -514,7 +514,7 @@ class ImpedanceController(LeafSystem):
                                                    self._p_TT, W, W).get_coeffs()
         if self._task != "pose":
             J, Jdot_v = J[3:], Jdot_v[3:]
-        if self._use_kernel and _kernels.ENABLED:
+        if self._use_kernel and _kernels.ENABLED and _kernels.ready():
             # The same arithmetic compiled (drake_flowfield._kernels, numba).
             return _kernels.impedance_law(M, Cv, X_WT, J, Jdot_v, v, tau_g, p_d, v_d, a_d, R_WD,
                                           self._KD, self._null_damping, self._singular_damping)
