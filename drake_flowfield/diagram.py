@@ -80,7 +80,9 @@ def AddImpedanceController(builder, plant, instance, tip_frame, *, desired=None,
     ----------
     desired : system, (3,) array or None
         A system with outputs ``p_WT_desired``, ``v_WT_desired``,
-        ``a_WT_desired`` (e.g. a FlowFieldSource); or a fixed tip position
+        ``a_WT_desired`` (e.g. a FlowFieldSource, whose stacked
+        ``desired_WT`` is then used: ``desired_input="stacked"`` unless
+        given); or a fixed tip position
         p_WT [m] to hold (zero desired velocity and acceleration); or None for
         gravity compensation only.
     **kwargs
@@ -88,6 +90,9 @@ def AddImpedanceController(builder, plant, instance, tip_frame, *, desired=None,
     """
     if desired is None:
         kwargs["gravity_compensation_only"] = True
+    stacked = hasattr(desired, "HasOutputPort") and desired.HasOutputPort("desired_WT")
+    if stacked:   # one port read per control step instead of three
+        kwargs.setdefault("desired_input", "stacked")
     controller = builder.AddSystem(ImpedanceController(plant, instance, tip_frame, **kwargs))
     controller.set_name("impedance_controller")
     builder.Connect(plant.get_state_output_port(instance), controller.GetInputPort("state"))
@@ -102,6 +107,8 @@ def AddImpedanceController(builder, plant, instance, tip_frame, *, desired=None,
             src = builder.AddSystem(ConstantVectorSource(value))
             src.set_name(name + "_source")
             builder.Connect(src.get_output_port(), controller.GetInputPort(name))
+    elif controller.HasInputPort("desired_WT"):
+        builder.Connect(desired.GetOutputPort("desired_WT"), controller.GetInputPort("desired_WT"))
     else:
         for name in names:
             builder.Connect(desired.GetOutputPort(name), controller.GetInputPort(name))

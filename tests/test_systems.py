@@ -120,6 +120,16 @@ def test_flow_source_computes_eq7_exactly():
                                    v_d + tau * a_d, atol=1e-15)
     # At tau = dt the polynomial is eq. (7).
     np.testing.assert_allclose(poly.GetOutputPort("p_WT_desired").Eval(ctx), expected, atol=1e-15)
+    # The stacked output is the three, bit for bit, in both presentations.
+    for source, context, times in ((poly, ctx, (1.0, 1.003, 1.0 + dt, 1.02)), (hold, None, (0.0,))):
+        context = context or _source_context(hold, p, v_meas)
+        for t in times:
+            if source is poly:
+                context.SetTime(t)
+            stacked = source.GetOutputPort("desired_WT").Eval(context)
+            np.testing.assert_array_equal(stacked, np.concatenate(
+                [source.GetOutputPort(n).Eval(context)
+                 for n in ("p_WT_desired", "v_WT_desired", "a_WT_desired")]))
 
     # Along the measured velocity instead of the desired one.
     meas = FlowFieldSource(f, dt, acceleration_along="measured", presentation="hold")
@@ -399,6 +409,38 @@ def test_controller_validation(wam):
         ImpedanceController(plant, instance, "no_such_frame")
     with pytest.raises(ValueError, match="effort_limits"):
         ImpedanceController(plant, instance, frame, effort_limits=np.ones(6))
+    with pytest.raises(ValueError, match="desired_input"):
+        ImpedanceController(plant, instance, frame, desired_input="three")
+
+
+def test_stacked_desired_input_gives_the_same_torque(wam):
+    """desired_input="stacked" reads one (9,) port; the law and the fail-safe are unchanged."""
+    plant, instance, frame = wam
+    q = np.asarray(WAM_DRAWING_POSTURE, dtype=float)
+    v = np.linspace(-0.2, 0.2, 7)
+    p_d = _tip(plant, frame, q).translation() + np.array([0.01, -0.005, 0.02])
+    v_d, a_d = np.array([0.05, 0.0, -0.02]), np.array([0.1, 0.2, 0.0])
+    separate = ImpedanceController(plant, instance, frame)
+    tau_sep, fault_sep = _update(separate, _controller_context(separate, plant, q, v, p_d, v_d, a_d))
+    stacked = ImpedanceController(plant, instance, frame, desired_input="stacked")
+    assert not stacked.HasInputPort("p_WT_desired")
+    desired = np.concatenate([p_d, v_d, a_d])
+    sim, ctx = _initialized(stacked, {"state": np.concatenate([q, v]), "desired_WT": desired})
+    sim.AdvanceTo(1e-9)
+    tau_st, fault_st = _update(stacked, ctx)
+    assert fault_sep == fault_st == 0.0
+    assert np.max(np.abs(tau_sep)) > 1.0                  # real torques [N m]
+    np.testing.assert_array_equal(tau_st, tau_sep)
+    # A NaN anywhere in the stacked input: gravity compensation and the fault flag.
+    desired[7] = np.nan
+    sim, ctx = _initialized(stacked, {"state": np.concatenate([q, v]), "desired_WT": desired})
+    sim.AdvanceTo(1e-9)
+    tau_nan, fault_nan = _update(stacked, ctx)
+    assert fault_nan == 1.0 and np.all(np.isfinite(tau_nan))
+    gravity_only = ImpedanceController(plant, instance, frame, gravity_compensation_only=True)
+    sim, ctx = _initialized(gravity_only, {"state": np.concatenate([q, v])})
+    sim.AdvanceTo(1e-9)
+    np.testing.assert_allclose(tau_nan, _update(gravity_only, ctx)[0], atol=1e-12)
 
 
 def test_position_task_has_three_rows(wam):

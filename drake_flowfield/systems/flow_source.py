@@ -84,6 +84,10 @@ class FlowFieldSource(LeafSystem):
     p_WT_desired : (3,) desired tip position, world frame [m].
     v_WT_desired : (3,) desired tip velocity, world frame [m/s].
     a_WT_desired : (3,) desired tip acceleration, world frame [m/s^2].
+    desired_WT : (9,) the three above stacked, ``[p; v; a]``, from one
+        evaluation (for an ImpedanceController built with
+        ``desired_input="stacked"``: one port read per control step instead
+        of three).
     weights : (K,) the field's weights at the anchor [-] (K may be 0).
     fault : (1,) 1.0 while the last update was faulty, else 0.0.
 
@@ -175,6 +179,8 @@ class FlowFieldSource(LeafSystem):
         self._a_desired_port = self.DeclareVectorOutputPort(
             "a_WT_desired", 3, self.CalcDesiredAcceleration,
             prerequisites_of_calc={self.xd_ticket()})
+        self._desired_port = self.DeclareVectorOutputPort(
+            "desired_WT", 9, self.CalcDesired, prerequisites_of_calc=state_and_time)
         self._weights_port = self.DeclareVectorOutputPort(
             "weights", K, self.CalcWeights, prerequisites_of_calc={self.xd_ticket()})
         self._fault_port = self.DeclareVectorOutputPort(
@@ -261,20 +267,25 @@ class FlowFieldSource(LeafSystem):
             return x[:9].tolist(), self._period
         return x[:9].tolist(), min(max(context.get_time() - x[self._i_t], 0.0), self._period)
 
-    # The three presentations are written in Python floats: for 3 entries that
-    # is several times cheaper than numpy, and they run at every control step.
-    def CalcDesiredPosition(self, context, output: BasicVector):
+    # Written in Python floats: for 9 entries that is several times cheaper
+    # than numpy, and it runs at every control step.
+    def _Desired(self, context) -> list:
+        """[p_d (3), v_d (3), a_d (3)] at the context's time, as 9 floats."""
         (px, py, pz, vx, vy, vz, ax, ay, az), tau = self._PolynomialAndTau(context)
         t2 = 0.5 * tau * tau
-        output.SetFromVector([px + tau * vx + t2 * ax, py + tau * vy + t2 * ay,
-                              pz + tau * vz + t2 * az])
+        tv = 0.0 if self._presentation == "hold" else tau   # hold: v_d stays the update's
+        return [px + tau * vx + t2 * ax, py + tau * vy + t2 * ay, pz + tau * vz + t2 * az,
+                vx + tv * ax, vy + tv * ay, vz + tv * az, ax, ay, az]
+
+    def CalcDesiredPosition(self, context, output: BasicVector):
+        output.SetFromVector(self._Desired(context)[:3])
 
     def CalcDesiredVelocity(self, context, output: BasicVector):
-        (_, _, _, vx, vy, vz, ax, ay, az), tau = self._PolynomialAndTau(context)
-        if self._presentation == "hold":
-            output.SetFromVector([vx, vy, vz])
-        else:
-            output.SetFromVector([vx + tau * ax, vy + tau * ay, vz + tau * az])
+        output.SetFromVector(self._Desired(context)[3:6])
+
+    def CalcDesired(self, context, output: BasicVector):
+        """[p_WT_desired; v_WT_desired; a_WT_desired] (9,), as the three ports give them."""
+        output.SetFromVector(self._Desired(context))
 
     def CalcDesiredAcceleration(self, context, output: BasicVector):
         x = context.get_discrete_state(self._state_index).get_value()

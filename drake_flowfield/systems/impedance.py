@@ -18,6 +18,8 @@ __all__ = ["ImpedanceController", "TASKS", "critical_damping", "damped_task_iner
 
 #: Task-space choices: 6 rows (orientation held) or 3 rows (position only).
 TASKS = ("pose", "position")
+#: How the desired motion comes in: three ports, or one stacked (9,) port.
+DESIRED_INPUTS = ("separate", "stacked")
 
 
 def rotation_error(R_WT, R_WD) -> np.ndarray:
@@ -227,6 +229,9 @@ class ImpedanceController(LeafSystem):
     p_WT_desired : (3,) desired tip position, world frame [m].
     v_WT_desired : (3,) desired tip velocity, world frame [m/s].
     a_WT_desired : (3,) desired tip acceleration, world frame [m/s^2].
+    desired_WT : (9,) ``[p; v; a]`` desired, stacked; with
+        ``desired_input="stacked"`` this one port replaces the three above
+        (a FlowFieldSource's ``desired_WT``: one port read per step).
 
     Output ports
     ------------
@@ -275,6 +280,8 @@ class ImpedanceController(LeafSystem):
         Damping of the normalised eigenvalues of ``J M^-1 J^T``.
     effort_limits : array, shape (nu,), optional
         Override of the actuators' effort limits [N m].
+    desired_input : {"separate", "stacked"}, default="separate"
+        The desired motion as three inputs or as the one ``desired_WT``.
     variable_gains : bool, default=False
         Adds the inputs ``K_trans`` and ``D_trans`` (9 each: 3 x 3
         row-major, world frame [N/m], [N s/m]) that replace the constant
@@ -289,7 +296,8 @@ class ImpedanceController(LeafSystem):
                  D_rot=(2.5, 2.5, 0.25), damping_ratio=None,
                  null_damping=50.0,
                  task="pose", R_WT_desired=None, gravity_compensation_only=False,
-                 singular_damping=1e-3, effort_limits=None, variable_gains=False):
+                 singular_damping=1e-3, effort_limits=None, variable_gains=False,
+                 desired_input="separate"):
         super().__init__()
         if not plant.is_finalized():
             raise ValueError("plant: must be finalized")
@@ -393,9 +401,16 @@ class ImpedanceController(LeafSystem):
             self._R_fixed = None
 
         self._state_port = self.DeclareVectorInputPort("state", nq + nv)
-        self._p_port = self.DeclareVectorInputPort("p_WT_desired", 3)
-        self._v_port = self.DeclareVectorInputPort("v_WT_desired", 3)
-        self._a_port = self.DeclareVectorInputPort("a_WT_desired", 3)
+        if desired_input not in DESIRED_INPUTS:
+            raise ValueError(f"desired_input: must be one of {DESIRED_INPUTS}, "
+                             f"got {desired_input!r}")
+        self._stacked = desired_input == "stacked"
+        if self._stacked:
+            self._desired_port = self.DeclareVectorInputPort("desired_WT", 9)
+        else:
+            self._p_port = self.DeclareVectorInputPort("p_WT_desired", 3)
+            self._v_port = self.DeclareVectorInputPort("v_WT_desired", 3)
+            self._a_port = self.DeclareVectorInputPort("a_WT_desired", 3)
         self._variable = bool(variable_gains)
         if self._variable:
             if self._damping_ratio is not None:
@@ -476,11 +491,17 @@ class ImpedanceController(LeafSystem):
         tau_g = plant.CalcGravityGeneralizedForces(ctx)
         if self._gravity_only:
             return -tau_g, False
-        p_d = self._p_port.Eval(context)
-        v_d = self._v_port.Eval(context)
-        a_d = self._a_port.Eval(context)
-        if not all_finite(p_d, v_d, a_d):
-            return -tau_g, True
+        if self._stacked:
+            desired = self._desired_port.Eval(context)
+            if not all_finite(desired):
+                return -tau_g, True
+            p_d, v_d, a_d = desired[:3], desired[3:6], desired[6:]
+        else:
+            p_d = self._p_port.Eval(context)
+            v_d = self._v_port.Eval(context)
+            a_d = self._a_port.Eval(context)
+            if not all_finite(p_d, v_d, a_d):
+                return -tau_g, True
         if self._variable and not self._SetVariableGains(context):
             return -tau_g, True
         tau = self._ImpedanceLaw(x[self._nq:], tau_g, p_d, v_d, a_d, R_WD)
