@@ -10,8 +10,10 @@ The benchmarks:
 
 1. ``control_step_us``: one FlowFieldSource update plus one
    ImpedanceController torque update of the WAM (K = 18), each step at a new
-   arm state so that no cache survives, timed one by one over ``n_steps``
-   steps: median, 99th percentile, min, max [us]. Both updates are evaluated
+   arm state so that no cache survives, timed one by one over ``repeats``
+   runs of ``n_steps`` steps: the median over the runs of each run's median
+   and 99th percentile (with their min and max), and the fastest and slowest
+   step [us]. Both updates are evaluated
    through Drake (``EvalUniquePeriodicDiscreteUpdate``), as the simulator
    calls them, the tip state included.
 2. ``closed_loop``: the WAM drawing with the pooled A + B field (K = 18),
@@ -198,7 +200,7 @@ def loop_velocity_and_acceleration(field, X):
 
 # ------------------------------------------------------------ control step
 def bench_control_step(n_steps: int = 10_000, field=None, p_start_W=None, q0=None, *,
-                       seed: int = 0) -> dict:
+                       repeats: int = 3, seed: int = 0) -> dict:
     """Benchmark 1: one FlowFieldSource update plus one ImpedanceController update.
 
     Each step sets a new arm state (the drawing posture plus a small random
@@ -211,13 +213,15 @@ def bench_control_step(n_steps: int = 10_000, field=None, p_start_W=None, q0=Non
     Returns
     -------
     dict
-        ``median``, ``p99``, ``min``, ``max``, ``mean`` [us], ``n`` and
-        ``tau_checksum`` (sum of |u| over all steps [N m], a guard against
-        timing a no-op).
+        ``median`` and ``p99`` (medians over the ``repeats`` runs of each
+        run's), ``runs`` (their min, max), ``min``, ``max`` and ``mean``
+        over all steps [us], ``n``, ``repeats`` and ``tau_checksum`` (sum of
+        |u| over all steps [N m], a guard against timing a no-op).
     """
     from ..diagram import MakeArmDiagram
 
     n_steps = _check_positive_int(n_steps, "n_steps")
+    repeats = _check_positive_int(repeats, "repeats")
     if field is None:
         field, p_start_W = letters_field()
     if q0 is None:
@@ -232,20 +236,20 @@ def bench_control_step(n_steps: int = 10_000, field=None, p_start_W=None, q0=Non
     ctrl_ctx = controller.GetMyMutableContextFromRoot(root)
     rng = np.random.default_rng(seed)
     nq = plant.num_positions(instance)
-    dq = 0.01 * rng.standard_normal((n_steps, nq))
-    dv = 0.1 * rng.standard_normal((n_steps, nq))
+    dq = 0.01 * rng.standard_normal((repeats * n_steps, nq))
+    dv = 0.1 * rng.standard_normal((repeats * n_steps, nq))
     # Warm up (first calls allocate caches).
     for i in range(min(50, n_steps)):
         plant.SetPositionsAndVelocities(plant_ctx, instance, np.concatenate([q0 + dq[i], dv[i]]))
         source_ctx.SetDiscreteState(source.EvalUniquePeriodicDiscreteUpdate(source_ctx))
         controller.EvalUniquePeriodicDiscreteUpdate(ctrl_ctx)
-    times = np.empty(n_steps)
+    times = np.empty(repeats * n_steps)
     checksum = 0.0
     clock = time.perf_counter_ns
     gc_was = gc.isenabled()
     gc.disable()
     try:
-        for i in range(n_steps):
+        for i in range(repeats * n_steps):
             x = np.concatenate([q0 + dq[i], dv[i]])
             plant.SetPositionsAndVelocities(plant_ctx, instance, x)
             t0 = clock()
@@ -256,7 +260,16 @@ def bench_control_step(n_steps: int = 10_000, field=None, p_start_W=None, q0=Non
     finally:
         if gc_was:
             gc.enable()
+    # Per run (n_steps consecutive steps): median and p99; reported as the
+    # median over the runs, with their min and max (the machine's load
+    # changes between runs).
+    runs = [_stats(times[r * n_steps:(r + 1) * n_steps]) for r in range(repeats)]
     out = _stats(times)
+    out["median"] = float(np.median([r["median"] for r in runs]))
+    out["p99"] = float(np.median([r["p99"] for r in runs]))
+    out["repeats"] = repeats
+    out["runs"] = {"median": _summary([r["median"] for r in runs]),
+                   "p99": _summary([r["p99"] for r in runs])}
     out["tau_checksum"] = checksum
     return out
 
@@ -490,7 +503,7 @@ def run_perf_benchmarks(*, tiny: bool = False, progress=None) -> dict:
         sizes = dict(n_steps=10_000, duration=3.0, repeats=3, n_points=100_000, n_loop=1000,
                      fit_samples=1000, fit_max=15)
     say("control step ...")
-    step = bench_control_step(sizes["n_steps"], field, p_start, q0)
+    step = bench_control_step(sizes["n_steps"], field, p_start, q0, repeats=sizes["repeats"])
     say(f"  median {step['median']:.1f} us, p99 {step['p99']:.1f} us")
     say("closed loop and C++ reference ...")
     loop = bench_closed_loop(sizes["duration"], sizes["repeats"], field, p_start, q0)
@@ -571,8 +584,10 @@ def format_report(result: dict) -> str:
     kernels = "compiled kernels (numba)" if result.get("compiled_kernels") else "numpy only"
     lines = [
         f"control step (source + controller, K = {result['field']['K']}, {kernels}): median "
-        f"{step['median']:.1f} us, p99 {step['p99']:.1f} us (min {step['min']:.1f}, max "
-        f"{step['max']:.1f}); target < 100 us: {ok('control_step_median_us')}",
+        f"{step['median']:.1f} us (runs {step['runs']['median']['min']:.1f}-"
+        f"{step['runs']['median']['max']:.1f}), p99 {step['p99']:.1f} us (step min "
+        f"{step['min']:.1f}, max {step['max']:.1f}); target < 100 us: "
+        f"{ok('control_step_median_us')}",
         f"closed loop, plant step 1 ms: wall/sim {loop['rtf_1ms']:.3f} (torque loop 1 ms), "
         f"{loop['rtf_10ms']:.3f} (10 ms); C++ InverseDynamicsController {loop['cpp_rtf']:.3f}",
         f"  ours / C++ per step: {loop['cpp_ratio_1ms']:.2f} (1 ms), "
