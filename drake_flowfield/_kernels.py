@@ -17,7 +17,11 @@ reference: ``tests/test_kernels.py`` compares the two to rounding. They are
 used when numba imports and the environment does not set
 ``DRAKE_FLOWFIELD_NUMBA=0``; :data:`ENABLED` says which (tests switch it).
 The first call in a process compiles them (a few seconds, then cached on
-disk). No Drake import.
+disk). Any failure of numba (import, compile, call) only warns: the callers
+go on with numpy. A law that is not finite from the kernel (the damped
+Cholesky fails for a tiny ``singular_damping`` near a singularity) is
+recomputed by the numpy code, which then takes its eigen route. No Drake
+import.
 """
 
 from __future__ import annotations
@@ -37,7 +41,7 @@ except Exception as err:  # pragma: no cover - a broken install must not break t
                   RuntimeWarning, stacklevel=2)
     numba = None
 
-__all__ = ["AVAILABLE", "ENABLED", "field_point", "impedance_law", "ready"]
+__all__ = ["AVAILABLE", "ENABLED", "disable", "field_point", "impedance_law", "ready"]
 
 #: numba is importable.
 AVAILABLE = numba is not None
@@ -50,7 +54,20 @@ SCHEMES = {"independent": 0, "gmm": 1, "gated": 2}
 
 
 def _jit(fn):
-    return numba.njit(cache=True, fastmath=False, nogil=True)(fn) if AVAILABLE else fn
+    if not AVAILABLE:
+        return fn
+    try:
+        return numba.njit(cache=True, nogil=True)(fn)
+    except Exception:  # pragma: no cover - e.g. no writable cache folder: compile per process
+        return numba.njit(nogil=True)(fn)
+
+
+def disable(err) -> None:
+    """Switch the kernels off after a failure at run time, with a RuntimeWarning."""
+    global ENABLED
+    ENABLED = False
+    warnings.warn(f"numba kernel failed ({type(err).__name__}: {err}); the control loop uses "
+                  "numpy from now on", RuntimeWarning, stacklevel=3)
 
 
 @_jit

@@ -103,10 +103,16 @@ def AddImpedanceController(builder, plant, instance, tip_frame, *, desired=None,
         if p.shape != (3,) or not np.all(np.isfinite(p)):
             raise ValueError(f"desired: expected a system, a finite (3,) position or None, "
                              f"got {desired!r}")
+        stacked = controller.HasInputPort("desired_WT")     # desired_input="stacked" given
         for name, value in zip(names, (p, np.zeros(3), np.zeros(3))):
             src = builder.AddSystem(ConstantVectorSource(value))
-            src.set_name(name + "_source")
-            builder.Connect(src.get_output_port(), controller.GetInputPort(name))
+            src.set_name(name + "_source")        # (also what MakeArmDiagram logs)
+            if not stacked:
+                builder.Connect(src.get_output_port(), controller.GetInputPort(name))
+        if stacked:
+            src = builder.AddSystem(ConstantVectorSource(np.concatenate([p, np.zeros(6)])))
+            src.set_name("desired_WT_source")
+            builder.Connect(src.get_output_port(), controller.GetInputPort("desired_WT"))
     elif controller.HasInputPort("desired_WT"):
         builder.Connect(desired.GetOutputPort("desired_WT"), controller.GetInputPort("desired_WT"))
     else:

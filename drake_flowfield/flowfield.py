@@ -38,11 +38,13 @@ from __future__ import annotations
 
 import json
 import math
+import warnings
 from pathlib import Path
 
 import numpy as np
 from scipy.optimize import minimize_scalar
 from sklearn.base import BaseEstimator
+from sklearn.exceptions import ConvergenceWarning
 from sklearn.utils.validation import check_is_fitted
 from threadpoolctl import threadpool_limits
 
@@ -291,9 +293,11 @@ class FlowField(BaseEstimator):
         """
         best = None
         for k in candidates:
-            gm = fit_gaussian_mixture(Z, k, reg_covar=self.reg_covar + 1e-9,
-                                      random_state=self.random_state, n_init=self.n_init,
-                                      max_iter=self.max_iter)
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", ConvergenceWarning)
+                gm = fit_gaussian_mixture(Z, k, reg_covar=self.reg_covar + 1e-9,
+                                          random_state=self.random_state, n_init=self.n_init,
+                                          max_iter=self.max_iter)
             score = gm.bic(Z) if len(candidates) > 1 else 0.0
             if best is None or score < best[0]:
                 best = (score, gm)
@@ -383,6 +387,7 @@ class FlowField(BaseEstimator):
         learned arrays, and remember which arrays they came from: a reassigned
         array is noticed by identity (the learned arrays are made read-only, so
         they cannot change in place)."""
+        self._check_params()          # (they may have been set after the fit)
         self._freeze()
         self._set_geometry()
         self._inv_c = 1.0 / np.asarray(self.component_c_, dtype=float)
@@ -390,6 +395,8 @@ class FlowField(BaseEstimator):
         self._gate = (r_in ** 2, r_out ** 2 - r_in ** 2)
         self._stack()
         self._prepared_for = self._current_arrays()
+        # The caches also depend on these parameters (the gate, the scheme).
+        self._prepared_params = (self.weighting, self.gate_radii)
 
     def _is_prepared(self) -> bool:
         attrs = self.__dict__
@@ -399,7 +406,8 @@ class FlowField(BaseEstimator):
         get = attrs.get          # (written out: this runs at every control step)
         return (held[0] is get("means_") and held[1] is get("covariances_")
                 and held[2] is get("component_c_") and held[3] is get("A_")
-                and held[4] is get("b_"))
+                and held[4] is get("b_")
+                and attrs.get("_prepared_params") == (self.weighting, self.gate_radii))
 
     def _current_arrays(self) -> tuple:
         """The arrays the caches were computed from, as they are now (None if unset)."""
@@ -431,7 +439,6 @@ class FlowField(BaseEstimator):
         self._PA_off = np.concatenate([-self._Pmu.reshape(K * d), self._b_flat])
         self._neg_half_inv_c = -0.5 * self._inv_c
         self._neg_inv_c = -self._inv_c
-        self._scheme_code = _kernels.SCHEMES[self.weighting]
 
     def _r2(self, X):
         diff = X[:, None, :] - self.means_[None, :, :]
@@ -624,9 +631,13 @@ class FlowField(BaseEstimator):
             along_own = xdot is None
             xd = x if along_own else self._point(xdot, "xdot", check_range=False)
             a2, span = self._gate
-            return _kernels.field_point(x, xd, along_own, self.means_, self._P_cat, self._Pmu,
-                                        self._A_cat, self._b_flat, self._inv_c,
-                                        self._half_logdet, a2, span, self._scheme_code)
+            try:
+                return _kernels.field_point(x, xd, along_own, self.means_, self._P_cat,
+                                            self._Pmu, self._A_cat, self._b_flat, self._inv_c,
+                                            self._half_logdet, a2, span,
+                                            _kernels.SCHEMES[self.weighting])
+            except Exception as err:     # a numba failure: numpy from now on
+                _kernels.disable(err)
         Pd, f = (x @ self._PA_cat + self._PA_off).reshape(2, K, d)   # S_k^-1 (x - mu_k), A_k x + b_k
         r2 = np.add.reduce((x - self.means_) * Pd, axis=1)
         if self.weighting == "independent":

@@ -17,11 +17,14 @@ What differs is the arithmetic, written for the low dimensions of flow fields
   first and second moments, hence its mean and covariance
   ``E[z z^T] - mu mu^T``.
 
-sklearn loops over the K components in both steps. The results equal
-scikit-learn's to about 1e-10 with the same iteration counts
-(``tests/test_mixture.py``): the moment form of the covariance rounds
-differently from sklearn's centred sum, by about ``eps |mu|^2`` relative to
-the covariance, and the moments are taken about the data's mean.
+sklearn loops over the K components in both steps. The moment form rounds
+differently from sklearn's centred sums, by about ``eps |mu_k|^2
+trace(S_k^-1)`` relative to a covariance (moments about the data's mean);
+where that could exceed about 1e-10 (a tight component far from the others)
+an iteration uses centred sums, batched the same way. The results equal
+scikit-learn's to about 1e-9 with the same iteration counts
+(``tests/test_mixture.py``). Like sklearn, a best run that did not converge
+gives a ``ConvergenceWarning``.
 
 No Drake import.
 """
@@ -30,10 +33,12 @@ from __future__ import annotations
 
 import math
 import numbers
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
 from sklearn.cluster import KMeans
+from sklearn.exceptions import ConvergenceWarning
 from sklearn.utils import check_random_state
 
 __all__ = ["GaussianMixtureFit", "fit_gaussian_mixture"]
@@ -83,8 +88,11 @@ class GaussianMixtureFit:
         """Log-density (N,) of each sample under the mixture."""
         Z = _as_samples(Z, self.means_.shape[1])
         c = self.weights_ @ self.means_              # (moments about the mixture's mean)
-        return _log_prob_norm_and_resp(_features(Z - c), self.weights_, self.means_ - c,
-                                       self.precisions_cholesky_)[0]
+        means = self.means_ - c
+        exact = _needs_centred_sums(means, self.precisions_cholesky_)
+        Zc = Z - c
+        return _e_step(Zc, None if exact else _features(Zc), self.weights_, means,
+                       self.precisions_cholesky_, exact)[0]
 
     def score(self, Z) -> float:
         """Mean log-density per sample (sklearn's ``GaussianMixture.score``)."""
@@ -123,7 +131,7 @@ def fit_gaussian_mixture(Z, n_components: int, *, reg_covar: float = 1e-6, n_ini
         Runs from successive k-means initialisations; the one with the largest
         final lower bound is kept.
     max_iter : int, default=100
-        EM iterations per run (>= 1).
+        EM iterations per run (>= 0; 0 keeps the k-means start, as sklearn).
     tol : float, default=1e-3
         Stop when the mean log-likelihood changes by less than this (>= 0).
     random_state : int, RandomState or None
@@ -141,7 +149,10 @@ def fit_gaussian_mixture(Z, n_components: int, *, reg_covar: float = 1e-6, n_ini
     """
     K = _positive_int(n_components, "n_components")
     n_init = _positive_int(n_init, "n_init")
-    max_iter = _positive_int(max_iter, "max_iter")
+    if isinstance(max_iter, (bool, np.bool_)) or not isinstance(max_iter, numbers.Integral) \
+            or max_iter < 0:
+        raise ValueError(f"max_iter: expected an int >= 0, got {max_iter!r}")
+    max_iter = int(max_iter)
     reg_covar = _nonnegative(reg_covar, "reg_covar")
     tol = _nonnegative(tol, "tol")
     Z = _as_samples(Z)
@@ -153,30 +164,38 @@ def fit_gaussian_mixture(Z, n_components: int, *, reg_covar: float = 1e-6, n_ini
     # Moments about the data's mean (EM is shift-equivariant): the moment form
     # of the covariances then rounds like a centred sum, wherever the data lie.
     center = Z.mean(axis=0)
-    phi = _features(Z - center)
+    Zc = Z - center
+    phi = _features(Zc)
     best = None
     for _ in range(n_init):
         labels = KMeans(n_clusters=K, n_init=1, random_state=rng).fit(Z).labels_  # as sklearn
         resp_T = np.zeros((K, n))
         resp_T[labels, np.arange(n)] = 1.0
-        nk, means, covariances = _estimate_parameters(phi, resp_T, reg_covar)
+        nk, means, covariances = _m_step(Zc, phi, resp_T, reg_covar, exact=True)
         weights = nk / n
         prec_chol = _precision_cholesky(covariances)
         lower_bound = -math.inf
         converged = False
+        n_iter = 0
         for n_iter in range(1, max_iter + 1):
             previous = lower_bound
-            log_prob_norm, resp_T = _log_prob_norm_and_resp(phi, weights, means, prec_chol)
-            nk, means, covariances = _estimate_parameters(phi, resp_T, reg_covar)
+            exact = _needs_centred_sums(means, prec_chol)
+            log_prob_norm, resp_T = _e_step(Zc, phi, weights, means, prec_chol, exact)
+            nk, means, covariances = _m_step(Zc, phi, resp_T, reg_covar, exact)
             weights = nk / nk.sum()
             prec_chol = _precision_cholesky(covariances)
             lower_bound = float(np.mean(log_prob_norm))
             if abs(lower_bound - previous) < tol:
                 converged = True
                 break
-        if best is None or lower_bound > best.lower_bound_:
+        # (sklearn keeps the last run when max_iter = 0, the best otherwise)
+        if best is None or max_iter == 0 or lower_bound > best.lower_bound_:
             best = GaussianMixtureFit(weights, means + center, covariances, prec_chol,
                                       lower_bound, n_iter, converged)
+    if not best.converged_ and max_iter > 0:
+        warnings.warn("Best performing initialization did not converge. Try different init "
+                      "parameters, or increase max_iter, tol, or check for degenerate data.",
+                      ConvergenceWarning, stacklevel=2)
     return best
 
 
@@ -190,6 +209,49 @@ def _features(Z):
 def _dimension(phi) -> int:
     """d from phi's d^2 + d + 1 columns."""
     return int(round((math.sqrt(4 * phi.shape[1] - 3) - 1) / 2))
+
+
+#: Above this ``max_k |mu_k|^2 trace(S_k^-1)`` (means about the data's mean),
+#: the moment form would lose more than about 1e-10 of a covariance to
+#: rounding (a tight component far from the others): centred sums instead.
+_CANCELLATION_LIMIT = 1e6
+
+
+def _needs_centred_sums(means, prec_chol) -> bool:
+    trace_prec = np.einsum("kij,kij->k", prec_chol, prec_chol)        # trace(S_k^-1)
+    return bool(np.max(np.einsum("kd,kd->k", means, means) * trace_prec) > _CANCELLATION_LIMIT)
+
+
+def _e_step(Zc, phi, weights, means, prec_chol, exact):
+    """log p(z_n) (N,) and the responsibilities (K, N), by features or by centred residuals."""
+    if not exact:
+        return _log_prob_norm_and_resp(phi, weights, means, prec_chol)
+    # sklearn's form, batched: the whitened residuals (z - mu_k) L_k^-T of every component.
+    K, d = means.shape
+    n = Zc.shape[0]
+    P = prec_chol.transpose(1, 0, 2).reshape(d, K * d)
+    Y = (Zc @ P).reshape(n, K, d) - np.einsum("kd,kde->ke", means, prec_chol)
+    log_det = np.log(np.diagonal(prec_chol, axis1=1, axis2=2)).sum(axis=1)
+    weighted = (-0.5 * (d * _LOG_2PI + np.einsum("nkd,nkd->kn", Y, Y))
+                + (log_det + np.log(weights))[:, None])
+    top = weighted.max(axis=0)
+    E = np.exp(weighted - top)
+    total = E.sum(axis=0)
+    return np.log(total) + top, E / total
+
+
+def _m_step(Zc, phi, resp_T, reg_covar, exact):
+    """nk, means, covariances, by moments or by centred sums."""
+    if not exact:
+        return _estimate_parameters(phi, resp_T, reg_covar)
+    nk = resp_T.sum(axis=1) + 10.0 * np.finfo(float).eps
+    means = (resp_T @ Zc) / nk[:, None]
+    diff = Zc[None, :, :] - means[:, None, :]                          # (K, N, d)
+    covariances = np.matmul((diff * resp_T[:, :, None]).transpose(0, 2, 1), diff) \
+        / nk[:, None, None]
+    d = Zc.shape[1]
+    covariances[:, np.arange(d), np.arange(d)] += reg_covar
+    return nk, means, covariances
 
 
 def _estimate_parameters(phi, resp_T, reg_covar):

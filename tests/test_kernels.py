@@ -86,12 +86,12 @@ def wam_controllers():
         "position": ImpedanceController(plant, instance, WAM_TIP_FRAME, task="position"),
         "variable gains": ImpedanceController(plant, instance, WAM_TIP_FRAME, variable_gains=True),
     }
-    return plant, np.asarray(WAM_DRAWING_POSTURE, float), ctrls
+    return plant, np.asarray(WAM_DRAWING_POSTURE, float), ctrls, instance
 
 
 @pytest.mark.parametrize("name", ["pose", "position", "variable gains"])
 def test_law_kernel_equals_numpy(kernels, wam_controllers, name):
-    plant, q0, ctrls = wam_controllers
+    plant, q0, ctrls, _ = wam_controllers
     ctrl = ctrls[name]
     ctx = ctrl.CreateDefaultContext()
     R_WD = RNG.normal(size=(3, 3))
@@ -156,3 +156,56 @@ def test_a_kernel_that_fails_to_compile_falls_back_to_numpy(monkeypatch):
     assert _kernels.ENABLED is False
     for a, b in zip(out, ref):
         np.testing.assert_array_equal(a, b)       # the numpy path, bit for bit
+
+
+def test_scheme_changed_after_the_fit_is_followed(kernels):
+    field = _field("independent")
+    x = field.means_[2] + 0.005
+    field.set_params(weighting="gmm")
+    kernels(True)
+    v, a, h = field.velocity_acceleration_weights(x)
+    kernels(False)
+    ref = field.velocity_acceleration_weights(x)
+    assert h.sum() == pytest.approx(1.0, abs=1e-12)          # gmm weights, not the old ones
+    for got, want in zip((v, a, h), ref):
+        np.testing.assert_allclose(got, want, rtol=1e-10, atol=1e-14)
+    field.set_params(weighting="bogus")
+    with pytest.raises(ValueError, match="weighting"):
+        field.velocity_acceleration_weights(x)
+
+
+def test_a_kernel_failing_at_run_time_falls_back_to_numpy(kernels, monkeypatch):
+    field = _field("gmm")
+    x = field.means_[1] + 0.01
+    kernels(False)
+    ref = field.velocity_acceleration_weights(x)
+    kernels(True)
+
+    def broken(*args):
+        raise RuntimeError("typing failed")
+
+    monkeypatch.setattr(_kernels, "field_point", broken)
+    with pytest.warns(RuntimeWarning, match="kernel failed.*typing failed"):
+        out = field.velocity_acceleration_weights(x)
+    assert _kernels.ENABLED is False
+    for a, b in zip(out, ref):
+        np.testing.assert_array_equal(a, b)
+
+
+def test_law_kernel_that_is_not_finite_defers_to_numpy(kernels, wam_controllers, monkeypatch):
+    """Where the kernel's damped Cholesky fails (a tiny singular_damping near a
+    singularity) it returns NaN; the numpy code then decides, by its eigen route."""
+    plant, q0, ctrls, _ = wam_controllers
+    ctrl = ctrls["pose"]
+    ctx = ctrl.CreateDefaultContext()
+    ctrl.get_input_port(0).FixValue(ctx, np.concatenate([q0, np.full(7, 0.1)]))
+    for port in ("p_WT_desired", "v_WT_desired", "a_WT_desired"):
+        ctrl.GetInputPort(port).FixValue(ctx, np.full(3, 0.01))
+    kernels(False)
+    ref, fault_ref = ctrl.CalcGeneralizedForces(ctx, np.eye(3))
+    kernels(True)
+    monkeypatch.setattr(_kernels, "impedance_law", lambda *args: np.full(7, np.nan))
+    out, fault = ctrl.CalcGeneralizedForces(ctx, np.eye(3))
+    assert not fault and not fault_ref
+    np.testing.assert_array_equal(out, ref)
+    assert np.max(np.abs(ref)) > 1.0

@@ -87,7 +87,7 @@ def test_bic_search_picks_sklearns_k():
     (dict(n_components=2.5), "n_components"),
     (dict(reg_covar=-1e-6), "reg_covar"),
     (dict(tol=float("nan")), "tol"),
-    (dict(max_iter=0), "max_iter"),
+    (dict(max_iter=-1), "max_iter"),
     (dict(n_init="3"), "n_init"),
 ])
 def test_bad_arguments_are_named(kwargs, match):
@@ -104,3 +104,27 @@ def test_collapsed_component_is_refused_with_sklearns_message():
     # With the default regularisation the same data fit, like sklearn's.
     fit = fit_gaussian_mixture(Z, 2, random_state=0)
     np.testing.assert_allclose(np.sort(fit.means_[:, 0]), [0.0, 1.0], atol=1e-12)
+
+
+def test_tight_components_far_apart_match_sklearn():
+    """Clusters at +-1000 with sd 1e-3: centred sums keep sklearn's precision."""
+    rng = np.random.default_rng(8)
+    Z = np.vstack([c + 1e-3 * rng.standard_normal((300, 2)) for c in (-1000.0, 1000.0)])
+    kw = {"reg_covar": 1e-10, "random_state": 0}
+    ref = _sklearn(Z, 2, **kw)
+    ours = fit_gaussian_mixture(Z, 2, **kw)
+    order = np.argsort(ours.means_[:, 0])
+    ref_order = np.argsort(ref.means_[:, 0])
+    np.testing.assert_allclose(ours.covariances_[order], ref.covariances_[ref_order], rtol=1e-7)
+    assert ours.bic(Z) == pytest.approx(ref.bic(Z), rel=1e-9)
+    np.testing.assert_allclose(ours.score_samples(Z), ref.score_samples(Z), rtol=1e-9)
+
+
+def test_max_iter_zero_and_convergence_warning_as_sklearn():
+    Z = _blobs(2, n=200)
+    ref = _sklearn(Z, 3, max_iter=0, random_state=0)
+    ours = fit_gaussian_mixture(Z, 3, max_iter=0, random_state=0)
+    assert ours.n_iter_ == 0 and not ours.converged_
+    np.testing.assert_allclose(ours.means_, ref.means_, atol=1e-12)
+    with pytest.warns(ConvergenceWarning, match="did not converge"):
+        fit_gaussian_mixture(Z, 3, max_iter=1, tol=0.0, random_state=0)

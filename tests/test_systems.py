@@ -590,3 +590,17 @@ def test_tip_state_with_nan_state_outputs_nan_instead_of_aborting():
     tip.get_input_port(0).FixValue(ctx, np.full(14, np.nan))
     assert np.all(np.isnan(tip.GetOutputPort("p_WT").Eval(ctx)))
     assert np.all(np.isnan(tip.GetOutputPort("v_WT").Eval(ctx)))
+
+
+def test_stacked_input_with_a_fixed_hold_position():
+    """AddImpedanceController wires one constant (9,) source when asked for the stacked input."""
+    from drake_flowfield.diagram import MakeArmDiagram, simulate
+
+    logs = {}
+    for mode in ("separate", "stacked"):
+        built = MakeArmDiagram(None, p_WT_hold="initial", with_board=False,
+                               controller=dict(desired_input=mode))
+        assert built.systems["controller"].HasInputPort("desired_WT") == (mode == "stacked")
+        logs[mode] = simulate(built, 0.2, v0=np.full(7, 0.2))
+    assert np.max(np.abs(logs["separate"]["tau"])) > 1.0
+    np.testing.assert_array_equal(logs["stacked"]["tau"], logs["separate"]["tau"])

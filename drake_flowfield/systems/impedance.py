@@ -537,8 +537,17 @@ class ImpedanceController(LeafSystem):
             J, Jdot_v = J[3:], Jdot_v[3:]
         if self._use_kernel and _kernels.ENABLED and _kernels.ready():
             # The same arithmetic compiled (drake_flowfield._kernels, numba).
-            return _kernels.impedance_law(M, Cv, X_WT, J, Jdot_v, v, tau_g, p_d, v_d, a_d, R_WD,
-                                          self._KD, self._null_damping, self._singular_damping)
+            try:
+                tau = _kernels.impedance_law(M, Cv, X_WT, J, Jdot_v, v, tau_g, p_d, v_d, a_d,
+                                             R_WD, self._KD, self._null_damping,
+                                             self._singular_damping)
+            except Exception as err:     # a numba failure: numpy from now on
+                _kernels.disable(err)
+            else:
+                if all_finite(tau):
+                    return tau
+                # Not finite: the numpy code below decides (its eigen route
+                # when the damped Cholesky fails; NaN again if M is not SPD).
         # M^-1 J^T by a Cholesky solve (LAPACK dposv; M is symmetric positive
         # definite for a physical arm); a failed factorisation gives NaN,
         # hence the fail-safe path of the caller.
