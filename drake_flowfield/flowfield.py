@@ -413,6 +413,15 @@ class FlowField(BaseEstimator):
         """The arrays the caches were computed from, as they are now (None if unset)."""
         return tuple(self.__dict__.get(name) for name in self._CACHED_FROM)
 
+    def __setstate__(self, state):
+        """After a copy or unpickling: the learned arrays read-only again.
+
+        (numpy gives copies writable arrays, while the caches' identity check
+        would still pass, so an in-place edit of a copy would go unnoticed.)
+        """
+        super().__setstate__(state)
+        self._freeze()
+
     def _freeze(self):
         """Make the learned arrays read-only (edits must reassign them)."""
         for name in self._CACHED_FROM:

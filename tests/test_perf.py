@@ -118,6 +118,20 @@ def test_reassigned_learned_arrays_are_used_and_in_place_edits_refused(fields3d)
         assert not f._is_prepared(), name
 
 
+def test_copies_keep_the_learned_arrays_read_only(fields3d):
+    import copy
+    import pickle
+
+    f = fields3d["independent"]
+    x = f.means_[0] + 0.01
+    v = f.velocity_acceleration_weights(x)[0]
+    for g in (copy.deepcopy(f), copy.copy(f), pickle.loads(pickle.dumps(f))):
+        np.testing.assert_array_equal(g.velocity_acceleration_weights(x)[0], v)
+        for name in FlowField._CACHED_FROM:
+            with pytest.raises(ValueError, match="read-only"):
+                getattr(g, name)[...] *= 2.0
+
+
 def test_refit_with_another_k_and_dimension(fields3d):
     rng = np.random.default_rng(6)
     X3 = rng.normal(size=(300, 3))
