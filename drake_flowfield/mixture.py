@@ -206,11 +206,6 @@ def _features(Z):
     return np.hstack([(Z[:, :, None] * Z[:, None, :]).reshape(n, d * d), Z, np.ones((n, 1))])
 
 
-def _dimension(phi) -> int:
-    """d from phi's d^2 + d + 1 columns."""
-    return int(round((math.sqrt(4 * phi.shape[1] - 3) - 1) / 2))
-
-
 #: Above this ``max_k |mu_k|^2 trace(S_k^-1)`` (means about the data's mean),
 #: the moment form would lose more than about 1e-10 of a covariance to
 #: rounding (a tight component far from the others): centred sums instead.
@@ -241,29 +236,21 @@ def _e_step(Zc, phi, weights, means, prec_chol, exact):
 
 
 def _m_step(Zc, phi, resp_T, reg_covar, exact):
-    """nk, means, covariances, by moments or by centred sums."""
-    if not exact:
-        return _estimate_parameters(phi, resp_T, reg_covar)
-    nk = resp_T.sum(axis=1) + 10.0 * np.finfo(float).eps
-    means = (resp_T @ Zc) / nk[:, None]
-    diff = Zc[None, :, :] - means[:, None, :]                          # (K, N, d)
-    covariances = np.matmul((diff * resp_T[:, :, None]).transpose(0, 2, 1), diff) \
-        / nk[:, None, None]
-    d = Zc.shape[1]
-    covariances[:, np.arange(d), np.arange(d)] += reg_covar
-    return nk, means, covariances
-
-
-def _estimate_parameters(phi, resp_T, reg_covar):
     """M step from the responsibilities, transposed (K, N): counts nk (K,), means (K, d),
-    covariances (K, d, d)."""
-    d = _dimension(phi)
-    moments = resp_T @ phi                          # (K, d^2 + d + 1): sum r zz^T, sum r z, sum r
-    K = moments.shape[0]
-    nk = moments[:, -1] + 10.0 * np.finfo(float).eps
-    means = moments[:, d * d:d * d + d] / nk[:, None]
-    covariances = moments[:, :d * d].reshape(K, d, d) / nk[:, None, None] \
-        - means[:, :, None] * means[:, None, :]
+    covariances (K, d, d); by moments (one product with phi) or by centred sums."""
+    K, d = resp_T.shape[0], Zc.shape[1]
+    if exact:
+        nk = resp_T.sum(axis=1) + 10.0 * np.finfo(float).eps
+        means = (resp_T @ Zc) / nk[:, None]
+        diff = Zc[None, :, :] - means[:, None, :]                      # (K, N, d)
+        covariances = np.matmul((diff * resp_T[:, :, None]).transpose(0, 2, 1), diff) \
+            / nk[:, None, None]
+    else:
+        moments = resp_T @ phi                  # (K, d^2 + d + 1): sum r zz^T, sum r z, sum r
+        nk = moments[:, -1] + 10.0 * np.finfo(float).eps
+        means = moments[:, d * d:d * d + d] / nk[:, None]
+        covariances = moments[:, :d * d].reshape(K, d, d) / nk[:, None, None] \
+            - means[:, :, None] * means[:, None, :]
     covariances[:, np.arange(d), np.arange(d)] += reg_covar
     return nk, means, covariances
 

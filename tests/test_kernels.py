@@ -72,19 +72,15 @@ def test_law_kernel_nan_when_mass_matrix_is_not_positive_definite():
 
 
 @pytest.fixture(scope="module")
-def wam_controllers():
-    from pydrake.multibody.plant import MultibodyPlant
-
-    from drake_flowfield.arm import WAM_DRAWING_POSTURE, WAM_TIP_FRAME, AddArm
+def wam_controllers(wam):
+    from drake_flowfield.arm import WAM_DRAWING_POSTURE
     from drake_flowfield.systems import ImpedanceController
 
-    plant = MultibodyPlant(1e-3)
-    instance = AddArm(plant)
-    plant.Finalize()
+    plant, instance, tip = wam
     ctrls = {
-        "pose": ImpedanceController(plant, instance, WAM_TIP_FRAME),
-        "position": ImpedanceController(plant, instance, WAM_TIP_FRAME, task="position"),
-        "variable gains": ImpedanceController(plant, instance, WAM_TIP_FRAME, variable_gains=True),
+        "pose": ImpedanceController(plant, instance, tip),
+        "position": ImpedanceController(plant, instance, tip, task="position"),
+        "variable gains": ImpedanceController(plant, instance, tip, variable_gains=True),
     }
     return plant, np.asarray(WAM_DRAWING_POSTURE, float), ctrls, instance
 

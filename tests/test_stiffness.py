@@ -9,12 +9,11 @@ the WAM draws letter A with it, stiffer normal to the board.
 
 import numpy as np
 import pytest
-from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.analysis import Simulator
 
 from drake_flowfield import FlowField
-from drake_flowfield.arm import WAM_DRAWING_POSTURE, WAM_TIP_FRAME, AddArm
+from drake_flowfield.arm import WAM_DRAWING_POSTURE
 from drake_flowfield.stiffness import CovarianceGains, component_stiffness
 from drake_flowfield.systems import FlowFieldSource, ImpedanceController
 
@@ -92,14 +91,6 @@ def test_source_outputs_the_gains_of_its_weights(field):
     np.testing.assert_allclose(D, D_ref, rtol=1e-12)
     with pytest.raises(ValueError, match="gains"):
         FlowFieldSource(field, 0.01, gains=object())
-
-
-@pytest.fixture(scope="module")
-def wam():
-    plant = MultibodyPlant(1e-3)
-    instance = AddArm(plant)
-    plant.Finalize()
-    return plant, instance, plant.GetFrameByName(WAM_TIP_FRAME, instance)
 
 
 def _torque(ctrl, q, p_d, K=None, D=None, v=None, v_d=None, a_d=None):

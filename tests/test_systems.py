@@ -2,11 +2,10 @@
 
 import numpy as np
 import pytest
-from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.analysis import Simulator
 
-from drake_flowfield.arm import WAM_DRAWING_POSTURE, WAM_TIP_FRAME, AddArm
+from drake_flowfield.arm import WAM_DRAWING_POSTURE
 from drake_flowfield.fields import CircleField, ConstantField, ZeroField
 from drake_flowfield.systems import (
     FlowFieldSource,
@@ -187,14 +186,6 @@ def test_flow_source_validation():
 
 
 # ------------------------------------------------------------------- plant
-@pytest.fixture(scope="module")
-def wam():
-    plant = MultibodyPlant(1e-3)
-    instance = AddArm(plant)
-    plant.Finalize()
-    return plant, instance, plant.GetFrameByName(WAM_TIP_FRAME, instance)
-
-
 def _controller_context(ctrl, plant, q, v, p_d, v_d=np.zeros(3), a_d=np.zeros(3)):
     """Context after initialisation (R_WT_desired latched) and the update at t = 0."""
     sim, ctx = _initialized(ctrl, {"state": np.concatenate([q, v]), "p_WT_desired": p_d,

@@ -1,0 +1,16 @@
+"""Fixtures shared by the test modules."""
+
+import pytest
+
+
+@pytest.fixture(scope="module")
+def wam():
+    """(plant, instance, tip frame): the WAM alone in a finalized 1 ms MultibodyPlant."""
+    from pydrake.multibody.plant import MultibodyPlant
+
+    from drake_flowfield.arm import WAM_TIP_FRAME, AddArm
+
+    plant = MultibodyPlant(1e-3)
+    instance = AddArm(plant)
+    plant.Finalize()
+    return plant, instance, plant.GetFrameByName(WAM_TIP_FRAME, instance)
