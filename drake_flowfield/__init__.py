@@ -2,12 +2,12 @@
 
 The learning core (:class:`FlowField`, the demonstration helpers and the
 bundled letters) is plain numpy/scipy/scikit-learn; importing this package
-does not import Drake. The Drake systems live in :mod:`drake_flowfield.systems`.
+does not import Drake. The Drake systems live in :mod:`drake_flowfield.robot.systems`.
 """
 
-from .demos import demonstrations_to_xy, differentiate
-from .flowfield import WEIGHTINGS, FlowField
-from .letters import load_letter
+from drake_flowfield.data.demos import demonstrations_to_xy, differentiate
+from drake_flowfield.learning.flowfield import WEIGHTINGS, FlowField
+from drake_flowfield.data.letters import load_letter
 
 __version__ = "0.1.0"
 

@@ -56,8 +56,8 @@ def _n_components(text: str):
 def cmd_learn(args) -> int:
     import numpy as np
 
-    from .demos import demonstrations_to_xy, load_demonstrations
-    from .flowfield import FlowField
+    from drake_flowfield.data.demos import demonstrations_to_xy, load_demonstrations
+    from drake_flowfield.learning.flowfield import FlowField
 
     demos, times = load_demonstrations(args.demos)
     periods = np.concatenate([np.diff(t) for t in times])
@@ -88,19 +88,19 @@ def cmd_learn(args) -> int:
 def cmd_bench(args, rest) -> int:
     if args.suite != "lasa":
         raise UserError(f"bench: unknown suite {args.suite!r}; available: lasa")
-    from .bench import lasa
+    from drake_flowfield.bench import lasa
 
     return lasa.main(rest)
 
 
 def cmd_demo(args) -> int:
-    from .scenarios import paper
+    from drake_flowfield.experiments import paper
 
     return paper.main_demo(_out_dir(args.out), jobs=args.jobs, quick=args.quick, html=args.html)
 
 
 def cmd_run(args) -> int:
-    from .scenarios import config, paper
+    from drake_flowfield.experiments import config, paper
 
     scenario = config.load_scenario(args.scenario)
     return paper.main_run(scenario, _out_dir(args.out), html=args.html)

@@ -1,7 +1,7 @@
 """Compare the weighting schemes on your own demonstrations (learning core only, no Drake).
 
 For a demonstration file (``.npz`` or ``.csv``, any dimension d; see
-``drake_flowfield.demos.load_demonstrations``), or a built-in letter
+``drake_flowfield.data.demos.load_demonstrations``), or a built-in letter
 (``--letter A``), or a LASA motion (``--lasa Angle``, with the ``lasa``
 extra), each scheme (``independent``, ``gmm``, ``gated``) is fitted on all
 demonstrations but one and evaluated on the held-out one, in turn:
@@ -35,7 +35,7 @@ import numpy as np
 
 from drake_flowfield import WEIGHTINGS, FlowField, demonstrations_to_xy, load_letter
 from drake_flowfield.bench.metrics import direction_error, far_field_speed, velocity_rmse
-from drake_flowfield.demos import load_demonstrations
+from drake_flowfield.data.demos import load_demonstrations
 
 
 def _demos(args):
@@ -44,7 +44,7 @@ def _demos(args):
         demos, times = load_demonstrations(args.demos)
         return demos, times, str(args.demos)
     if args.lasa:
-        from drake_flowfield.lasa import load_lasa_motion
+        from drake_flowfield.data.lasa import load_lasa_motion
 
         m = load_lasa_motion(args.lasa)
         return list(m.positions), [np.asarray(t) for t in m.times], f"LASA {args.lasa}"

@@ -1,7 +1,7 @@
 """Your own skill on your own arm, in a diagram you compose (headless).
 
 1. Demonstrations: a file in the documented format (``.npz`` or ``.csv``, see
-   ``drake_flowfield.demos.load_demonstrations``), or, without one, five
+   ``drake_flowfield.data.demos.load_demonstrations``), or, without one, five
    noisy circles of 6 cm radius in a vertical plane in front of the arm's
    initial tip position, written to ``OUT/demos_circle.npz`` as a user would
    record them.
@@ -35,7 +35,7 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput
 
 from drake_flowfield import FlowField, demonstrations_to_xy
-from drake_flowfield.arm import (
+from drake_flowfield.robot.arm import (
     ARM7_DRAWING_POSTURE,
     ARM7_MODEL_URL,
     ARM7_TIP_FRAME,
@@ -44,14 +44,14 @@ from drake_flowfield.arm import (
     WAM_TIP_FRAME,
     AddArm,
 )
-from drake_flowfield.demos import load_demonstrations, save_demonstrations
-from drake_flowfield.diagram import (
+from drake_flowfield.data.demos import load_demonstrations, save_demonstrations
+from drake_flowfield.robot.diagram import (
     AddFlowFieldSource,
     AddHumanForceScript,
     AddImpedanceController,
     AddTipStateSource,
 )
-from drake_flowfield.systems import GraspSegment
+from drake_flowfield.robot.systems import GraspSegment
 
 ARMS = {"wam": (WAM_MODEL_URL, WAM_TIP_FRAME, WAM_DRAWING_POSTURE),
         "arm7": (ARM7_MODEL_URL, ARM7_TIP_FRAME, ARM7_DRAWING_POSTURE)}

@@ -8,7 +8,7 @@ def wam():
     """(plant, instance, tip frame): the WAM alone in a finalized 1 ms MultibodyPlant."""
     from pydrake.multibody.plant import MultibodyPlant
 
-    from drake_flowfield.arm import WAM_TIP_FRAME, AddArm
+    from drake_flowfield.robot.arm import WAM_TIP_FRAME, AddArm
 
     plant = MultibodyPlant(1e-3)
     instance = AddArm(plant)

@@ -1,4 +1,4 @@
-"""Tests of drake_flowfield.arm and the models in models/ against the WAM sheet
+"""Tests of drake_flowfield.robot.arm and the models in models/ against the WAM sheet
 (/work/shared/wam/WAM_FACTS.md) and against our own numpy kinematics."""
 
 from __future__ import annotations
@@ -14,7 +14,7 @@ from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, MultibodyPlant
 from pydrake.systems.framework import DiagramBuilder
 
-from drake_flowfield import arm
+from drake_flowfield.robot import arm
 from drake_flowfield.resources import models_dir
 
 # --- the sheet (WAM_FACTS.md), typed in again here on purpose -------------

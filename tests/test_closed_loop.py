@@ -7,7 +7,7 @@ the measured numbers are printed (run with -s to see them).
 import numpy as np
 import pytest
 
-from drake_flowfield.arm import (
+from drake_flowfield.robot.arm import (
     ARM7_MODEL_URL,
     ARM7_TIP_FRAME,
     R_WT_PEN_FORWARD,
@@ -15,10 +15,10 @@ from drake_flowfield.arm import (
     WAM_DRAWING_POSTURE,
     SolveTipIK,
 )
-from drake_flowfield.diagram import MakeArmDiagram, simulate, write_graphviz
-from drake_flowfield.fields import CircleField
-from drake_flowfield.systems import GraspSegment, PushSegment
-from drake_flowfield.systems.impedance import rotation_error
+from drake_flowfield.robot.diagram import MakeArmDiagram, simulate, write_graphviz
+from drake_flowfield.learning.fields import CircleField
+from drake_flowfield.robot.systems import GraspSegment, PushSegment
+from drake_flowfield.robot.systems.impedance import rotation_error
 
 
 def _tip_poses(built, q):

@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 from drake_flowfield import demonstrations_to_xy, load_letter
-from drake_flowfield.demos import load_demonstrations, save_demonstrations
-from drake_flowfield.strokes import BoardFrame, letter_to_board
+from drake_flowfield.data.demos import load_demonstrations, save_demonstrations
+from drake_flowfield.data.strokes import BoardFrame, letter_to_board
 
 
 def _circle(n=200, dt=0.01):

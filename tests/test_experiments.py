@@ -127,7 +127,7 @@ def test_cli_user_errors_print_one_line(tmp_path, capsys, argv, message):
     ("name: [unclosed\n", "invalid scenario"),
 ])
 def test_scenario_yaml_errors_name_the_problem(tmp_path, yaml_text, message):
-    from drake_flowfield.scenarios.config import load_scenario
+    from drake_flowfield.experiments.config import load_scenario
 
     path = tmp_path / "s.yaml"
     path.write_text(yaml_text)
@@ -160,7 +160,7 @@ def test_cli_run_rejects_bad_yaml(tmp_path, capsys):
 
 def test_cli_learn_fits_and_saves(tmp_path, capsys):
     from drake_flowfield import FlowField, load_letter
-    from drake_flowfield.demos import save_demonstrations
+    from drake_flowfield.data.demos import save_demonstrations
 
     letter = load_letter("A")
     demos = [np.column_stack([d / 100.0, np.zeros(len(d))]) for d in letter.demos]
@@ -174,7 +174,7 @@ def test_cli_learn_fits_and_saves(tmp_path, capsys):
 
 def test_example_scenarios_load_and_validate():
     from drake_flowfield.resources import examples_dir
-    from drake_flowfield.scenarios.config import load_scenario
+    from drake_flowfield.experiments.config import load_scenario
 
     files = sorted(examples_dir().glob("*.yaml"))
     assert len(files) >= 2

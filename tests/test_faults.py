@@ -2,7 +2,7 @@
 
 Every case simulates the WAM (1 ms discrete plant, 1 ms impedance loop, 10 ms
 FlowFieldSource) following letter A learned on the board (3-D pen paths, K = 9,
-``min_std = 0.01`` m) and wrapped in a :class:`~drake_flowfield.safety.BoundedField`
+``min_std = 0.01`` m) and wrapped in a :class:`~drake_flowfield.learning.safety.BoundedField`
 (0.25 m/s, 2 m/s^2). In every case:
 
 - every torque is finite and within the actuators' effort limits;
@@ -29,7 +29,7 @@ from pydrake.systems.framework import BasicVector, DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import LogVectorOutput
 
 import drake_flowfield as dff
-from drake_flowfield.arm import (
+from drake_flowfield.robot.arm import (
     R_WT_PEN_FORWARD,
     WAM_BOARD,
     WAM_MODEL_URL,
@@ -39,10 +39,10 @@ from drake_flowfield.arm import (
     SolveTipIK,
     arm_limits,
 )
-from drake_flowfield.diagram import MakeArmDiagram, simulate
-from drake_flowfield.safety import BoundedField
-from drake_flowfield.strokes import BoardFrame, letter_to_board
-from drake_flowfield.systems import FlowFieldSource, ImpedanceController, PushSegment, TipStateSource
+from drake_flowfield.robot.diagram import MakeArmDiagram, simulate
+from drake_flowfield.learning.safety import BoundedField
+from drake_flowfield.data.strokes import BoardFrame, letter_to_board
+from drake_flowfield.robot.systems import FlowFieldSource, ImpedanceController, PushSegment, TipStateSource
 
 LOG_PERIOD = 0.002          # [s]
 REST_SPEED = 1e-3           # [m/s]

@@ -10,7 +10,7 @@ from scipy.spatial.distance import cdist
 from sklearn.exceptions import NotFittedError
 
 from drake_flowfield import WEIGHTINGS, FlowField, demonstrations_to_xy, load_letter
-from drake_flowfield.flowfield import FORMAT_VERSION
+from drake_flowfield.learning.flowfield import FORMAT_VERSION
 
 
 @pytest.fixture(scope="module")

@@ -1,10 +1,10 @@
-"""Tests of the Gaussian-mixture-regression baseline (drake_flowfield.gmr)."""
+"""Tests of the Gaussian-mixture-regression baseline (drake_flowfield.learning.gmr)."""
 
 import numpy as np
 import pytest
 from sklearn.exceptions import NotFittedError
 
-from drake_flowfield.gmr import GMRField
+from drake_flowfield.learning.gmr import GMRField
 
 A_TRUE = np.array([[-1.5, 0.8], [-0.4, -2.0]])  # [1/s]
 B_TRUE = np.array([3.0, -1.0])  # [mm/s]

@@ -3,8 +3,11 @@
 import numpy as np
 import pytest
 
-from drake_flowfield import _kernels
-from drake_flowfield.flowfield import FlowField
+from drake_flowfield import _numba as _kernels
+from drake_flowfield.learning import flowfield as _flowfield_module
+from drake_flowfield.learning._field_kernel import field_point as _field_point
+from drake_flowfield.robot._law_kernel import impedance_law as _impedance_law
+from drake_flowfield.learning.flowfield import FlowField
 
 pytestmark = pytest.mark.skipif(not _kernels.AVAILABLE, reason="numba is not installed")
 
@@ -68,13 +71,13 @@ def test_law_kernel_nan_when_mass_matrix_is_not_positive_definite():
     args = (-np.eye(nv), np.zeros(nv), np.hstack([np.eye(3), np.zeros((3, 1))]), J, np.zeros(m),
             np.zeros(nv), np.zeros(nv), np.zeros(3), np.zeros(3), np.zeros(3), np.eye(3),
             np.hstack([np.eye(m), np.eye(m)]), 50.0, 1e-3)
-    assert np.all(np.isnan(_kernels.impedance_law(*args)))
+    assert np.all(np.isnan(_impedance_law(*args)))
 
 
 @pytest.fixture(scope="module")
 def wam_controllers(wam):
-    from drake_flowfield.arm import WAM_DRAWING_POSTURE
-    from drake_flowfield.systems import ImpedanceController
+    from drake_flowfield.robot.arm import WAM_DRAWING_POSTURE
+    from drake_flowfield.robot.systems import ImpedanceController
 
     plant, instance, tip = wam
     ctrls = {
@@ -119,9 +122,9 @@ def test_law_kernel_equals_numpy(kernels, wam_controllers, name):
 
 def test_closed_loop_is_the_same_with_and_without_kernels(kernels):
     """The WAM drawing a learned field on the board: one tip path, either way."""
-    from drake_flowfield.arm import WamPenIK
+    from drake_flowfield.robot.arm import WamPenIK
     from drake_flowfield.bench.perf import letters_field
-    from drake_flowfield.diagram import MakeArmDiagram, simulate
+    from drake_flowfield.robot.diagram import MakeArmDiagram, simulate
 
     field, p_start = letters_field(n_per_letter=4, n_demos=3)
     q0 = WamPenIK(p_start)
@@ -146,7 +149,7 @@ def test_a_kernel_that_fails_to_compile_falls_back_to_numpy(monkeypatch):
 
     monkeypatch.setattr(_kernels, "ENABLED", True)
     monkeypatch.setattr(_kernels, "_READY", None)
-    monkeypatch.setattr(_kernels, "_compile", broken)
+    monkeypatch.setattr(_kernels, "_WARMUPS", [broken])
     with pytest.warns(RuntimeWarning, match="failed to compile.*no LLVM today"):
         out = field.velocity_acceleration_weights(x)
     assert _kernels.ENABLED is False
@@ -180,7 +183,7 @@ def test_a_kernel_failing_at_run_time_falls_back_to_numpy(kernels, monkeypatch):
     def broken(*args):
         raise RuntimeError("typing failed")
 
-    monkeypatch.setattr(_kernels, "field_point", broken)
+    monkeypatch.setattr(_flowfield_module, "field_point", broken)
     with pytest.warns(RuntimeWarning, match="kernel failed.*typing failed"):
         out = field.velocity_acceleration_weights(x)
     assert _kernels.ENABLED is False
@@ -200,7 +203,8 @@ def test_law_kernel_that_is_not_finite_defers_to_numpy(kernels, wam_controllers,
     kernels(False)
     ref, fault_ref = ctrl.CalcGeneralizedForces(ctx, np.eye(3))
     kernels(True)
-    monkeypatch.setattr(_kernels, "impedance_law", lambda *args: np.full(7, np.nan))
+    from drake_flowfield.robot.systems import impedance as _impedance_module
+    monkeypatch.setattr(_impedance_module, "impedance_law", lambda *args: np.full(7, np.nan))
     out, fault = ctrl.CalcGeneralizedForces(ctx, np.eye(3))
     assert not fault and not fault_ref
     np.testing.assert_array_equal(out, ref)

@@ -7,7 +7,7 @@ import sys
 import numpy as np
 import pytest
 
-from drake_flowfield import lasa
+from drake_flowfield.data import lasa
 from drake_flowfield.bench import lasa as bench
 from drake_flowfield.bench import metrics as M
 

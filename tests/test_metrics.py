@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from drake_flowfield.bench import metrics as M
-from drake_flowfield.gmr import GMRField
+from drake_flowfield.learning.gmr import GMRField
 
 
 def _line(n=101, length=100.0):

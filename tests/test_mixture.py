@@ -7,7 +7,7 @@ import pytest
 from sklearn.exceptions import ConvergenceWarning
 from sklearn.mixture import GaussianMixture
 
-from drake_flowfield.mixture import fit_gaussian_mixture
+from drake_flowfield.learning.mixture import fit_gaussian_mixture
 
 
 def _sklearn(Z, k, **kw):

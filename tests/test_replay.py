@@ -6,8 +6,8 @@ import re
 import numpy as np
 import pytest
 
-from drake_flowfield.arm import WAM_DRAWING_POSTURE
-from drake_flowfield.replay import write_html_replay
+from drake_flowfield.robot.arm import WAM_DRAWING_POSTURE
+from drake_flowfield.robot.replay import write_html_replay
 
 
 def _commands(html: str):

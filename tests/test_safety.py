@@ -10,10 +10,10 @@ from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 import drake_flowfield as dff
-from drake_flowfield.arm import WAM_BOARD
-from drake_flowfield.fields import CircleField, ConstantField
-from drake_flowfield.safety import BoundedField, max_commanded_speed, saturate, speed_report
-from drake_flowfield.strokes import BoardFrame, letter_to_board
+from drake_flowfield.robot.arm import WAM_BOARD
+from drake_flowfield.learning.fields import CircleField, ConstantField
+from drake_flowfield.learning.safety import BoundedField, max_commanded_speed, saturate, speed_report
+from drake_flowfield.data.strokes import BoardFrame, letter_to_board
 
 SCHEMES = ("independent", "gmm", "gated")
 MAX_SPEED, MAX_ACC, KNEE = 0.25, 2.0, 0.8
@@ -271,7 +271,7 @@ def test_speed_report_finds_an_analytic_maximum_on_a_ring():
     # With a bound of 0.1 m/s the bounded maximum is s(expected) < 0.1.
     b = BoundedField(f, max_speed=0.1)
     rep_b = max_commanded_speed(b, mu - 0.2, mu + 0.2, n=15)
-    from drake_flowfield.safety import saturate as sat
+    from drake_flowfield.learning.safety import saturate as sat
     assert abs(rep_b["max_speed"] - float(sat(expected, 0.1, 0.8)[0])) < 1e-8
     text = speed_report(b)
     assert f"{float(sat(expected, 0.1, 0.8)[0]):.4f} m/s" in text

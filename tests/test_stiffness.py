@@ -13,9 +13,9 @@ from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.analysis import Simulator
 
 from drake_flowfield import FlowField
-from drake_flowfield.arm import WAM_DRAWING_POSTURE
-from drake_flowfield.stiffness import CovarianceGains, component_stiffness
-from drake_flowfield.systems import FlowFieldSource, ImpedanceController
+from drake_flowfield.robot.arm import WAM_DRAWING_POSTURE
+from drake_flowfield.learning.stiffness import CovarianceGains, component_stiffness
+from drake_flowfield.robot.systems import FlowFieldSource, ImpedanceController
 
 _KEEP = []
 
@@ -176,10 +176,10 @@ def test_controller_applies_the_given_stiffness_and_refuses_a_bad_one(wam):
 def test_wam_draws_with_covariance_gains_stiffer_normal_to_the_board():
     """Drawing A, a 20 N pull off the board for 0.3 s moves the pen less with covariance
     gains (stiff and damped across the board, where the handwritings agree)."""
-    from drake_flowfield.arm import WamPenIK
+    from drake_flowfield.robot.arm import WamPenIK
     from drake_flowfield.bench.perf import letters_field
-    from drake_flowfield.diagram import MakeArmDiagram, simulate
-    from drake_flowfield.systems import PushSegment
+    from drake_flowfield.robot.diagram import MakeArmDiagram, simulate
+    from drake_flowfield.robot.systems import PushSegment
 
     f, p_start = letters_field(weighting="gated")
     q0 = WamPenIK(p_start)

@@ -5,9 +5,9 @@ import pytest
 from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.analysis import Simulator
 
-from drake_flowfield.arm import WAM_DRAWING_POSTURE
-from drake_flowfield.fields import CircleField, ConstantField, ZeroField
-from drake_flowfield.systems import (
+from drake_flowfield.robot.arm import WAM_DRAWING_POSTURE
+from drake_flowfield.learning.fields import CircleField, ConstantField, ZeroField
+from drake_flowfield.robot.systems import (
     FlowFieldSource,
     GraspSegment,
     HumanForceScript,
@@ -19,7 +19,7 @@ from drake_flowfield.systems import (
     min_jerk,
     rotation_error,
 )
-from drake_flowfield.systems.impedance import critical_damping
+from drake_flowfield.robot.systems.impedance import critical_damping
 
 RNG = np.random.default_rng(3)
 
@@ -362,7 +362,7 @@ def test_matrix_rotation_vector_matches_drakes_quaternion_route():
     from pydrake.common.eigen_geometry import AngleAxis
     from pydrake.math import RotationMatrix
 
-    from drake_flowfield.systems.impedance import (
+    from drake_flowfield.robot.systems.impedance import (
         _matrix_rotation_vector,
         _quaternion_rotation_vector,
     )
@@ -572,8 +572,8 @@ def test_human_validation(wam):
 
 
 def test_tip_state_with_nan_state_outputs_nan_instead_of_aborting():
-    from drake_flowfield.diagram import MakeArmDiagram
-    from drake_flowfield.systems import TipStateSource
+    from drake_flowfield.robot.diagram import MakeArmDiagram
+    from drake_flowfield.robot.systems import TipStateSource
 
     built = MakeArmDiagram(None, with_board=False)
     tip = TipStateSource(built.plant, built.tip_frame)
@@ -585,7 +585,7 @@ def test_tip_state_with_nan_state_outputs_nan_instead_of_aborting():
 
 def test_stacked_input_with_a_fixed_hold_position():
     """AddImpedanceController wires one constant (9,) source when asked for the stacked input."""
-    from drake_flowfield.diagram import MakeArmDiagram, simulate
+    from drake_flowfield.robot.diagram import MakeArmDiagram, simulate
 
     logs = {}
     for mode in ("separate", "stacked"):

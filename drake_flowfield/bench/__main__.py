@@ -27,7 +27,7 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     from pathlib import Path
 
-    from .perf import format_report, run_perf_benchmarks, write_json
+    from drake_flowfield.bench.perf import format_report, run_perf_benchmarks, write_json
 
     path = Path(args.json)
     if path.is_dir() or not path.parent.is_dir():

@@ -54,9 +54,9 @@ from pathlib import Path
 import numpy as np
 
 from drake_flowfield.bench import metrics as M
-from drake_flowfield.flowfield import FlowField
-from drake_flowfield.gmr import GMRField
-from drake_flowfield.lasa import (
+from drake_flowfield.learning.flowfield import FlowField
+from drake_flowfield.learning.gmr import GMRField
+from drake_flowfield.data.lasa import (
     lasa_motion_names,
     lasa_single_shape_names,
     load_lasa_motion,

@@ -353,7 +353,7 @@ def far_field_speed(model, X_data, threshold: float = 5.0, n_per_axis: int = 101
         Fitted field with ``velocity(X) -> (N, d)`` and ``mahalanobis(X) ->
         (N, K)`` (distances to each component, dimensionless), e.g.
         :class:`~drake_flowfield.FlowField` or
-        :class:`~drake_flowfield.gmr.GMRField`.
+        :class:`~drake_flowfield.learning.gmr.GMRField`.
     X_data : array, shape (N, d)
         Demonstration positions; the grid covers ``scale`` times their
         bounding box (see :func:`far_field_grid`).

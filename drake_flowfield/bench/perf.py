@@ -55,7 +55,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import _kernels
+from drake_flowfield import _numba
 
 __all__ = [
     "letters_field",
@@ -111,9 +111,9 @@ def letters_field(n_per_letter: int = 9, weighting: str = "independent", n_demos
     p_start_W : ndarray, shape (3,)
         Mean start point of A's paths, world frame [m].
     """
-    from ..demos import demonstrations_to_xy
-    from ..flowfield import FlowField
-    from ..scenarios.paper import letter_paths
+    from drake_flowfield.data.demos import demonstrations_to_xy
+    from drake_flowfield.learning.flowfield import FlowField
+    from drake_flowfield.experiments.paper import letter_paths
 
     fields, start = [], None
     for name in ("A", "B"):
@@ -142,7 +142,7 @@ def loop_velocity_and_acceleration(field, X):
     -------
     V, Acc : ndarray, shape (N, d) each
     """
-    from ..flowfield import _smoothstep5
+    from drake_flowfield.learning.flowfield import _smoothstep5
 
     field._check_fitted()
     X = np.asarray(X, dtype=float)
@@ -218,14 +218,14 @@ def bench_control_step(n_steps: int = 10_000, field=None, p_start_W=None, q0=Non
         over all steps [us], ``n``, ``repeats`` and ``tau_checksum`` (sum of
         |u| over all steps [N m], a guard against timing a no-op).
     """
-    from ..diagram import MakeArmDiagram
+    from drake_flowfield.robot.diagram import MakeArmDiagram
 
     n_steps = _check_positive_int(n_steps, "n_steps")
     repeats = _check_positive_int(repeats, "repeats")
     if field is None:
         field, p_start_W = letters_field()
     if q0 is None:
-        from ..arm import WamPenIK
+        from drake_flowfield.robot.arm import WamPenIK
         q0 = WamPenIK(p_start_W)
     built = MakeArmDiagram(field, q0=q0, controller=dict(period=1e-3), log_period=0.01)
     plant, instance = built.plant, built.instance
@@ -277,7 +277,7 @@ def bench_control_step(n_steps: int = 10_000, field=None, p_start_W=None, q0=Non
 # -------------------------------------------------------------- closed loop
 def _grasp_segments(p_start_W, duration):
     """A hand grasps the tip at 40 % of the run, pulls it 15 cm up and back, releases at 70 %."""
-    from ..systems import GraspSegment
+    from drake_flowfield.robot.systems import GraspSegment
 
     t0, t1 = 0.4 * duration, 0.7 * duration
     away = np.asarray(p_start_W, float) + np.array([-0.09, 0.0, 0.12])
@@ -310,7 +310,7 @@ def _cpp_reference_diagram(q0, time_step):
     from pydrake.systems.framework import DiagramBuilder
     from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
 
-    from ..arm import AddArm, AddWritingBoard
+    from drake_flowfield.robot.arm import AddArm, AddWritingBoard
 
     builder = DiagramBuilder()
     plant, _ = AddMultibodyPlantSceneGraph(builder, time_step)
@@ -346,7 +346,7 @@ def bench_closed_loop(duration: float = 3.0, repeats: int = 3, field=None, p_sta
         ``cpp_rtf``; ``cpp_ratio_1ms`` and ``cpp_ratio_10ms`` (medians of the
         per-repeat ratios); the raw ``runs`` with min/max; ``plant_steps``.
     """
-    from ..diagram import MakeArmDiagram
+    from drake_flowfield.robot.diagram import MakeArmDiagram
 
     duration = float(duration)
     if not (math.isfinite(duration) and duration > 0):
@@ -355,7 +355,7 @@ def bench_closed_loop(duration: float = 3.0, repeats: int = 3, field=None, p_sta
     if field is None:
         field, p_start_W = letters_field()
     if q0 is None:
-        from ..arm import WamPenIK
+        from drake_flowfield.robot.arm import WamPenIK
         q0 = WamPenIK(p_start_W)
     cpp = _cpp_reference_diagram(q0, time_step)
     ours = {}
@@ -435,7 +435,7 @@ def bench_field(n_points: int = 100_000, n_loop: int = 1000, repeats: int = 5, f
 # -------------------------------------------------------------------- fit
 def _fit_data(motion: str, n_demos: int, n_samples: int, seed: int):
     """(X, Xdot, source) for the fit benchmark: LASA if installed, else synthetic."""
-    from ..lasa import lasa_available, load_lasa_motion
+    from drake_flowfield.data.lasa import lasa_available, load_lasa_motion
 
     if lasa_available() and n_demos <= 7 and n_samples <= 1000:
         m = load_lasa_motion(motion)
@@ -466,7 +466,7 @@ def bench_fit(repeats: int = 3, motion: str = "Angle", *, n_demos: int = 7,
     dict
         ``fit_s`` (median), min/max, ``K`` chosen, ``data`` (which data).
     """
-    from ..flowfield import FlowField
+    from drake_flowfield.learning.flowfield import FlowField
 
     repeats = _check_positive_int(repeats, "repeats")
     X, Xdot, source = _fit_data(motion, n_demos, n_samples, seed)
@@ -494,7 +494,7 @@ def run_perf_benchmarks(*, tiny: bool = False, progress=None) -> dict:
     """
     say = progress or (lambda msg: None)
     field, p_start = letters_field()
-    from ..arm import WamPenIK
+    from drake_flowfield.robot.arm import WamPenIK
     q0 = WamPenIK(p_start)
     if tiny:
         sizes = dict(n_steps=200, duration=0.2, repeats=1, n_points=2000, n_loop=50,
@@ -526,7 +526,7 @@ def run_perf_benchmarks(*, tiny: bool = False, progress=None) -> dict:
         "fit": fit,
         "tiny": bool(tiny),
         # numba's kernels for the field at a point and the law (the "fast" extra).
-        "compiled_kernels": bool(_kernels.ENABLED),
+        "compiled_kernels": bool(_numba.ENABLED),
         "targets": dict(TARGETS),
     }
     result["targets_met"] = {
@@ -547,7 +547,7 @@ def _machine() -> dict:
         drake_version = getattr(pydrake, "__version__", "unknown")
     except ImportError:  # pragma: no cover
         drake_version = "not installed"
-    numba_version = _kernels.numba.__version__ if _kernels.AVAILABLE else "not installed"
+    numba_version = _numba.numba.__version__ if _numba.AVAILABLE else "not installed"
     return {"python": platform.python_version(), "numpy": np.__version__,
             "numba": numba_version, "drake": drake_version, "cpus": os.cpu_count(),
             "platform": platform.platform()}
@@ -559,7 +559,7 @@ def write_json(result: dict, path) -> Path:
     The JSON goes to a temporary file beside ``path`` that is renamed into
     place, so an earlier result is never left half overwritten.
     """
-    from .._files import atomic_write_text
+    from drake_flowfield._files import atomic_write_text
 
     path = Path(path)
     if path.is_dir():

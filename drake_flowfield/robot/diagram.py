@@ -24,7 +24,7 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
 
-from drake_flowfield.arm import (
+from drake_flowfield.robot.arm import (
     ARM7_DRAWING_POSTURE,
     ARM7_MODEL_URL,
     WAM_DRAWING_POSTURE,
@@ -34,8 +34,8 @@ from drake_flowfield.arm import (
     AddArm,
     AddWritingBoard,
 )
-from drake_flowfield.stiffness import CovarianceGains
-from drake_flowfield.systems import (
+from drake_flowfield.learning.stiffness import CovarianceGains
+from drake_flowfield.robot.systems import (
     FlowFieldSource,
     HumanForceScript,
     ImpedanceController,
@@ -232,7 +232,7 @@ def MakeArmDiagram(field=None, model=WAM_MODEL_URL, tip_frame=WAM_TIP_FRAME, *,
         this cutoff and log its output (it is not fed to the controller).
     covariance_gains : dict or CovarianceGains, optional
         Take the translational stiffness and damping from the covariances of
-        the active components (:class:`drake_flowfield.stiffness.CovarianceGains`;
+        the active components (:class:`drake_flowfield.learning.stiffness.CovarianceGains`;
         a dict holds its keyword arguments ``k_min``, ``k_max``; ``K_default``
         and ``D_default`` default to the controller's gains). None (default):
         the controller's constant gains, as in the paper's experiments.

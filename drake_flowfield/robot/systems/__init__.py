@@ -1,10 +1,10 @@
 """Drake systems of drake_flowfield: the flow-field source, the impedance controller,
 the scripted human hand and the tip-state systems."""
 
-from drake_flowfield.systems.flow_source import FlowFieldSource
-from drake_flowfield.systems.human import GraspSegment, HumanForceScript, PushSegment, min_jerk
-from drake_flowfield.systems.impedance import ImpedanceController, damped_task_inertia, rotation_error
-from drake_flowfield.systems.tip import TipStateSource, TipVelocityEstimator
+from drake_flowfield.robot.systems.flow_source import FlowFieldSource
+from drake_flowfield.robot.systems.human import GraspSegment, HumanForceScript, PushSegment, min_jerk
+from drake_flowfield.robot.systems.impedance import ImpedanceController, damped_task_inertia, rotation_error
+from drake_flowfield.robot.systems.tip import TipStateSource, TipVelocityEstimator
 
 __all__ = [
     "FlowFieldSource",

@@ -48,9 +48,10 @@ from sklearn.exceptions import ConvergenceWarning
 from sklearn.utils.validation import check_is_fitted
 from threadpoolctl import threadpool_limits
 
-from . import _kernels
-from ._files import atomic_write_text
-from .mixture import fit_gaussian_mixture
+from drake_flowfield import _numba
+from drake_flowfield._files import atomic_write_text
+from drake_flowfield.learning._field_kernel import SCHEMES, field_point
+from drake_flowfield.learning.mixture import fit_gaussian_mixture
 
 __all__ = ["FlowField", "WEIGHTINGS", "FORMAT_NAME", "FORMAT_VERSION"]
 
@@ -118,7 +119,7 @@ class FlowField(BaseEstimator):
         ``1 .. max_components`` by the Bayesian information criterion of the
         position mixture. The mixtures are fitted by scikit-learn's
         ``GaussianMixture`` EM (full covariances, k-means start), batched over
-        the components (:func:`drake_flowfield.mixture.fit_gaussian_mixture`,
+        the components (:func:`drake_flowfield.learning.mixture.fit_gaussian_mixture`,
         equal to sklearn's fit to about 1e-9), and scored by its BIC.
     weighting : {"independent", "gmm", "gated"}, default="independent"
         The weighting scheme (see the module docstring).
@@ -289,7 +290,7 @@ class FlowField(BaseEstimator):
         """Fit a Gaussian mixture for each candidate K; return (score, best mixture).
 
         The EM of scikit-learn's GaussianMixture (full covariances, k-means
-        start), batched over the components (:mod:`drake_flowfield.mixture`).
+        start), batched over the components (:mod:`drake_flowfield.learning.mixture`).
         """
         best = None
         for k in candidates:
@@ -609,7 +610,7 @@ class FlowField(BaseEstimator):
         along ``velocity(x)`` when ``xdot`` is None) and ``weights(x)``, in one
         pass without the per-call validation of arrays of points. With numba
         installed (the ``fast`` extra) the arithmetic is a compiled kernel
-        (:func:`drake_flowfield._kernels.field_point`), equal to this numpy
+        (:func:`drake_flowfield.learning._field_kernel.field_point`), equal to this numpy
         code to rounding.
 
         Parameters
@@ -636,17 +637,17 @@ class FlowField(BaseEstimator):
             self._check_fitted()     # (the full check once; then only a cheap one)
         d, K = self.dim_, self.n_components_
         x = self._point(x, "x")
-        if _kernels.ENABLED and _kernels.ready():
+        if _numba.ENABLED and _numba.ready():
             along_own = xdot is None
             xd = x if along_own else self._point(xdot, "xdot", check_range=False)
             a2, span = self._gate
             try:
-                return _kernels.field_point(x, xd, along_own, self.means_, self._P_cat,
+                return field_point(x, xd, along_own, self.means_, self._P_cat,
                                             self._Pmu, self._A_cat, self._b_flat, self._inv_c,
                                             self._half_logdet, a2, span,
-                                            _kernels.SCHEMES[self.weighting])
+                                            SCHEMES[self.weighting])
             except Exception as err:     # a numba failure: numpy from now on
-                _kernels.disable(err)
+                _numba.disable(err)
         Pd, f = (x @ self._PA_cat + self._PA_off).reshape(2, K, d)   # S_k^-1 (x - mu_k), A_k x + b_k
         r2 = np.add.reduce((x - self.means_) * Pd, axis=1)
         if self.weighting == "independent":

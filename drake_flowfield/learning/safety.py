@@ -37,7 +37,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.optimize import minimize
 
-from ._validate import positive_finite
+from drake_flowfield._validate import positive_finite
 
 __all__ = ["BoundedField", "max_commanded_speed", "saturate", "speed_report"]
 
@@ -105,7 +105,7 @@ class BoundedField:
         ``velocity(X)``, ``acceleration(X, Xdot)``, ``weights(X)``,
         ``n_components_`` and optionally ``dim_``; e.g. a fitted
         :class:`drake_flowfield.FlowField` or a field of
-        :mod:`drake_flowfield.fields`. Single points (d,) and, if the wrapped
+        :mod:`drake_flowfield.learning.fields`. Single points (d,) and, if the wrapped
         field accepts them, batches (N, d) are passed through unchanged.
     max_speed : float, default=0.25
         Bound on the commanded speed [m/s] (ISO 10218-1 reduced speed).
@@ -121,7 +121,7 @@ class BoundedField:
     ``|velocity| <= max_speed`` and ``|acceleration| <= max_acceleration``
     (up to rounding, relative 1e-15). A non-finite output of the wrapped field
     raises ``FloatingPointError`` (an ``ArithmeticError``), which
-    :class:`~drake_flowfield.systems.FlowFieldSource` treats as a fault.
+    :class:`~drake_flowfield.robot.systems.FlowFieldSource` treats as a fault.
     """
 
     def __init__(self, field, max_speed=DEFAULT_MAX_SPEED,

@@ -23,7 +23,7 @@ import math
 import numpy as np
 from scipy.signal import savgol_filter
 
-from ._files import atomic_savez
+from drake_flowfield._files import atomic_savez
 
 __all__ = ["demonstrations_to_xy", "differentiate", "load_demonstrations", "save_demonstrations"]
 

@@ -12,7 +12,7 @@ from pydrake.multibody.plant import ExternallyAppliedSpatialForce_
 from pydrake.multibody.tree import Frame
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from ._checks import all_finite
+from drake_flowfield.robot.systems._checks import all_finite
 
 __all__ = ["GraspSegment", "PushSegment", "HumanForceScript", "min_jerk"]
 
@@ -241,7 +241,7 @@ class HumanForceScript(LeafSystem):
     -----------
     p_WT : (3,) position of the grasped point T in the world frame [m].
     v_WT : (3,) velocity of T in the world frame [m/s]
-        (from a :class:`~drake_flowfield.systems.TipStateSource` on the same
+        (from a :class:`~drake_flowfield.robot.systems.TipStateSource` on the same
         frame and point).
 
     Output ports

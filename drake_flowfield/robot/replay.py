@@ -16,9 +16,9 @@ from pydrake.geometry import Meshcat, MeshcatVisualizer, Rgba
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
 from pydrake.systems.framework import DiagramBuilder
 
-from ._files import atomic_write_text
-from ._validate import positive_finite
-from .arm import WAM_BOARD, WAM_MODEL_URL, AddArm, AddWritingBoard
+from drake_flowfield._files import atomic_write_text
+from drake_flowfield._validate import positive_finite
+from drake_flowfield.robot.arm import WAM_BOARD, WAM_MODEL_URL, AddArm, AddWritingBoard
 
 __all__ = ["write_html_replay"]
 

@@ -1,6 +1,6 @@
 """Analytic flow fields with exact accelerations, for tests and examples.
 
-Each class follows the field protocol that :class:`~drake_flowfield.systems.
+Each class follows the field protocol that :class:`~drake_flowfield.robot.systems.
 FlowFieldSource` consumes (the same as :class:`drake_flowfield.FlowField`'s):
 
 - ``n_components_`` : int, the number K of weights (0 here),

@@ -24,7 +24,7 @@ constant ``K_0``. D keeps the constant gains' damping ratio for a given mass
 along each principal direction of K (``D = 2 zeta sqrt(K m)`` with ``zeta``
 that of ``K_0``, ``D_0``), and is symmetric positive definite too.
 
-numpy only (no Drake): :class:`drake_flowfield.systems.FlowFieldSource`
+numpy only (no Drake): :class:`drake_flowfield.robot.systems.FlowFieldSource`
 evaluates it once per field period.
 """
 
@@ -34,7 +34,7 @@ import math
 
 import numpy as np
 
-from ._validate import positive_finite
+from drake_flowfield._validate import positive_finite
 
 __all__ = ["CovarianceGains", "component_stiffness"]
 

@@ -7,7 +7,7 @@ import numpy as np
 from pydrake.multibody.tree import Frame, JacobianWrtVariable
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from ._checks import all_finite
+from drake_flowfield.robot.systems._checks import all_finite
 
 __all__ = ["TipStateSource", "TipVelocityEstimator"]
 

@@ -11,8 +11,9 @@ from scipy.linalg.lapack import dposv as _dposv
 from pydrake.multibody.tree import Frame, JacobianWrtVariable
 from pydrake.systems.framework import LeafSystem
 
-from .. import _kernels
-from ._checks import all_finite
+from drake_flowfield import _numba
+from drake_flowfield.robot._law_kernel import impedance_law
+from drake_flowfield.robot.systems._checks import all_finite
 
 __all__ = ["ImpedanceController", "TASKS", "critical_damping", "damped_task_inertia", "rotation_error"]
 
@@ -215,7 +216,7 @@ class ImpedanceController(LeafSystem):
       and need not be connected.
     - Speed: with numba installed (the ``fast`` extra) the arithmetic after
       Drake's calls is a compiled kernel
-      (:func:`drake_flowfield._kernels.impedance_law`), equal to the numpy code
+      (:func:`drake_flowfield.robot._law_kernel.impedance_law`), equal to the numpy code
       to rounding; ``damping_ratio`` and ``singular_damping=0`` stay in numpy.
     - Saturation: each joint torque is clipped to the actuator's effort limit
       (``JointActuator.effort_limit()``, or ``effort_limits``).
@@ -535,14 +536,14 @@ class ImpedanceController(LeafSystem):
                                                    self._p_TT, W, W).get_coeffs()
         if self._task != "pose":
             J, Jdot_v = J[3:], Jdot_v[3:]
-        if self._use_kernel and _kernels.ENABLED and _kernels.ready():
+        if self._use_kernel and _numba.ENABLED and _numba.ready():
             # The same arithmetic compiled (drake_flowfield._kernels, numba).
             try:
-                tau = _kernels.impedance_law(M, Cv, X_WT, J, Jdot_v, v, tau_g, p_d, v_d, a_d,
+                tau = impedance_law(M, Cv, X_WT, J, Jdot_v, v, tau_g, p_d, v_d, a_d,
                                              R_WD, self._KD, self._null_damping,
                                              self._singular_damping)
             except Exception as err:     # a numba failure: numpy from now on
-                _kernels.disable(err)
+                _numba.disable(err)
             else:
                 if all_finite(tau):
                     return tau

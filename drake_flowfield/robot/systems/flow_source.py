@@ -7,7 +7,7 @@ import numbers
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from ._checks import all_finite
+from drake_flowfield.robot.systems._checks import all_finite
 
 __all__ = ["FlowFieldSource", "PRESENTATIONS", "ACCELERATION_ALONG"]
 
@@ -97,7 +97,7 @@ class FlowFieldSource(LeafSystem):
         ``n_components_``, optional ``dim_`` (must be 3), ``velocity(x)``,
         ``acceleration(x, xdot)``, ``weights(x)``; e.g. a fitted
         :class:`drake_flowfield.FlowField` or a field of
-        :mod:`drake_flowfield.fields`.
+        :mod:`drake_flowfield.learning.fields`.
     period : float, default=0.01
         Update period dt [s] (the paper's 10 ms).
     presentation : {"polynomial", "hold"}, default="polynomial"
@@ -109,7 +109,7 @@ class FlowFieldSource(LeafSystem):
         Adds the outputs ``K_WT`` and ``D_WT`` (9 each: 3 x 3 row-major,
         world frame [N/m], [N s/m]): the translational stiffness and damping
         from the covariances of the active components
-        (:class:`drake_flowfield.stiffness.CovarianceGains`), for an
+        (:class:`drake_flowfield.learning.stiffness.CovarianceGains`), for an
         :class:`ImpedanceController` built with ``variable_gains=True``.
     """
 

@@ -24,7 +24,7 @@ import numpy as np
 from sklearn.base import BaseEstimator
 from sklearn.exceptions import NotFittedError
 
-from .mixture import GaussianMixtureFit, fit_gaussian_mixture
+from drake_flowfield.learning.mixture import GaussianMixtureFit, fit_gaussian_mixture
 
 __all__ = ["GMRField"]
 
@@ -119,7 +119,7 @@ class GMRField(BaseEstimator):
             raise ValueError(f"reg_covar: expected a finite float >= 0, got {self.reg_covar!r}")
 
     def _fit_mixture(self, Z: np.ndarray, k: int) -> GaussianMixtureFit:
-        """scikit-learn's GaussianMixture EM (full), batched (:mod:`drake_flowfield.mixture`)."""
+        """scikit-learn's GaussianMixture EM (full), batched (:mod:`drake_flowfield.learning.mixture`)."""
         return fit_gaussian_mixture(Z, k, reg_covar=self.reg_covar, n_init=self.n_init,
                                     max_iter=self.max_iter, random_state=self.random_state)
 

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.io
 
-from .resources import data_dir
+from drake_flowfield.resources import data_dir
 
 __all__ = ["Letter", "load_letter", "LETTERS", "LETTER_DT"]
 

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..flowfield import WEIGHTINGS
+from drake_flowfield.learning.flowfield import WEIGHTINGS
 
 __all__ = ["SkillConfig", "GraspConfig", "GainsConfig", "TeachingConfig", "ScenarioConfig",
            "load_scenario", "BUILTIN_SKILLS"]
@@ -61,7 +61,7 @@ class GraspConfig:
 
 @dc.dataclass
 class GainsConfig:
-    """Impedance gains (see :class:`drake_flowfield.systems.ImpedanceController`)."""
+    """Impedance gains (see :class:`drake_flowfield.robot.systems.ImpedanceController`)."""
 
     K_trans: float = 1500.0       # translational stiffness [N/m]
     D_trans: float = 120.0        # translational damping [N s/m]
@@ -69,7 +69,7 @@ class GainsConfig:
     D_rot: typing.List[float] = dc.field(default_factory=lambda: [2.5, 2.5, 0.25])      # [N m s/rad]
     null_damping: float = 50.0    # null-space damping [1/s], mass-weighted
     # Translational stiffness and damping from the covariances of the active
-    # components (drake_flowfield.stiffness.CovarianceGains), K_trans and
+    # components (drake_flowfield.learning.stiffness.CovarianceGains), K_trans and
     # D_trans where none is active; off by default, as in the paper.
     from_covariances: bool = False
     k_min: float = 500.0          # softest component stiffness [N/m]
@@ -104,7 +104,7 @@ class ScenarioConfig:
     time_step: float = 0.001
     torque_period: float = 0.001
     away_distance: float = 0.30
-    # Safety envelope (drake_flowfield.safety.BoundedField): bounds on the
+    # Safety envelope (drake_flowfield.learning.safety.BoundedField): bounds on the
     # commanded tip speed [m/s] and acceleration [m/s^2]; 0 leaves the field
     # unbounded, as in the paper's experiment.
     max_speed: float = 0.0

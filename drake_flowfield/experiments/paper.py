@@ -1,15 +1,15 @@
 """The paper's experiments on the simulated WAM: teach, learn, stop, switch.
 
 1. Kinesthetic teaching: the arm runs in gravity compensation only; a scripted
-   hand (:class:`~drake_flowfield.systems.HumanForceScript`) drags the pen tip
+   hand (:class:`~drake_flowfield.robot.systems.HumanForceScript`) drags the pen tip
    along the human letters of the package data, mapped onto the board with pen
-   lifts (:mod:`drake_flowfield.strokes`). The logged tip positions are the
+   lifts (:mod:`drake_flowfield.data.strokes`). The logged tip positions are the
    demonstrations; nothing else is used to learn.
 2. Learning: one field per letter, pooled with :meth:`FlowField.union`.
 3. Reproduction: the scenario's script (see ``examples/stop_and_switch.yaml``)
    under the scenario's weighting scheme; metrics from the logs.
 
-Everything here composes the Drake systems of :mod:`drake_flowfield.diagram`;
+Everything here composes the Drake systems of :mod:`drake_flowfield.robot.diagram`;
 the CLI calls :func:`main_demo` and :func:`main_run`.
 """
 
@@ -25,13 +25,13 @@ from pathlib import Path
 
 import numpy as np
 
-from .._files import atomic_savez, atomic_write_text
-from ..demos import demonstrations_to_xy, save_demonstrations
-from ..flowfield import WEIGHTINGS, FlowField
-from ..letters import load_letter
-from ..strokes import BoardFrame, letter_to_board
-from . import metrics as M
-from .config import ScenarioConfig, load_scenario
+from drake_flowfield._files import atomic_savez, atomic_write_text
+from drake_flowfield.data.demos import demonstrations_to_xy, save_demonstrations
+from drake_flowfield.learning.flowfield import WEIGHTINGS, FlowField
+from drake_flowfield.data.letters import load_letter
+from drake_flowfield.data.strokes import BoardFrame, letter_to_board
+from drake_flowfield.experiments import metrics as M
+from drake_flowfield.experiments.config import ScenarioConfig, load_scenario
 
 __all__ = ["LETTER_Y", "letter_center", "teach_letter", "learn_skill", "run_scenario", "main_demo",
            "main_run", "demo_scenario"]
@@ -46,7 +46,7 @@ TEACH_LEAD = 0.3
 
 
 def _board():
-    from ..arm import WAM_BOARD
+    from drake_flowfield.robot.arm import WAM_BOARD
     return WAM_BOARD
 
 
@@ -66,14 +66,14 @@ def letter_paths(name: str, n: int, height: float):
 
 
 def _ik(p_WT, q_guess=None):
-    from ..arm import WamPenIK
+    from drake_flowfield.robot.arm import WamPenIK
     return WamPenIK(p_WT, q_guess)
 
 
 def _teach_one(path, dt_path, hand_K, hand_D):
     """Simulate one demonstration; return the logged tip positions (T, 3) [m]."""
-    from ..diagram import MakeArmDiagram, simulate
-    from ..systems import GraspSegment
+    from drake_flowfield.robot.diagram import MakeArmDiagram, simulate
+    from drake_flowfield.robot.systems import GraspSegment
 
     T = dt_path * (len(path) - 1)
     times = TEACH_LEAD + dt_path * np.arange(len(path))
@@ -138,7 +138,7 @@ def away_point(demos_by_skill: dict, distance: float, direction=(-1.0, 0.0, 1.2)
 
 
 def _segments(cfg: ScenarioConfig, demos_by_skill):
-    from ..systems import GraspSegment
+    from drake_flowfield.robot.systems import GraspSegment
 
     segs = []
     for g in cfg.grasps:
@@ -176,7 +176,7 @@ def run_scenario(cfg: ScenarioConfig, skills: dict, demos_by_skill: dict):
     field : FlowField
         The pooled field.
     """
-    from ..diagram import MakeArmDiagram, simulate
+    from drake_flowfield.robot.diagram import MakeArmDiagram, simulate
 
     field = FlowField.union([skills[s.name] for s in cfg.skills],
                             names=[s.name for s in cfg.skills], weighting=cfg.weighting)
@@ -191,12 +191,12 @@ def run_scenario(cfg: ScenarioConfig, skills: dict, demos_by_skill: dict):
                       K_rot=tuple(g.K_rot), D_rot=tuple(g.D_rot), null_damping=g.null_damping)
     commanded = field
     if cfg.max_speed > 0:
-        from ..safety import BoundedField
+        from drake_flowfield.learning.safety import BoundedField
         commanded = BoundedField(field, max_speed=cfg.max_speed,
                                  max_acceleration=cfg.max_acceleration or 2.0)
     gains = None
     if g.from_covariances:
-        from ..stiffness import CovarianceGains
+        from drake_flowfield.learning.stiffness import CovarianceGains
         gains = CovarianceGains(field, g.k_min, g.k_max, K_default=g.K_trans,
                                 D_default=g.D_trans)
     built = MakeArmDiagram(commanded, q0=q0, segments=_segments(cfg, demos_by_skill),
@@ -211,7 +211,7 @@ def run_scenario(cfg: ScenarioConfig, skills: dict, demos_by_skill: dict):
 
 def demo_scenario(weighting: str, quick: bool = False) -> ScenarioConfig:
     """The demo's stop-and-switch scenario (``examples/stop_and_switch.yaml``)."""
-    from ..resources import examples_dir
+    from drake_flowfield.resources import examples_dir
     cfg = load_scenario(examples_dir() / "stop_and_switch.yaml")
     cfg.weighting = weighting
     if quick:
@@ -298,8 +298,8 @@ def write_replay(out: Path, name: str, logs, demos_by_skill, weighting: str) -> 
     """``DIR/replay_<name>.html``: the run in Meshcat, offline (demonstrations grey)."""
     from matplotlib.colors import to_rgba
 
-    from ..figures import SCHEME_COLORS
-    from ..replay import write_html_replay
+    from drake_flowfield.experiments.figures import SCHEME_COLORS
+    from drake_flowfield.robot.replay import write_html_replay
 
     lines = {f"demos/{skill}/{i}": (d, (0.6, 0.6, 0.6, 1.0))
              for skill, demos in demos_by_skill.items() for i, d in enumerate(demos)}
@@ -330,7 +330,7 @@ def main_run(cfg: ScenarioConfig, out: Path, html: bool = False) -> int:
 
 def main_demo(out: Path, jobs: int = 2, quick: bool = False, html: bool = False) -> int:
     """``drake-flowfield demo --out DIR [--html]``: everything, for every scheme."""
-    from ..diagram import write_graphviz
+    from drake_flowfield.robot.diagram import write_graphviz
 
     progress = Progress()
     base = demo_scenario("independent", quick)
@@ -363,8 +363,8 @@ def main_demo(out: Path, jobs: int = 2, quick: bool = False, html: bool = False)
     progress("figures")
     _demo_figures(out, base, per_scheme, fields, results, demos_by_skill, summary)
     # The diagram, for the docs.
-    from ..diagram import MakeArmDiagram
-    from ..systems import GraspSegment
+    from drake_flowfield.robot.diagram import MakeArmDiagram
+    from drake_flowfield.robot.systems import GraspSegment
     built = MakeArmDiagram(fields["independent"], segments=[GraspSegment(0.0, 1.0, np.zeros(3))])
     write_graphviz(built.diagram, out / "diagram.dot")
     if html:
@@ -387,7 +387,7 @@ def _phases(cfg):
 
 
 def _demo_figures(out, cfg, per_scheme, fields, results, demos_by_skill, summary):
-    from .. import figures
+    from drake_flowfield.experiments import figures
     # Fig. 2: 2-D fields of the two letters (handwriting, side by side).
     fig2 = {}
     a, b = load_letter("A"), load_letter("B")

@@ -1,0 +1,1 @@
+"""The experiments layer: scenario files, teaching, runs, their metrics and figures."""

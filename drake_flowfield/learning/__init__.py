@@ -1,0 +1,1 @@
+"""The learning layer: flow fields learned from demonstrations (numpy, scipy, scikit-learn; no Drake)."""

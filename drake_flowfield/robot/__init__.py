@@ -1,0 +1,1 @@
+"""The robot layer: arm models, the Drake systems, diagram builders and replays (imports Drake)."""
