@@ -1,10 +1,20 @@
-"""Argument checks shared by the core modules (numpy only)."""
+"""Argument checks shared by every layer (numpy only), and the error they raise.
+
+:class:`InputError` is what a caller's bad input raises anywhere in the
+package (a ValueError, so ``except ValueError`` still catches it); the
+command line prints it as one line and exits with 2. Any other exception is a
+bug and shows its traceback.
+"""
 
 from __future__ import annotations
 
 import math
 
 import numpy as np
+
+
+class InputError(ValueError):
+    """Bad input from the caller: a wrong argument, file, shape or value, named in the message."""
 
 
 def positive_finite(value, name: str) -> float:

@@ -14,3 +14,13 @@ def wam():
     instance = AddArm(plant)
     plant.Finalize()
     return plant, instance, plant.GetFrameByName(WAM_TIP_FRAME, instance)
+
+
+@pytest.fixture
+def kernels(monkeypatch):
+    """Switch between the compiled and the numpy path: ``kernels(True)``, ``kernels(False)``."""
+    from drake_flowfield import _numba
+
+    def switch(on):
+        monkeypatch.setattr(_numba, "ENABLED", bool(on))
+    return switch
