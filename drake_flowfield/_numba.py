@@ -5,9 +5,11 @@ impedance law's arithmetic (:mod:`drake_flowfield.robot._law_kernel`) are
 written once, in plain Python loops that numba compiles. This module decides
 whether the compiled versions run: numba imports and the environment does not
 set ``DRAKE_FLOWFIELD_NUMBA=0``; :data:`ENABLED` says which (tests switch it).
-The first call in a process compiles every registered kernel (a few seconds,
-then cached on disk). Any failure of numba (import, compile, call) only warns:
-the callers go on with numpy. No Drake import.
+The first call in a process compiles every registered kernel (slow the first time,
+then cached on disk). Any failure of numba (import, compile, call) only warns
+(one RuntimeWarning): from then on :func:`call` runs each kernel's plain-Python
+version, the same function uncompiled (``kernel.py_func``): the same formulas,
+much slower. No Drake import.
 """
 
 from __future__ import annotations
@@ -15,16 +17,17 @@ from __future__ import annotations
 import os
 import warnings
 
-try:  # optional dependency
+try:
     import numba
 except ImportError:  # pragma: no cover - exercised where numba is absent
     numba = None
 except Exception as err:  # pragma: no cover - a broken install must not break the package
-    warnings.warn(f"numba failed to import ({err}); the control loop uses numpy",
+    warnings.warn(f"numba failed to import ({err}); the kernels run uncompiled",
                   RuntimeWarning, stacklevel=2)
     numba = None
 
-__all__ = ["AVAILABLE", "ENABLED", "disable", "jit", "ready", "register_warmup"]
+__all__ = ["AVAILABLE", "ENABLED", "call", "disable", "jit", "python_version", "ready",
+           "register_warmup"]
 
 #: numba is importable.
 AVAILABLE = numba is not None
@@ -50,20 +53,40 @@ def register_warmup(fn):
     return fn
 
 
+def python_version(kernel):
+    """The plain-Python function a kernel was compiled from (``kernel`` itself if not compiled)."""
+    return getattr(kernel, "py_func", kernel)
+
+
+def call(kernel, *args):
+    """``kernel(*args)``, compiled while the kernels are enabled, else uncompiled.
+
+    A failure of the compiled call switches the kernels off (:func:`disable`,
+    one RuntimeWarning) and the call is made again uncompiled, so a control
+    loop never stops on numba.
+    """
+    if ENABLED and (_READY or ready()):
+        try:
+            return kernel(*args)
+        except Exception as err:
+            disable(err)
+    return python_version(kernel)(*args)
+
+
 def disable(err) -> None:
     """Switch the kernels off after a failure at run time, with a RuntimeWarning."""
     global ENABLED
     ENABLED = False
-    warnings.warn(f"numba kernel failed ({type(err).__name__}: {err}); the control loop uses "
-                  "numpy from now on", RuntimeWarning, stacklevel=3)
+    warnings.warn(f"numba kernel failed ({type(err).__name__}: {err}); the kernels run "
+                  "uncompiled from now on", RuntimeWarning, stacklevel=3)
 
 
 def ready() -> bool:
     """True once the kernels have compiled (the first call compiles them).
 
     If compiling fails (an unsupported numba), :data:`ENABLED` is switched
-    off with a RuntimeWarning and the callers keep the numpy path, so a
-    control loop never stops on it.
+    off with a RuntimeWarning and the kernels run uncompiled, so a control
+    loop never stops on it.
     """
     global _READY, ENABLED
     if _READY is None:
@@ -75,5 +98,5 @@ def ready() -> bool:
             _READY = False
             ENABLED = False
             warnings.warn(f"numba kernels failed to compile ({type(err).__name__}: {err}); "
-                          "the control loop uses numpy", RuntimeWarning, stacklevel=2)
+                          "the kernels run uncompiled", RuntimeWarning, stacklevel=2)
     return _READY

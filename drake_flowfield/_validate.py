@@ -9,6 +9,7 @@ bug and shows its traceback.
 from __future__ import annotations
 
 import math
+import numbers
 
 import numpy as np
 
@@ -17,14 +18,234 @@ class InputError(ValueError):
     """Bad input from the caller: a wrong argument, file, shape or value, named in the message."""
 
 
-def positive_finite(value, name: str) -> float:
-    """``value`` as a float; ValueError naming ``name`` unless it is a finite number > 0."""
+def _number(value, name: str, expected: str) -> float:
+    """``value`` as a float (anything ``float()`` takes but a bool), else InputError."""
     if isinstance(value, (bool, np.bool_)):
-        raise ValueError(f"{name}: expected a positive finite number, got {value!r}")
+        raise InputError(f"{name}: expected {expected}, got {value!r}")
     try:
-        val = float(value)
+        return float(value)
     except (TypeError, ValueError):
-        raise ValueError(f"{name}: expected a positive finite number, got {value!r}") from None
+        raise InputError(f"{name}: expected {expected}, got {value!r}") from None
+
+
+def positive_finite(value, name: str) -> float:
+    """``value`` as a float; InputError naming ``name`` unless it is a finite number > 0."""
+    val = _number(value, name, "a positive finite number")
     if not (math.isfinite(val) and val > 0.0):
-        raise ValueError(f"{name}: must be finite and > 0, got {value!r}")
+        raise InputError(f"{name}: must be finite and > 0, got {value!r}")
     return val
+
+
+def nonnegative_finite(value, name: str) -> float:
+    """``value`` as a float; InputError naming ``name`` unless it is a finite number >= 0."""
+    val = _number(value, name, "a finite number >= 0")
+    if not (math.isfinite(val) and val >= 0.0):
+        raise InputError(f"{name}: must be a finite number >= 0, got {value!r}")
+    return val
+
+
+def fraction(value, name: str) -> float:
+    """``value`` as a float; InputError naming ``name`` unless 0 < value < 1."""
+    val = _number(value, name, "a number in (0, 1)")
+    if not 0.0 < val < 1.0:
+        raise InputError(f"{name}: must lie strictly between 0 and 1, got {value!r}")
+    return val
+
+
+def integer(value, name: str, minimum: int) -> int:
+    """``value`` as an int; InputError naming ``name`` unless it is an int (not a bool)
+    >= ``minimum``."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Integral) \
+            or value < minimum:
+        raise InputError(f"{name}: must be an int >= {minimum}, got {value!r}")
+    return int(value)
+
+
+def n_components(value, name: str = "n_components", words=("bic",)):
+    """A number of mixture components: an int >= 1, or one of ``words`` (``"bic"``: by BIC)."""
+    if isinstance(value, str):
+        if value in words:
+            return value
+    elif isinstance(value, numbers.Integral) and not isinstance(value, (bool, np.bool_)):
+        if value < 1:
+            raise InputError(f"{name}: must be >= 1, got {value}")
+        return int(value)
+    choices = " or ".join(repr(w) for w in words)
+    raise InputError(f"{name}: expected an int >= 1 or {choices}, got {value!r}")
+
+
+def ordered_pair(value, name: str, labels=("low", "high")) -> tuple[float, float]:
+    """``value`` as two floats ``(lo, hi)`` with ``0 < lo < hi``; ``labels`` name them
+    in the message."""
+    try:
+        lo, hi = (float(v) for v in value)
+    except (TypeError, ValueError):
+        raise InputError(f"{name}: expected a pair of numbers, got {value!r}") from None
+    if not (math.isfinite(lo) and math.isfinite(hi)):
+        raise InputError(f"{name}: must be finite, got {value!r}")
+    if not 0.0 < lo < hi:
+        raise InputError(f"{name}: need 0 < {labels[0]} < {labels[1]}, got {value!r}")
+    return lo, hi
+
+
+def choice(value, name: str, options, what: str = "value") -> str:
+    """``value`` if it is one of the strings ``options``, else InputError listing them."""
+    if not (isinstance(value, str) and value in options):
+        raise InputError(f"{name}: unknown {what} {value!r}; choose one of {', '.join(options)}")
+    return value
+
+
+def _numeric(X, name: str) -> np.ndarray:
+    try:
+        return np.asarray(X, dtype=float)
+    except (TypeError, ValueError) as err:
+        raise InputError(f"{name}: expected an array of numbers, got non-numeric data "
+                         f"({err})") from None
+
+
+def _beyond(arr: np.ndarray, name: str, max_abs) -> None:
+    if max_abs is not None and np.max(np.abs(arr)) > max_abs:
+        raise InputError(f"{name}: coordinates beyond {max_abs:g} in magnitude are refused")
+
+
+def points(X, name: str, d: int | None = None, *, min_rows: int = 1, max_abs=None,
+           dim_note: str = "the fitted dimension") -> np.ndarray:
+    """``X`` as a float array of shape (N, d): N >= ``min_rows`` finite rows.
+
+    Parameters
+    ----------
+    X : array-like, shape (N, d)
+    name : str
+        The argument's name, which starts every message.
+    d : int, optional
+        The number of columns required (any if None); ``dim_note`` says why
+        in the message.
+    min_rows : int, default=1
+    max_abs : float, optional
+        Largest magnitude allowed for a coordinate.
+
+    Raises
+    ------
+    InputError
+        Not numbers, not 2-D, empty, too few rows, the wrong number of
+        columns, a NaN or an infinity, or a coordinate beyond ``max_abs``.
+    """
+    arr = _numeric(X, name)
+    if arr.ndim != 2:
+        raise InputError(f"{name}: expected a 2-D array of shape (N, d), got shape {arr.shape}")
+    n, m = arr.shape
+    if n == 0 or m == 0:
+        raise InputError(f"{name}: the array is empty (shape {arr.shape}); expected (N, d) "
+                         "with N, d >= 1")
+    if n < min_rows:
+        raise InputError(f"{name}: has {n} samples; at least {min_rows} are needed")
+    if d is not None and m != d:
+        raise InputError(f"{name}: expected {d} columns ({dim_note}), got {m}")
+    if not np.all(np.isfinite(arr)):
+        row, col = np.argwhere(~np.isfinite(arr))[0]
+        raise InputError(f"{name}: contains NaN or inf (first at row {row}, column {col})")
+    _beyond(arr, name, max_abs)
+    return arr
+
+
+def points_or_point(X, name: str, d: int, *, max_abs=None,
+                    dim_note: str = "the fitted dimension") -> tuple[np.ndarray, bool]:
+    """Points (N, d) or one point (d,), as :func:`points` checks them.
+
+    Returns
+    -------
+    arr : ndarray, shape (N, d)
+        A single point as one row.
+    single : bool
+        Whether ``X`` was a single point (d,).
+    """
+    arr = _numeric(X, name)
+    if arr.ndim != 1:
+        return points(arr, name, d, max_abs=max_abs, dim_note=dim_note), False
+    if arr.shape[0] != d:
+        raise InputError(f"{name}: a single point must have shape ({d},), got shape "
+                         f"{arr.shape}; pass several points as an array of shape (N, {d})")
+    return points(arr[np.newaxis, :], name, d, max_abs=max_abs), True
+
+
+def vector(x, name: str, d: int, *, max_abs=None) -> np.ndarray:
+    """``x`` as a float array of shape (d,) of finite numbers, checked cheaply (the
+    control loop calls this at every step).
+
+    Raises
+    ------
+    InputError
+        Not numbers, another shape, a NaN or an infinity, or a coordinate
+        beyond ``max_abs``.
+    """
+    arr = _numeric(x, name)
+    if arr.shape != (d,):
+        raise InputError(f"{name}: expected shape ({d},), got shape {arr.shape}")
+    vals = arr.tolist()
+    if not math.isfinite(sum(vals)):          # (a NaN or an inf makes the sum non-finite)
+        if not all(map(math.isfinite, vals)):
+            raise InputError(f"{name}: contains NaN or inf")
+        largest = math.inf                    # finite entries whose sum overflows
+    elif max_abs is None:
+        return arr
+    else:
+        largest = max(map(abs, vals))
+    if max_abs is not None and largest > max_abs:
+        raise InputError(f"{name}: coordinates beyond {max_abs:g} in magnitude are refused")
+    return arr
+
+
+def same_shape(a: np.ndarray, b: np.ndarray, name: str, other: str) -> None:
+    """InputError naming ``name`` unless ``a`` has the shape of ``b`` (named ``other``)."""
+    if a.shape != b.shape:
+        raise InputError(f"{name}: shape {a.shape} does not match {other}'s shape {b.shape}")
+
+
+def labels(values, name: str, n: int) -> np.ndarray:
+    """``values`` as an int array of shape (n,): one integer label per sample."""
+    arr = np.asarray(values)
+    if arr.shape != (n,):
+        raise InputError(f"{name}: expected shape ({n},), one label per sample, got shape "
+                         f"{arr.shape}")
+    integral = arr.dtype.kind in "iu" or (
+        arr.dtype.kind == "f" and bool(np.all(np.isfinite(arr))) and bool(np.all(arr == np.round(arr))))
+    if not integral:
+        raise InputError(f"{name}: expected integer labels, got {arr.dtype} values")
+    return arr.astype(int)
+
+
+def spd_matrix(value, name: str, n: int = 3) -> np.ndarray:
+    """A scalar, an (n,) diagonal or an (n, n) matrix as a symmetric positive definite (n, n).
+
+    Raises
+    ------
+    InputError
+        Naming ``name``: another shape, not finite, not symmetric, or not
+        positive definite.
+    """
+    arr = _numeric(value, name)
+    if arr.ndim == 0:
+        arr = float(arr) * np.eye(n)
+    elif arr.shape == (n,):
+        arr = np.diag(arr)
+    elif arr.shape != (n, n):
+        raise InputError(f"{name}: expected a scalar, a ({n},) diagonal or a ({n}, {n}) matrix, "
+                         f"got shape {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise InputError(f"{name}: must be finite")
+    if not np.allclose(arr, arr.T, rtol=1e-9, atol=1e-12):
+        raise InputError(f"{name}: must be symmetric")
+    eigenvalues = np.linalg.eigvalsh(arr)
+    if np.min(eigenvalues) <= 0.0:
+        raise InputError(f"{name}: must be positive definite, eigenvalues {eigenvalues}")
+    return 0.5 * (arr + arr.T)
+
+
+def rotation_matrix(value, name: str) -> np.ndarray:
+    """``value`` as a (3, 3) rotation matrix (orthonormal to 1e-6, determinant +1), else
+    InputError naming ``name``."""
+    R = _numeric(value, name)
+    if R.shape != (3, 3) or not np.all(np.isfinite(R)) or \
+            not np.allclose(R @ R.T, np.eye(3), atol=1e-6) or np.linalg.det(R) < 0:
+        raise InputError(f"{name}: expected a (3, 3) rotation matrix")
+    return R

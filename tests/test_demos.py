@@ -101,3 +101,12 @@ def test_letters_on_the_board_never_meet_themselves(name):
         # Every later stroke that meets the letter is on a layer 3 cm above it.
         assert d[apart].min() > 0.02
         assert p[0, 0] == pytest.approx(0.8) and np.all(p[:, 0] <= 0.8 + 1e-12)
+
+
+def test_groups_give_each_sample_its_demonstration():
+    _, x = _circle(20)
+    X, V, groups = demonstrations_to_xy([x, x[:5], x[:7]], dt=0.01, return_groups=True)
+    np.testing.assert_array_equal(groups, [0] * 20 + [1] * 5 + [2] * 7)
+    X2, V2 = demonstrations_to_xy([x, x[:5], x[:7]], dt=0.01)
+    np.testing.assert_array_equal(X, X2)
+    np.testing.assert_array_equal(V, V2)

@@ -10,6 +10,7 @@ from scipy.spatial.distance import cdist
 from sklearn.exceptions import NotFittedError
 
 from drake_flowfield import WEIGHTINGS, FlowField, demonstrations_to_xy, load_letter
+from drake_flowfield._validate import InputError
 from drake_flowfield.learning.flowfield import FORMAT_VERSION
 
 
@@ -224,8 +225,15 @@ def test_union_weights(fields_a, letter_data):
     X = np.random.default_rng(8).uniform(-10, 40, (300, 2))
     np.testing.assert_array_equal(both.weights(X)[:, :8], fields_a["independent"].weights(X))
     np.testing.assert_array_equal(both.weights(X)[:, 8:], shifted_b.weights(X))
-    gmm = FlowField.union([fields_a["independent"], shifted_b], weighting="gmm")
+    # Under gmm weights the skills compete: the union's weights sum to one. The
+    # skills' local systems are fitted under the union's scheme (another is refused).
+    shifted_b_gmm = FlowField(n_components=8, weighting="gmm").fit(XB + [30.0, 0.0], VB)
+    gmm = FlowField.union([fields_a["gmm"], shifted_b_gmm], weighting="gmm")
     np.testing.assert_allclose(gmm.weights(X).sum(axis=1), 1.0, atol=1e-12)
+    with pytest.raises(InputError, match="fitted under 'independent' weights; refit"):
+        FlowField.union([fields_a["independent"], shifted_b], weighting="gmm")
+    with pytest.raises(InputError, match="different weighting schemes.*refit"):
+        FlowField.union([fields_a["independent"], shifted_b_gmm])
 
 
 def test_points_on_a_line_fit_with_regularised_covariances():
@@ -351,3 +359,88 @@ def test_load_missing_file(tmp_path):
 def test_save_into_missing_folder(tmp_path, fields_a):
     with pytest.raises(ValueError, match="does not exist"):
         fields_a["gmm"].save(tmp_path / "no" / "such" / "m.json")
+
+
+# ------------------------------------------------- type-stable attributes
+def test_c_is_a_float_and_component_c_an_array(fields_a, letter_data):
+    for field in fields_a.values():
+        assert type(field.c_) is float
+        assert field.component_c_.shape == (field.n_components_,)
+        assert np.all(field.component_c_ == field.c_)
+    _, XB, VB = letter_data["B"]
+    b = FlowField(n_components=8).fit(XB + [30.0, 0.0], VB)
+    assert b.c_ != fields_a["independent"].c_
+    both = FlowField.union([fields_a["independent"], b], names=["A", "B"])
+    np.testing.assert_array_equal(both.component_c_, np.repeat([fields_a["independent"].c_,
+                                                                b.c_], 8))
+    with pytest.raises(AttributeError, match="different scale factors.*component_c_"):
+        both.c_
+    assert "per component" in both.describe()
+    same = FlowField.union([fields_a["independent"], fields_a["independent"]])
+    assert same.c_ == fields_a["independent"].c_
+    with pytest.raises(NotFittedError):
+        FlowField().c_
+
+
+def test_bic_is_the_chosen_models_and_bic_scores_the_search(fields_a):
+    rng = np.random.default_rng(7)
+    X = np.vstack([c + rng.normal(scale=0.5, size=(150, 2)) for c in ([0, 0], [10, 0], [0, 10])])
+    searched = FlowField(n_components="bic", max_components=5).fit(X, np.ones_like(X))
+    assert sorted(searched.bic_scores_) == [1, 2, 3, 4, 5]
+    assert type(searched.bic_) is float
+    assert searched.bic_ == searched.bic_scores_[searched.n_components_] == \
+        min(searched.bic_scores_.values())
+    fixed = FlowField(n_components=3).fit(X, np.ones_like(X))
+    assert fixed.bic_scores_ == {3: fixed.bic_} and np.isfinite(fixed.bic_)
+    assert fixed.bic_ == searched.bic_scores_[3]           # the same mixture, the same BIC
+    both = FlowField.union([fields_a["gmm"], fields_a["gmm"]])
+    assert np.isnan(both.bic_) and both.bic_scores_ == {}
+
+
+def test_c_criterion_needs_the_positions(fields_a):
+    with pytest.raises(TypeError):
+        fields_a["independent"].c_criterion(2.0)
+
+
+# ------------------------------------------------- start and end points
+def test_start_and_end_points_are_the_demonstrations_mean_first_and_last(letter_data):
+    letter, _, _ = letter_data["A"]
+    X, Xdot, groups = demonstrations_to_xy(letter.demos, dt=letter.dt, return_groups=True)
+    assert groups.shape == (len(X),) and list(np.unique(groups)) == list(range(len(letter.demos)))
+    field = FlowField(n_components=8).fit(X, Xdot, groups=groups)
+    np.testing.assert_allclose(field.start_points_, [np.mean([d[0] for d in letter.demos], 0)])
+    np.testing.assert_allclose(field.end_points_, [np.mean([d[-1] for d in letter.demos], 0)])
+    # Groups change nothing else, and without them X is one demonstration.
+    plain = FlowField(n_components=8).fit(X, Xdot)
+    np.testing.assert_array_equal(plain.velocity(X), field.velocity(X))
+    np.testing.assert_array_equal(plain.start_points_, X[:1])
+    np.testing.assert_array_equal(plain.end_points_, X[-1:])
+    # Interleaved samples: first and last occurrence of each group, in sample order.
+    inter = FlowField(n_components=2).fit(X[:8], Xdot[:8], groups=[0, 1] * 4)
+    np.testing.assert_allclose(inter.start_points_, [(X[0] + X[1]) / 2])
+    np.testing.assert_allclose(inter.end_points_, [(X[6] + X[7]) / 2])
+
+
+def test_a_union_stacks_the_skills_start_and_end_points(letter_data):
+    fields = []
+    for name in "AB":
+        letter, _, _ = letter_data[name]
+        X, Xdot, groups = demonstrations_to_xy(letter.demos, dt=letter.dt, return_groups=True)
+        fields.append(FlowField(n_components=6).fit(X, Xdot, groups))
+    both = FlowField.union(fields, names=["A", "B"])
+    np.testing.assert_array_equal(both.start_points_, np.vstack([f.start_points_ for f in fields]))
+    np.testing.assert_array_equal(both.end_points_, np.vstack([f.end_points_ for f in fields]))
+    three = FlowField.union([both, fields[0]], names=["AB", "A2"])
+    assert three.skill_names_ == ["AB.A", "AB.B", "A2"]
+    assert three.start_points_.shape == (3, 2)
+    np.testing.assert_array_equal(three.start_points_[2], fields[0].start_points_[0])
+
+
+@pytest.mark.parametrize("groups, match", [
+    (np.zeros(49), r"groups: expected shape \(50,\)"),
+    (np.full(50, 0.5), "groups: expected integer labels"),
+    (np.array(["a"] * 50), "groups: expected integer labels"),
+])
+def test_fit_rejects_bad_groups(groups, match):
+    with pytest.raises(InputError, match=match):
+        FlowField(n_components=2).fit(GOOD_X, GOOD_X, groups=groups)

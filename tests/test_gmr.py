@@ -65,7 +65,8 @@ def test_bic_selects_the_number_of_clusters():
     Xdot = Xdot + rng.normal(scale=0.5, size=Xdot.shape)
     gmr = GMRField(n_components="bic", max_components=6, random_state=0).fit(X, Xdot)
     assert gmr.n_components_ == 3
-    assert set(gmr.bic_) == set(range(1, 7))
+    assert set(gmr.bic_scores_) == set(range(1, 7))
+    assert gmr.bic_ == gmr.bic_scores_[3] == min(gmr.bic_scores_.values())
     # Each cluster's velocity is recovered at its centre.
     np.testing.assert_allclose(
         gmr.velocity(centres), [[0.0, -5.0], [10.0, -5.0], [20.0, -5.0]], atol=0.3

@@ -13,7 +13,8 @@ import numpy as np
 import pytest
 
 from drake_flowfield import WEIGHTINGS, FlowField
-from drake_flowfield.bench.perf import loop_velocity_and_acceleration
+from drake_flowfield.bench.perf_field import loop_velocity_and_acceleration
+from reference_field import evaluate_reference
 
 
 @pytest.fixture(scope="module")
@@ -43,14 +44,14 @@ def test_stacked_evaluation_equals_the_reference(fields3d, weighting):
     rng = np.random.default_rng(0)
     X = _points(f, rng)
     Xdot = 0.2 * rng.normal(size=X.shape)
-    H0, V0, A0 = f._evaluate_reference(X, Xdot)
+    H0, V0, A0 = evaluate_reference(f, X, Xdot)
     H, V, A = f._evaluate(X, Xdot)
     scale = np.abs(A0).max()
     _close(H, H0, 1.0)
     _close(V, V0, np.abs(V0).max())
     _close(A, A0, scale)
     # Along the field's own velocity: velocity_and_acceleration's path.
-    _, _, A_own0 = f._evaluate_reference(X, V0)
+    _, _, A_own0 = evaluate_reference(f, X, V0)
     V1, A_own = f.velocity_and_acceleration(X)
     _close(V1, V0, np.abs(V0).max())
     _close(A_own, A_own0, np.abs(A_own0).max())
@@ -63,9 +64,9 @@ def test_single_point_fast_path_equals_the_reference(fields3d, weighting):
     rng = np.random.default_rng(1)
     X = _points(f, rng, n=40)
     Xdot = 0.1 * rng.normal(size=X.shape)
-    H0, V0, _ = f._evaluate_reference(X)
-    _, _, A_own0 = f._evaluate_reference(X, V0)
-    _, _, A0 = f._evaluate_reference(X, Xdot)
+    H0, V0, _ = evaluate_reference(f, X)
+    _, _, A_own0 = evaluate_reference(f, X, V0)
+    _, _, A0 = evaluate_reference(f, X, Xdot)
     for i, x in enumerate(X):
         v, a, h = f.velocity_acceleration_weights(x)
         _close(v, V0[i], np.abs(V0).max())
@@ -102,7 +103,7 @@ def test_reassigned_learned_arrays_are_used_and_in_place_edits_refused(fields3d)
     np.testing.assert_allclose(v_after - v_before, np.full(3, f.weights(x).sum()), rtol=1e-9)
     f.means_ = f.means_ + np.array([0.05, 0.0, 0.0])   # moved components
     X = _points(f, np.random.default_rng(5), n=50)
-    H0, V0, _ = f._evaluate_reference(X)
+    H0, V0, _ = evaluate_reference(f, X)
     for i in range(0, len(X), 7):
         v, _, h = f.velocity_acceleration_weights(X[i])
         _close(v, V0[i], np.abs(V0).max())
@@ -142,7 +143,7 @@ def test_refit_with_another_k_and_dimension(fields3d):
     f.set_params(n_components="bic", max_components=6).fit(X2, -X2)
     assert f.dim_ == 2 and f.A_.shape == (f.n_components_, 2, 2)
     np.testing.assert_allclose(f.velocity_acceleration_weights(X2[0])[0], f.velocity(X2[0]))
-    np.testing.assert_allclose(f.velocity(X2[:50]), f._evaluate_reference(X2[:50])[1],
+    np.testing.assert_allclose(f.velocity(X2[:50]), evaluate_reference(f, X2[:50])[1],
                                rtol=1e-9, atol=1e-12)
 
 

@@ -19,31 +19,25 @@ Differentiation (documented choice):
 from __future__ import annotations
 
 import math
+import zipfile
+from pathlib import Path
 
 import numpy as np
 from scipy.signal import savgol_filter
 
 from drake_flowfield._files import atomic_savez
+from drake_flowfield._validate import InputError, points
 
 __all__ = ["demonstrations_to_xy", "differentiate", "load_demonstrations", "save_demonstrations"]
 
+#: Samples a demonstration needs to be differentiated (second-order differences).
+_MIN_SAMPLES = 3
 
-def _check_demo(demo, i, dim):
-    try:
-        a = np.asarray(demo, dtype=float)
-    except (TypeError, ValueError):
-        raise ValueError(f"demos[{i}]: expected an array of numbers") from None
-    if a.ndim != 2:
-        raise ValueError(f"demos[{i}]: expected shape (T, d), got shape {a.shape}")
-    if a.shape[0] < 3:
-        raise ValueError(f"demos[{i}]: has {a.shape[0]} samples; at least 3 are needed to differentiate")
-    if a.shape[1] < 1:
-        raise ValueError(f"demos[{i}]: has no coordinates (shape {a.shape})")
-    if dim is not None and a.shape[1] != dim:
-        raise ValueError(f"demos[{i}]: has {a.shape[1]} coordinates, demos[0] has {dim}")
-    if not np.all(np.isfinite(a)):
-        raise ValueError(f"demos[{i}]: contains NaN or inf")
-    return a
+
+def _check_demo(demo, name, dim=None):
+    """One demonstration as a finite (T, d) array, T >= 3, d = ``dim`` if given."""
+    return points(demo, name, dim, min_rows=_MIN_SAMPLES,
+                  dim_note=f"demos[0] has {dim} coordinates")
 
 
 def differentiate(positions, dt=None, t=None, *, smoothing_window=None, polyorder=3):
@@ -65,35 +59,36 @@ def differentiate(positions, dt=None, t=None, *, smoothing_window=None, polyorde
     X, Xdot : ndarray, shape (T, d) each
         (Smoothed) positions and velocities [units per second].
     """
-    x = _check_demo(positions, 0, None)
+    x = _check_demo(positions, "positions")
     if (dt is None) == (t is None):
-        raise ValueError("dt, t: give exactly one of the sample period dt and the sample times t")
+        raise InputError("dt, t: give exactly one of the sample period dt and the sample times t")
     if dt is not None:
         if not (isinstance(dt, (int, float, np.floating)) and math.isfinite(dt) and dt > 0):
-            raise ValueError(f"dt: the sample period must be a finite number > 0, got {dt!r}")
+            raise InputError(f"dt: the sample period must be a finite number > 0, got {dt!r}")
         if smoothing_window is None:
             return x.copy(), np.gradient(x, float(dt), axis=0, edge_order=2)
         w = smoothing_window
         if isinstance(w, bool) or not isinstance(w, (int, np.integer)) or w < polyorder + 2 or w % 2 == 0:
-            raise ValueError(f"smoothing_window: must be an odd int >= polyorder + 2 = {polyorder + 2}, "
+            raise InputError(f"smoothing_window: must be an odd int >= polyorder + 2 = {polyorder + 2}, "
                              f"got {w!r}")
         if w > x.shape[0]:
-            raise ValueError(f"smoothing_window: {w} samples is longer than the demonstration "
+            raise InputError(f"smoothing_window: {w} samples is longer than the demonstration "
                              f"({x.shape[0]} samples)")
         xs = savgol_filter(x, w, polyorder, deriv=0, axis=0, mode="interp")
         v = savgol_filter(x, w, polyorder, deriv=1, delta=float(dt), axis=0, mode="interp")
         return xs, v
     tt = np.asarray(t, dtype=float).reshape(-1)
     if tt.shape[0] != x.shape[0]:
-        raise ValueError(f"t: has {tt.shape[0]} times for {x.shape[0]} samples")
+        raise InputError(f"t: has {tt.shape[0]} times for {x.shape[0]} samples")
     if not np.all(np.isfinite(tt)) or np.any(np.diff(tt) <= 0):
-        raise ValueError("t: sample times must be finite and strictly increasing")
+        raise InputError("t: sample times must be finite and strictly increasing")
     if smoothing_window is not None:
-        raise ValueError("smoothing_window: smoothing needs a constant sample period dt")
+        raise InputError("smoothing_window: smoothing needs a constant sample period dt")
     return x.copy(), np.gradient(x, tt, axis=0, edge_order=2)
 
 
-def demonstrations_to_xy(demos, dt=None, times=None, *, smoothing_window=None, polyorder=3):
+def demonstrations_to_xy(demos, dt=None, times=None, *, smoothing_window=None, polyorder=3,
+                         return_groups=False):
     """Stack demonstrations into the positions and velocities a field learns.
 
     Parameters
@@ -106,43 +101,49 @@ def demonstrations_to_xy(demos, dt=None, times=None, *, smoothing_window=None, p
         Sample times of each demonstration [s] (instead of ``dt``).
     smoothing_window, polyorder :
         See :func:`differentiate`.
+    return_groups : bool, default=False
+        Also return the demonstration index of each sample.
 
     Returns
     -------
     X : ndarray, shape (sum T_i, d)
     Xdot : ndarray, shape (sum T_i, d)
+    groups : ndarray of int, shape (sum T_i,)
+        Only with ``return_groups``: ``i`` for the samples of ``demos[i]``
+        (what :meth:`FlowField.fit <drake_flowfield.FlowField.fit>` takes as
+        ``groups``).
     """
     if isinstance(demos, np.ndarray) and demos.ndim == 2:
         demos = [demos]
     try:
         demos = list(demos)
     except TypeError:
-        raise ValueError("demos: expected a list of (T_i, d) arrays") from None
+        raise InputError("demos: expected a list of (T_i, d) arrays") from None
     if not demos:
-        raise ValueError("demos: the list of demonstrations is empty")
+        raise InputError("demos: the list of demonstrations is empty")
     if times is not None:
         times = list(times)
         if len(times) != len(demos):
-            raise ValueError(f"times: {len(times)} time arrays for {len(demos)} demonstrations")
+            raise InputError(f"times: {len(times)} time arrays for {len(demos)} demonstrations")
     dim = None
     Xs, Vs = [], []
     for i, demo in enumerate(demos):
-        a = _check_demo(demo, i, dim)
+        a = _check_demo(demo, f"demos[{i}]", dim)
         dim = a.shape[1]
         try:
             x, v = differentiate(a, dt=dt, t=None if times is None else times[i],
                                  smoothing_window=smoothing_window, polyorder=polyorder)
         except ValueError as err:
-            raise ValueError(f"demos[{i}]: {err}") from None
+            raise InputError(f"demos[{i}]: {err}") from None
         Xs.append(x)
         Vs.append(v)
-    return np.vstack(Xs), np.vstack(Vs)
+    X, Xdot = np.vstack(Xs), np.vstack(Vs)
+    if not return_groups:
+        return X, Xdot
+    return X, Xdot, np.repeat(np.arange(len(Xs)), [len(x) for x in Xs])
 
 
 # --------------------------------------------------------------- files
-#: Documented demonstration file formats (see the README).
-DEMO_FILE_FORMATS = (".npz", ".csv")
-
 
 def load_demonstrations(path):
     """Read demonstrations from a user's file.
@@ -167,12 +168,10 @@ def load_demonstrations(path):
 
     Raises
     ------
-    FileNotFoundError, ValueError
+    FileNotFoundError, InputError
         For a missing file, an unknown extension, or content that does not
         follow the format (the message says what).
     """
-    from pathlib import Path
-
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"demonstrations: no file at {str(path)!r}")
@@ -181,44 +180,42 @@ def load_demonstrations(path):
         return _load_npz(path)
     if ext == ".csv":
         return _load_csv(path)
-    raise ValueError(f"{path}: unknown demonstration format {ext!r}; use .npz or .csv")
+    raise InputError(f"{path}: unknown demonstration format {ext!r}; use .npz or .csv")
 
 
 def _load_npz(path):
-    import zipfile
-
     try:
         with np.load(path, allow_pickle=False) as data:
             arrays = {k: data[k] for k in data.files}
     except (ValueError, OSError, zipfile.BadZipFile, EOFError) as err:
-        raise ValueError(f"{path}: not a readable .npz file ({err})") from None
+        raise InputError(f"{path}: not a readable .npz file ({err})") from None
     demos, i = [], 0
     while f"demo_{i}" in arrays:
         demos.append(arrays[f"demo_{i}"])
         i += 1
     if not demos:
-        raise ValueError(f"{path}: holds no array demo_0 (expected demo_0, demo_1, ...)")
+        raise InputError(f"{path}: holds no array demo_0 (expected demo_0, demo_1, ...)")
     extra = sorted(k for k in arrays if not (k.startswith("demo_") or k.startswith("t_") or k == "dt"))
     if extra:
-        raise ValueError(f"{path}: unexpected arrays {extra}")
+        raise InputError(f"{path}: unexpected arrays {extra}")
     for j, d in enumerate(demos):
         if d.dtype.kind not in "fiu":
-            raise ValueError(f"{path}: demo_{j} is not numeric (dtype {d.dtype})")
-        _check_demo(d, j, demos[0].shape[1] if demos[0].ndim == 2 else None)
+            raise InputError(f"{path}: demo_{j} is not numeric (dtype {d.dtype})")
+        _check_demo(d, f"demos[{j}]", demos[0].shape[1] if demos[0].ndim == 2 else None)
     if "dt" in arrays:
         dt = arrays["dt"]
         if dt.shape != () or not np.isfinite(dt) or float(dt) <= 0:
-            raise ValueError(f"{path}: dt must be a positive scalar [s], got {dt!r}")
+            raise InputError(f"{path}: dt must be a positive scalar [s], got {dt!r}")
         times = [np.arange(len(d)) * float(dt) for d in demos]
     elif all(f"t_{j}" in arrays for j in range(len(demos))):
         times = [np.asarray(arrays[f"t_{j}"], dtype=float).reshape(-1) for j in range(len(demos))]
     else:
-        raise ValueError(f"{path}: needs a scalar dt or one array t_i per demonstration")
+        raise InputError(f"{path}: needs a scalar dt or one array t_i per demonstration")
     for j, (d, t) in enumerate(zip(demos, times)):
         if len(t) != len(d):
-            raise ValueError(f"{path}: t_{j} has {len(t)} times for {len(d)} samples")
+            raise InputError(f"{path}: t_{j} has {len(t)} times for {len(d)} samples")
         if not np.all(np.isfinite(t)) or np.any(np.diff(t) <= 0):
-            raise ValueError(f"{path}: t_{j} must be finite and strictly increasing")
+            raise InputError(f"{path}: t_{j} must be finite and strictly increasing")
     return [np.asarray(d, dtype=float) for d in demos], times
 
 
@@ -226,36 +223,36 @@ def _load_csv(path):
     try:
         text = path.read_text(encoding="utf-8")
     except UnicodeDecodeError:
-        raise ValueError(f"{path}: not a text CSV file") from None
+        raise InputError(f"{path}: not a text CSV file") from None
     lines = [ln for ln in text.splitlines() if ln.strip() and not ln.lstrip().startswith("#")]
     if len(lines) < 2:
-        raise ValueError(f"{path}: needs a header line 'demo,t,x,...' and at least one row")
+        raise InputError(f"{path}: needs a header line 'demo,t,x,...' and at least one row")
     header = [h.strip() for h in lines[0].split(",")]
     if len(header) < 3 or header[0] != "demo" or header[1] != "t":
-        raise ValueError(f"{path}: the header must start with 'demo,t,' and name >= 1 coordinate, "
+        raise InputError(f"{path}: the header must start with 'demo,t,' and name >= 1 coordinate, "
                          f"got {lines[0]!r}")
     try:
         table = np.array([[float(v) for v in ln.split(",")] for ln in lines[1:]])
     except ValueError as err:
-        raise ValueError(f"{path}: a row is not numeric ({err})") from None
+        raise InputError(f"{path}: a row is not numeric ({err})") from None
     if table.ndim != 2 or table.shape[1] != len(header):
-        raise ValueError(f"{path}: every row needs {len(header)} values")
+        raise InputError(f"{path}: every row needs {len(header)} values")
     if not np.all(np.isfinite(table)):
-        raise ValueError(f"{path}: contains NaN or inf")
+        raise InputError(f"{path}: contains NaN or inf")
     ids = table[:, 0]
     if np.any(ids != np.round(ids)):
-        raise ValueError(f"{path}: the demo column must hold integers")
+        raise InputError(f"{path}: the demo column must hold integers")
     demos, times = [], []
     starts = np.flatnonzero(np.concatenate([[True], ids[1:] != ids[:-1]]))
     if len(set(ids[starts])) != len(starts):
-        raise ValueError(f"{path}: the rows of each demonstration must be consecutive")
+        raise InputError(f"{path}: the rows of each demonstration must be consecutive")
     for a, b in zip(starts, list(starts[1:]) + [len(ids)]):
         t = table[a:b, 1]
         if np.any(np.diff(t) <= 0):
-            raise ValueError(f"{path}: times of demo {int(ids[a])} must be strictly increasing")
+            raise InputError(f"{path}: times of demo {int(ids[a])} must be strictly increasing")
         demos.append(table[a:b, 2:])
         times.append(t)
-        _check_demo(demos[-1], len(demos) - 1, demos[0].shape[1])
+        _check_demo(demos[-1], f"demos[{len(demos) - 1}]", demos[0].shape[1])
     return demos, times
 
 

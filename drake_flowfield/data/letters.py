@@ -9,7 +9,7 @@ Units are not stated by the source; the letters span about 15 units, most
 likely centimetres.
 
 As written, both letters cross themselves, which a first-order field cannot
-represent in 2-D (``notes/method.md`` section 8).
+represent in 2-D (docs/method.md, section 8).
 """
 
 from __future__ import annotations
@@ -19,6 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.io
 
+from drake_flowfield._validate import InputError
 from drake_flowfield.resources import data_dir
 
 __all__ = ["Letter", "load_letter", "LETTERS", "LETTER_DT"]
@@ -51,7 +52,7 @@ def load_letter(name: str) -> Letter:
     """Load letter ``"A"`` or ``"B"`` as a list of (200, 2) position arrays."""
     key = str(name).upper()
     if key not in LETTERS:
-        raise ValueError(f"name: unknown letter {name!r}; the package bundles {', '.join(LETTERS)}")
+        raise InputError(f"name: unknown letter {name!r}; the package bundles {', '.join(LETTERS)}")
     path = data_dir() / "2Dletters" / f"{key}.mat"
     mat = scipy.io.loadmat(path, simplify_cells=True)
     demos = [np.ascontiguousarray(np.asarray(d["pos"], dtype=float).T) for d in mat["demos"]]

@@ -2,7 +2,7 @@
 
 A first-order field gives one velocity per position, so a path that meets
 itself (the crossbar of an A, the end of a B at its start) cannot be learned as
-drawn (``notes/method.md`` section 8). :func:`letter_to_board` therefore lifts
+drawn (docs/method.md, section 8). :func:`letter_to_board` therefore lifts
 the pen off the board, towards the writer, wherever a later part of the path
 comes within ``clearance`` of an earlier part, so that no two parts of the 3-D
 path meet. The lift is a smooth bump (a Gaussian-smoothed indicator), as a
@@ -19,6 +19,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.ndimage import gaussian_filter1d
+
+from drake_flowfield._validate import InputError
 
 __all__ = ["BoardFrame", "letter_to_board", "pen_lift_profile"]
 
@@ -142,7 +144,7 @@ def letter_to_board(demos, board: BoardFrame, *, height: float = 0.19,
     ref = np.vstack(demos if reference is None else reference)
     lo, hi = ref.min(axis=0), ref.max(axis=0)
     if not hi[1] > lo[1]:
-        raise ValueError("demos: the letter has no vertical extent")
+        raise InputError("demos: the letter has no vertical extent")
     scale = height / (hi[1] - lo[1])
     center = 0.5 * (lo + hi)
     uvs = [(demo - center) * scale for demo in demos]

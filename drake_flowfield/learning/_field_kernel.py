@@ -1,8 +1,11 @@
-"""The flow field at one point, compiled by numba: the control loop's field evaluation.
+"""The flow field at one point: the control loop's evaluation, in loops that numba compiles.
 
-The formulas of :class:`drake_flowfield.learning.flowfield.FlowField`'s stacked
-evaluation (all three weighting schemes), in loops that numba compiles; see
-:mod:`drake_flowfield._numba` for when the compiled version runs. No Drake import.
+The one single-point form of the field's formulas (all three weighting schemes;
+docs/method.md, sections 1 and 4): the same arithmetic as the batch evaluation
+:func:`drake_flowfield.learning.evaluation.evaluate`, point by point and
+component by component. :func:`drake_flowfield._numba.call` runs the compiled
+version, or this same function uncompiled (``field_point.py_func``) where numba
+is missing or fails. No Drake import.
 """
 
 from __future__ import annotations
@@ -21,14 +24,32 @@ SCHEMES = {"independent": 0, "gmm": 1, "gated": 2}
 
 
 @_jit
-def field_point(x, xd_in, along_own, means, P_cat, Pmu, A_cat, b_flat, inv_c, half_logdet,
-                a2, span, scheme):
-    """v (d,), a (d,), h (K,) at x: the formulas of FlowField's stacked evaluation.
+def field_point(x, xd_in, along_own, means, precisions_stacked, precision_means,
+                systems_stacked, offsets_stacked, inv_c, half_log_det, a2, span, scheme):
+    """Velocity, acceleration and weights at one point.
 
-    ``x`` (d,), ``xd_in`` (d,) the velocity to differentiate along (ignored if
-    ``along_own``); the rest are the field's caches (``_P_cat`` (d, K d),
-    ``_Pmu`` (K, d), ``_A_cat`` (d, K d), ``_b_flat`` (K d,), ``_inv_c``,
-    ``_half_logdet`` (K,), the gate's ``a2`` and ``span``) and the scheme code.
+    Parameters
+    ----------
+    x : ndarray, shape (d,)
+        Position.
+    xd_in : ndarray, shape (d,)
+        Velocity along which to differentiate (ignored if ``along_own``).
+    along_own : bool
+        Differentiate along the field's own velocity at x.
+    means, precisions_stacked, precision_means, systems_stacked, offsets_stacked, inv_c,
+    half_log_det : ndarray
+        The field's :class:`~drake_flowfield.learning.evaluation.FieldArrays`
+        of the same names: (K, d), (d, K d), (K, d), (d, K d), (K d,), (K,), (K,).
+    a2, span : float
+        The gate's ``r_in^2`` and ``r_out^2 - r_in^2``.
+    scheme : int
+        :data:`SCHEMES` code of the weighting.
+
+    Returns
+    -------
+    v : ndarray, shape (d,)
+    a : ndarray, shape (d,)
+    h : ndarray, shape (K,)
     """
     K, d = means.shape
     Pd = np.empty((K, d))
@@ -37,11 +58,11 @@ def field_point(x, xd_in, along_own, means, P_cat, Pmu, A_cat, b_flat, inv_c, ha
     for k in range(K):
         acc = 0.0
         for i in range(d):
-            p = -Pmu[k, i]
-            q = b_flat[k * d + i]
+            p = -precision_means[k, i]                  # S_k^-1 (x - mu_k)
+            q = offsets_stacked[k * d + i]              # A_k x + b_k
             for j in range(d):
-                p += x[j] * P_cat[j, k * d + i]
-                q += x[j] * A_cat[j, k * d + i]
+                p += x[j] * precisions_stacked[j, k * d + i]
+                q += x[j] * systems_stacked[j, k * d + i]
             Pd[k, i] = p
             f[k, i] = q
             acc += (x[i] - means[k, i]) * p
@@ -57,7 +78,7 @@ def field_point(x, xd_in, along_own, means, P_cat, Pmu, A_cat, b_flat, inv_c, ha
     else:
         top = -np.inf
         for k in range(K):
-            hg[k] = -0.5 * r2[k] - half_logdet[k]
+            hg[k] = -0.5 * r2[k] - half_log_det[k]
             if hg[k] > top:
                 top = hg[k]
         total = 0.0
@@ -113,7 +134,7 @@ def field_point(x, xd_in, along_own, means, P_cat, Pmu, A_cat, b_flat, inv_c, ha
         for i in range(d):
             Axd = 0.0
             for j in range(d):
-                Axd += xd[j] * A_cat[j, k * d + i]
+                Axd += xd[j] * systems_stacked[j, k * d + i]
             a[i] += dh[k] * f[k, i] + h[k] * Axd
     return v, a, h
 
@@ -122,9 +143,13 @@ def field_point(x, xd_in, along_own, means, P_cat, Pmu, A_cat, b_flat, inv_c, ha
 def _warmup():
     """Call the kernel once on small arrays laid out as its callers pass them."""
     K, d = 2, 3
-    z = np.zeros
-    means = z((K, d))
-    means.setflags(write=False)      # the learned arrays are read-only
+
+    def read_only(shape, value=0.0):     # (the field's arrays are read-only)
+        arr = np.full(shape, value)
+        arr.setflags(write=False)
+        return arr
+
+    arrays = (read_only((K, d)), read_only((d, K * d)), read_only((K, d)), read_only((d, K * d)),
+              read_only(K * d), read_only(K, 1.0), read_only(K))
     for scheme in (0, 1, 2):
-        field_point(z(d), z(d), True, means, z((d, K * d)), z((K, d)),
-                    z((d, K * d)), z(K * d), np.ones(K), z(K), 9.0, 16.0, scheme)
+        field_point(np.zeros(d), np.zeros(d), True, *arrays, 9.0, 16.0, scheme)

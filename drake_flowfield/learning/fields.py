@@ -17,30 +17,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from drake_flowfield._validate import InputError, positive_finite, vector
+
 __all__ = ["CircleField", "ConstantField", "ZeroField"]
-
-
-def _vector3(value, name: str) -> np.ndarray:
-    """Return ``value`` as a finite float array of shape (3,), or raise ValueError."""
-    try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError) as err:
-        raise ValueError(f"{name}: expected a 3-vector of numbers, got {value!r}") from err
-    if arr.shape != (3,):
-        raise ValueError(f"{name}: expected shape (3,), got {arr.shape}")
-    if not np.all(np.isfinite(arr)):
-        raise ValueError(f"{name}: must be finite, got {arr}")
-    return arr
-
-
-def _positive(value, name: str) -> float:
-    try:
-        val = float(value)
-    except (TypeError, ValueError) as err:
-        raise ValueError(f"{name}: expected a positive number, got {value!r}") from err
-    if not (np.isfinite(val) and val > 0.0):
-        raise ValueError(f"{name}: must be finite and > 0, got {value!r}")
-    return val
 
 
 class _AnalyticField:
@@ -51,7 +30,7 @@ class _AnalyticField:
 
     def weights(self, x) -> np.ndarray:
         """No mixture components: an empty (0,) array."""
-        _vector3(x, "x")
+        vector(x, "x", 3)
         return np.zeros(0)
 
     def jacobian(self, x) -> np.ndarray:
@@ -73,7 +52,7 @@ class _AnalyticField:
         ndarray, shape (3,)
             ``dv/dx(x) @ xdot`` [m/s^2].
         """
-        return self.jacobian(x) @ _vector3(xdot, "xdot")
+        return self.jacobian(x) @ vector(xdot, "xdot", 3)
 
 
 class ZeroField(_AnalyticField):
@@ -81,11 +60,11 @@ class ZeroField(_AnalyticField):
 
     def velocity(self, x) -> np.ndarray:
         """Zero velocity, (3,) [m/s]."""
-        _vector3(x, "x")
+        vector(x, "x", 3)
         return np.zeros(3)
 
     def jacobian(self, x) -> np.ndarray:
-        _vector3(x, "x")
+        vector(x, "x", 3)
         return np.zeros((3, 3))
 
 
@@ -99,15 +78,15 @@ class ConstantField(_AnalyticField):
     """
 
     def __init__(self, v_W):
-        self.v_W = _vector3(v_W, "v_W")
+        self.v_W = vector(v_W, "v_W", 3)
 
     def velocity(self, x) -> np.ndarray:
         """The constant velocity, (3,) [m/s]."""
-        _vector3(x, "x")
+        vector(x, "x", 3)
         return self.v_W.copy()
 
     def jacobian(self, x) -> np.ndarray:
-        _vector3(x, "x")
+        vector(x, "x", 3)
         return np.zeros((3, 3))
 
 
@@ -143,21 +122,21 @@ class CircleField(_AnalyticField):
     """
 
     def __init__(self, center, normal, radius, speed, gain=5.0):
-        self.center = _vector3(center, "center")
-        normal = _vector3(normal, "normal")
+        self.center = vector(center, "center", 3)
+        normal = vector(normal, "normal", 3)
         norm = np.linalg.norm(normal)
         if norm < 1e-12:
-            raise ValueError("normal: must be a nonzero vector")
+            raise InputError("normal: must be a nonzero vector")
         self.normal = normal / norm
-        self.radius = _positive(radius, "radius")
-        self.speed = _positive(speed, "speed")
-        self.gain = _positive(gain, "gain")
+        self.radius = positive_finite(radius, "radius")
+        self.speed = positive_finite(speed, "speed")
+        self.gain = positive_finite(gain, "gain")
         n = self.normal
         self._P = np.eye(3) - np.outer(n, n)  # projector onto the plane
         self._Nx = np.array([[0.0, -n[2], n[1]], [n[2], 0.0, -n[0]], [-n[1], n[0], 0.0]])
 
     def _split(self, x):
-        r = _vector3(x, "x") - self.center
+        r = vector(x, "x", 3) - self.center
         z = float(self.normal @ r)
         r_p = r - z * self.normal
         return r_p, z

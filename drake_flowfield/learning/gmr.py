@@ -18,31 +18,16 @@ No Drake import: the benchmark runs without it.
 
 from __future__ import annotations
 
-import numbers
-
 import numpy as np
 from sklearn.base import BaseEstimator
 from sklearn.exceptions import NotFittedError
 
-from drake_flowfield.learning.mixture import GaussianMixtureFit, fit_gaussian_mixture
+from drake_flowfield import _validate
+from drake_flowfield.learning.mixture import (check_mixture_params, component_candidates,
+                                              search_components)
+from drake_flowfield.learning.rollout import integrate
 
 __all__ = ["GMRField"]
-
-
-def _as_points(X, name: str, d: int | None = None) -> np.ndarray:
-    try:
-        X = np.asarray(X, dtype=float)
-    except (TypeError, ValueError) as err:
-        raise ValueError(f"{name}: expected a numeric array, got {type(X).__name__}") from err
-    if X.ndim != 2:
-        raise ValueError(f"{name}: expected shape (n_samples, n_dims), got shape {X.shape}")
-    if X.shape[0] == 0 or X.shape[1] == 0:
-        raise ValueError(f"{name}: empty array of shape {X.shape}")
-    if d is not None and X.shape[1] != d:
-        raise ValueError(f"{name}: expected {d} columns (the fitted dimension), got {X.shape[1]}")
-    if not np.all(np.isfinite(X)):
-        raise ValueError(f"{name}: contains NaN or infinite values")
-    return X
 
 
 class GMRField(BaseEstimator):
@@ -84,7 +69,9 @@ class GMRField(BaseEstimator):
         S_vx,k S_xx,k^-1 (units of xdot per unit of x).
     joint_means_ : array, shape (K, 2d)
     joint_covariances_ : array, shape (K, 2d, 2d)
-    bic_ : dict of int to float
+    bic_ : float
+        BIC of the chosen joint mixture.
+    bic_scores_ : dict of int to float
         BIC of every K tried (only the chosen K when n_components is an int).
     """
 
@@ -105,24 +92,6 @@ class GMRField(BaseEstimator):
         self.max_iter = max_iter
 
     # ------------------------------------------------------------------ fit
-    def _check_hyperparameters(self):
-        k = self.n_components
-        if isinstance(k, str):
-            if k != "bic":
-                raise ValueError(f"n_components: expected a positive int or 'bic', got {k!r}")
-        elif not isinstance(k, numbers.Integral) or isinstance(k, bool) or k < 1:
-            raise ValueError(f"n_components: expected a positive int or 'bic', got {k!r}")
-        m = self.max_components
-        if not isinstance(m, numbers.Integral) or isinstance(m, bool) or m < 1:
-            raise ValueError(f"max_components: expected a positive int, got {m!r}")
-        if not (np.isfinite(self.reg_covar) and self.reg_covar >= 0):
-            raise ValueError(f"reg_covar: expected a finite float >= 0, got {self.reg_covar!r}")
-
-    def _fit_mixture(self, Z: np.ndarray, k: int) -> GaussianMixtureFit:
-        """scikit-learn's GaussianMixture EM (full), batched (:mod:`drake_flowfield.learning.mixture`)."""
-        return fit_gaussian_mixture(Z, k, reg_covar=self.reg_covar, n_init=self.n_init,
-                                    max_iter=self.max_iter, random_state=self.random_state)
-
     def fit(self, X, Xdot):
         """Fit the joint mixture.
 
@@ -137,30 +106,20 @@ class GMRField(BaseEstimator):
         -------
         self : GMRField
         """
-        self._check_hyperparameters()
-        X = _as_points(X, "X")
-        Xdot = _as_points(Xdot, "Xdot")
-        if Xdot.shape != X.shape:
-            raise ValueError(f"Xdot: expected the shape of X {X.shape}, got {Xdot.shape}")
+        check_mixture_params(self.n_components, self.max_components, self.reg_covar,
+                             self.n_init, self.max_iter)
+        X = _validate.points(X, "X")
+        Xdot = _validate.points(Xdot, "Xdot")
+        _validate.same_shape(Xdot, X, "Xdot", "X")
         n, d = X.shape
         Z = np.hstack([X, Xdot])
-        if self.n_components == "bic":
-            candidates = range(1, min(self.max_components, n) + 1)
-        else:
-            if self.n_components > n:
-                raise ValueError(
-                    f"n_components: {self.n_components} components need at least as "
-                    f"many samples, got {n}"
-                )
-            candidates = [int(self.n_components)]
-        best, bics = None, {}
-        for k in candidates:
-            gm = self._fit_mixture(Z, k)
-            bics[k] = float(gm.bic(Z))
-            if best is None or bics[k] < bics[best[0]]:
-                best = (k, gm)
-        k, gm = best
-        self.bic_ = bics
+        # (EM, scikit-learn's GaussianMixture batched: drake_flowfield.learning.mixture)
+        gm, self.bic_scores_ = search_components(
+            Z, component_candidates(self.n_components, self.max_components, n, per_component=1),
+            reg_covar=self.reg_covar, n_init=self.n_init, max_iter=self.max_iter,
+            random_state=self.random_state)
+        k = gm.n_components
+        self.bic_ = self.bic_scores_[k]
         self.n_components_ = k
         self.dim_ = d
         self.priors_ = gm.weights_.copy()
@@ -185,9 +144,11 @@ class GMRField(BaseEstimator):
         return self
 
     # -------------------------------------------------------------- predict
-    def _check_fitted(self):
+    def _points(self, X, name="X") -> np.ndarray:
+        """Check fitted; X as validated positions (N, d)."""
         if not hasattr(self, "n_components_"):
             raise NotFittedError("GMRField is not fitted yet: call fit(X, Xdot) first")
+        return _validate.points(X, name, self.dim_)
 
     def mahalanobis(self, X) -> np.ndarray:
         """Mahalanobis distance of each point to each position marginal.
@@ -202,14 +163,13 @@ class GMRField(BaseEstimator):
         dist : array, shape (N, K)
             sqrt((x - mu_x,k)^T S_xx,k^-1 (x - mu_x,k)), dimensionless.
         """
-        self._check_fitted()
-        X = _as_points(X, "X", self.dim_)
-        return np.sqrt(self._mahalanobis_sq(X))
+        return np.sqrt(self._mahalanobis_sq(self._points(X)))
 
-    def _mahalanobis_sq(self, X: np.ndarray) -> np.ndarray:
-        diff = X[:, None, :] - self.means_[None, :, :]  # (N, K, d)
+    def _mahalanobis_sq(self, X: np.ndarray, diff: np.ndarray | None = None) -> np.ndarray:
+        if diff is None:
+            diff = X[:, None, :] - self.means_[None, :, :]  # (N, K, d)
         white = np.einsum("kij,nkj->nki", self._chol_inv, diff)
-        return np.sum(white**2, axis=2)
+        return np.sum(white * white, axis=2)
 
     def weights(self, X) -> np.ndarray:
         """Responsibilities h_k(x) of the position marginals.
@@ -224,15 +184,10 @@ class GMRField(BaseEstimator):
         h : array, shape (N, K)
             Non-negative, each row sums to one (also far from the data).
         """
-        self._check_fitted()
-        X = _as_points(X, "X", self.dim_)
-        return self._weights(X)
+        return self._weights(self._points(X))
 
     def _weights(self, X: np.ndarray, diff: np.ndarray | None = None) -> np.ndarray:
-        if diff is None:
-            diff = X[:, None, :] - self.means_[None, :, :]
-        white = np.einsum("kij,nkj->nki", self._chol_inv, diff)
-        log_p = self._log_norm[None, :] - 0.5 * np.sum(white * white, axis=2)
+        log_p = self._log_norm[None, :] - 0.5 * self._mahalanobis_sq(X, diff)
         # Log-sum-exp normalisation: subtract the row maximum before exp, so
         # the largest term is exp(0) = 1 however far the point is.
         log_p -= np.max(log_p, axis=1, keepdims=True)
@@ -253,9 +208,7 @@ class GMRField(BaseEstimator):
         Xdot : array, shape (N, d)
             Velocities (units of the training velocities).
         """
-        self._check_fitted()
-        X = _as_points(X, "X", self.dim_)
-        return self._velocity(X)
+        return self._velocity(self._points(X))
 
     def _velocity(self, X: np.ndarray) -> np.ndarray:
         diff = X[:, None, :] - self.means_[None, :, :]
@@ -280,14 +233,5 @@ class GMRField(BaseEstimator):
         path : array, shape (n_steps + 1, d)
             ``path[0] = x0``, ``path[i+1] = path[i] + dt * xdot(path[i])``.
         """
-        self._check_fitted()
-        x0 = _as_points(np.reshape(np.asarray(x0, dtype=float), (1, -1)), "x0", self.dim_)
-        if not (isinstance(dt, numbers.Real) and np.isfinite(dt) and dt > 0):
-            raise ValueError(f"dt: expected a finite step > 0 [s], got {dt!r}")
-        if not isinstance(n_steps, numbers.Integral) or isinstance(n_steps, bool) or n_steps < 0:
-            raise ValueError(f"n_steps: expected an int >= 0, got {n_steps!r}")
-        path = np.empty((n_steps + 1, self.dim_))
-        path[0] = x0[0]
-        for i in range(n_steps):
-            path[i + 1] = path[i] + dt * self._velocity(path[i : i + 1])[0]
-        return path
+        x0 = self._points(np.reshape(np.asarray(x0, dtype=float), (1, -1)), "x0")
+        return integrate(self._velocity, x0, dt, n_steps, "euler")

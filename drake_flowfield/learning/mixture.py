@@ -21,10 +21,14 @@ sklearn loops over the K components in both steps. The moment form rounds
 differently from sklearn's centred sums, by about ``eps |mu_k|^2
 trace(S_k^-1)`` relative to a covariance (moments about the data's mean);
 where that could exceed about 1e-10 (a tight component far from the others)
-an iteration uses centred sums, batched the same way. The results equal
-scikit-learn's to about 1e-9 with the same iteration counts
-(``tests/test_mixture.py``). Like sklearn, a best run that did not converge
-gives a ``ConvergenceWarning``.
+an iteration uses centred sums, batched the same way; so the results are
+scikit-learn's to rounding, with the same iteration counts (the tests compare
+them). Like sklearn, a best run that did not converge gives a
+``ConvergenceWarning``.
+
+:func:`search_components` fits every candidate K and keeps the one of least
+BIC; :func:`component_candidates` and :func:`check_mixture_params` are the
+checks the estimators built on it share.
 
 No Drake import.
 """
@@ -32,7 +36,6 @@ No Drake import.
 from __future__ import annotations
 
 import math
-import numbers
 import warnings
 from dataclasses import dataclass
 
@@ -41,7 +44,11 @@ from sklearn.cluster import KMeans
 from sklearn.exceptions import ConvergenceWarning
 from sklearn.utils import check_random_state
 
-__all__ = ["GaussianMixtureFit", "fit_gaussian_mixture"]
+from drake_flowfield import _validate
+from drake_flowfield._validate import InputError
+
+__all__ = ["GaussianMixtureFit", "check_mixture_params", "component_candidates",
+           "fit_gaussian_mixture", "search_components"]
 
 _LOG_2PI = math.log(2.0 * math.pi)
 
@@ -84,15 +91,23 @@ class GaussianMixtureFit:
     def n_components(self) -> int:
         return int(self.means_.shape[0])
 
-    def score_samples(self, Z) -> np.ndarray:
-        """Log-density (N,) of each sample under the mixture."""
-        Z = _as_samples(Z, self.means_.shape[1])
+    def _e_step(self, Z):
+        """log p(z_n) (N,) and the responsibilities (K, N) of samples Z (N, d)."""
+        Z = _validate.points(Z, "Z", self.means_.shape[1])
         c = self.weights_ @ self.means_              # (moments about the mixture's mean)
         means = self.means_ - c
         exact = _needs_centred_sums(means, self.precisions_cholesky_)
         Zc = Z - c
         return _e_step(Zc, None if exact else _features(Zc), self.weights_, means,
-                       self.precisions_cholesky_, exact)[0]
+                       self.precisions_cholesky_, exact)
+
+    def score_samples(self, Z) -> np.ndarray:
+        """Log-density (N,) of each sample under the mixture."""
+        return self._e_step(Z)[0]
+
+    def predict_proba(self, Z) -> np.ndarray:
+        """Responsibilities (N, K): the posterior probability of each component for each sample."""
+        return self._e_step(Z)[1].T
 
     def score(self, Z) -> float:
         """Mean log-density per sample (sklearn's ``GaussianMixture.score``)."""
@@ -105,7 +120,7 @@ class GaussianMixtureFit:
 
     def bic(self, Z) -> float:
         """Bayesian information criterion on Z: ``-2 N score(Z) + n_parameters log N``."""
-        Z = _as_samples(Z, self.means_.shape[1])
+        Z = _validate.points(Z, "Z", self.means_.shape[1])
         n = Z.shape[0]
         return float(-2.0 * self.score(Z) * n + self.n_parameters() * math.log(n))
 
@@ -143,22 +158,19 @@ def fit_gaussian_mixture(Z, n_components: int, *, reg_covar: float = 1e-6, n_ini
 
     Raises
     ------
-    ValueError
+    InputError
         For bad arguments, or a covariance that is not positive definite
         during EM (collapsed components), with scikit-learn's message.
     """
-    K = _positive_int(n_components, "n_components")
-    n_init = _positive_int(n_init, "n_init")
-    if isinstance(max_iter, (bool, np.bool_)) or not isinstance(max_iter, numbers.Integral) \
-            or max_iter < 0:
-        raise ValueError(f"max_iter: expected an int >= 0, got {max_iter!r}")
-    max_iter = int(max_iter)
-    reg_covar = _nonnegative(reg_covar, "reg_covar")
-    tol = _nonnegative(tol, "tol")
-    Z = _as_samples(Z)
+    K = _validate.integer(n_components, "n_components", 1)
+    n_init = _validate.integer(n_init, "n_init", 1)
+    max_iter = _validate.integer(max_iter, "max_iter", 0)
+    reg_covar = _validate.nonnegative_finite(reg_covar, "reg_covar")
+    tol = _validate.nonnegative_finite(tol, "tol")
+    Z = _validate.points(Z, "Z")
     n = Z.shape[0]
     if n < 2 or n < K:
-        raise ValueError(f"Z: {n} samples are too few for {K} components "
+        raise InputError(f"Z: {n} samples are too few for {K} components "
                          f"(need at least max(2, n_components))")
     rng = check_random_state(random_state)
     # Moments about the data's mean (EM is shift-equivariant): the moment form
@@ -260,7 +272,7 @@ def _precision_cholesky(covariances):
     try:
         L = np.linalg.cholesky(covariances)
     except np.linalg.LinAlgError:
-        raise ValueError(_ILL_DEFINED) from None
+        raise InputError(_ILL_DEFINED) from None
     eye = np.broadcast_to(np.eye(covariances.shape[1]), covariances.shape)
     return np.linalg.solve(L, eye).transpose(0, 2, 1)
 
@@ -289,32 +301,73 @@ def _log_prob_norm_and_resp(phi, weights, means, prec_chol):
     return np.log(total) + top, E / total
 
 
-# ------------------------------------------------------------- arguments
-def _as_samples(Z, d=None) -> np.ndarray:
-    try:
-        Z = np.asarray(Z, dtype=float)
-    except (TypeError, ValueError) as err:
-        raise ValueError(f"Z: expected a numeric array ({err})") from None
-    if Z.ndim != 2 or Z.shape[0] == 0 or Z.shape[1] == 0:
-        raise ValueError(f"Z: expected a non-empty (N, d) array, got shape {Z.shape}")
-    if d is not None and Z.shape[1] != d:
-        raise ValueError(f"Z: expected {d} columns, got {Z.shape[1]}")
-    if not np.all(np.isfinite(Z)):
-        raise ValueError("Z: contains NaN or inf")
-    return Z
+# ------------------------------------------------------------- K by BIC
+def check_mixture_params(n_components, max_components, reg_covar, n_init, max_iter,
+                         words=("bic",)) -> None:
+    """The checks of an estimator's mixture parameters (InputError naming the bad one).
+
+    ``n_components`` an int >= 1 or ``"bic"``, ``max_components`` and
+    ``n_init`` ints >= 1, ``max_iter`` an int >= 0, ``reg_covar`` a finite
+    number >= 0.
+    """
+    _validate.n_components(n_components, words=words)
+    _validate.integer(max_components, "max_components", 1)
+    _validate.nonnegative_finite(reg_covar, "reg_covar")
+    _validate.integer(n_init, "n_init", 1)
+    _validate.integer(max_iter, "max_iter", 0)
 
 
-def _positive_int(value, name) -> int:
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Integral) or value < 1:
-        raise ValueError(f"{name}: expected an int >= 1, got {value!r}")
-    return int(value)
+def component_candidates(n_components, max_components: int, n_samples: int,
+                         per_component: int) -> list[int]:
+    """The numbers of components K to try: ``[n_components]``, or ``1 .. max_components`` for
+    ``"bic"``, none with fewer than ``per_component`` samples per component.
+
+    Raises
+    ------
+    InputError
+        If the samples are too few for the K asked for, or for one component.
+    """
+    if n_components == "bic":
+        k_max = min(int(max_components), n_samples // per_component)
+        if k_max < 1:
+            raise InputError(f"X: {n_samples} samples are too few to fit even one component "
+                             f"(need >= {per_component})")
+        return list(range(1, k_max + 1))
+    k = int(n_components)
+    if n_samples < per_component * k:
+        raise InputError(f"X: {n_samples} samples are too few for n_components={k} (need at "
+                         f"least {per_component * k}, {per_component} per component)")
+    return [k]
 
 
-def _nonnegative(value, name) -> float:
-    try:
-        value = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name}: expected a number >= 0, got {value!r}") from None
-    if not (math.isfinite(value) and value >= 0.0):
-        raise ValueError(f"{name}: expected a finite number >= 0, got {value!r}")
-    return value
+def search_components(Z, candidates, *, quiet: bool = False, **fit_params):
+    """Fit a mixture for each K of ``candidates``; keep the one of least BIC.
+
+    Parameters
+    ----------
+    Z : ndarray, shape (N, d)
+        Samples.
+    candidates : sequence of int
+        The numbers of components to try.
+    quiet : bool, default=False
+        Do not warn when EM does not converge.
+    **fit_params
+        Passed to :func:`fit_gaussian_mixture`.
+
+    Returns
+    -------
+    best : GaussianMixtureFit
+        The first candidate of least BIC.
+    bic_scores : dict of int to float
+        The BIC on Z of every candidate.
+    """
+    best, scores = None, {}
+    for k in candidates:
+        with warnings.catch_warnings():
+            if quiet:
+                warnings.simplefilter("ignore", ConvergenceWarning)
+            gm = fit_gaussian_mixture(Z, k, **fit_params)
+        scores[k] = float(gm.bic(Z))
+        if best is None or scores[k] < scores[best.n_components]:
+            best = gm
+    return best, scores

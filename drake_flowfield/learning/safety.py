@@ -37,7 +37,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.optimize import minimize
 
-from drake_flowfield._validate import positive_finite
+from drake_flowfield._validate import InputError, fraction, integer, positive_finite
 
 __all__ = ["BoundedField", "max_commanded_speed", "saturate", "speed_report"]
 
@@ -128,22 +128,14 @@ class BoundedField:
                  max_acceleration=DEFAULT_MAX_ACCELERATION, knee=DEFAULT_KNEE):
         for name in ("velocity", "acceleration", "weights"):
             if not callable(getattr(field, name, None)):
-                raise ValueError(f"field: has no method {name}() (not a flow field: "
+                raise InputError(f"field: has no method {name}() (not a flow field: "
                                  f"{type(field).__name__})")
         if not hasattr(field, "n_components_"):
-            raise ValueError(f"field: has no n_components_ (is it fitted? "
+            raise InputError(f"field: has no n_components_ (is it fitted? "
                              f"{type(field).__name__})")
         self.max_speed = positive_finite(max_speed, "max_speed")
         self.max_acceleration = positive_finite(max_acceleration, "max_acceleration")
-        if isinstance(knee, (bool, np.bool_)):
-            raise ValueError(f"knee: expected a number in (0, 1), got {knee!r}")
-        try:
-            knee = float(knee)
-        except (TypeError, ValueError):
-            raise ValueError(f"knee: expected a number in (0, 1), got {knee!r}") from None
-        if not (0.0 < knee < 1.0):
-            raise ValueError(f"knee: must lie strictly between 0 and 1, got {knee!r}")
-        self.knee = knee
+        self.knee = fraction(knee, "knee")
         self.field = field
 
     # ------------------------------------------------------- pass-throughs
@@ -293,12 +285,12 @@ def _box(lo, hi, d):
     lo = np.asarray(lo, dtype=float).reshape(-1)
     hi = np.asarray(hi, dtype=float).reshape(-1)
     if lo.shape != (d,) or hi.shape != (d,):
-        raise ValueError(f"lo, hi: expected shape ({d},) (the field's dimension), "
+        raise InputError(f"lo, hi: expected shape ({d},) (the field's dimension), "
                          f"got {lo.shape} and {hi.shape}")
     if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi))):
-        raise ValueError("lo, hi: the box corners must be finite")
+        raise InputError("lo, hi: the box corners must be finite")
     if not np.all(hi > lo):
-        raise ValueError(f"lo, hi: need hi > lo in every coordinate, got lo={lo}, hi={hi}")
+        raise InputError(f"lo, hi: need hi > lo in every coordinate, got lo={lo}, hi={hi}")
     return lo, hi
 
 
@@ -333,12 +325,9 @@ def max_commanded_speed(field, lo, hi, n=21, n_starts=5) -> dict:
     """
     d = int(getattr(field, "dim_", 3))
     lo, hi = _box(lo, hi, d)
-    for name, val, least in (("n", n, 2), ("n_starts", n_starts, 1)):
-        if isinstance(val, (bool, np.bool_)) or not isinstance(val, (int, np.integer)) \
-                or val < least:
-            raise ValueError(f"{name}: must be an int >= {least}, got {val!r}")
+    n, n_starts = integer(n, "n", 2), integer(n_starts, "n_starts", 1)
     if n ** d > 5_000_000:
-        raise ValueError(f"n: {n}**{d} grid points is too many (at most 5e6)")
+        raise InputError(f"n: {n}**{d} grid points is too many (at most 5e6)")
     axes = [np.linspace(lo[i], hi[i], n) for i in range(d)]
     P = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, d)
     S = _speeds(field, P)
@@ -404,7 +393,7 @@ def speed_report(field, lo=None, hi=None, *, margin=5.0, n=21) -> str:
     margin = positive_finite(margin, "margin")
     if lo is None or hi is None:
         if not (hasattr(field, "means_") and hasattr(field, "covariances_")):
-            raise ValueError("lo, hi: required for a field without means_ and covariances_")
+            raise InputError("lo, hi: required for a field without means_ and covariances_")
         dlo, dhi = _default_box(field, margin)
         lo = dlo if lo is None else lo
         hi = dhi if hi is None else hi

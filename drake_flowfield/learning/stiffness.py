@@ -34,7 +34,7 @@ import math
 
 import numpy as np
 
-from drake_flowfield._validate import positive_finite
+from drake_flowfield._validate import InputError, positive_finite
 
 __all__ = ["CovarianceGains", "component_stiffness"]
 
@@ -47,15 +47,15 @@ def component_stiffness(covariances, k_min: float, k_max: float) -> np.ndarray:
     """
     k_min, k_max = positive_finite(k_min, "k_min"), positive_finite(k_max, "k_max")
     if k_min > k_max:
-        raise ValueError(f"k_min: must be <= k_max, got k_min={k_min} > k_max={k_max}")
+        raise InputError(f"k_min: must be <= k_max, got k_min={k_min} > k_max={k_max}")
     S = np.asarray(covariances, dtype=float)
     if S.ndim != 3 or S.shape[1] != S.shape[2]:
-        raise ValueError(f"covariances: expected shape (K, d, d), got {S.shape}")
+        raise InputError(f"covariances: expected shape (K, d, d), got {S.shape}")
     if not np.all(np.isfinite(S)):
-        raise ValueError("covariances: contain NaN or inf")
+        raise InputError("covariances: contain NaN or inf")
     lam, U = np.linalg.eigh(0.5 * (S + np.swapaxes(S, 1, 2)))
     if np.any(lam <= 0):
-        raise ValueError("covariances: must be positive definite")
+        raise InputError("covariances: must be positive definite")
     k = np.clip(k_max * lam[:, :1] / lam, k_min, k_max)
     K = np.einsum("kij,kj,klj->kil", U, k, U)
     return 0.5 * (K + np.swapaxes(K, 1, 2))
@@ -83,13 +83,13 @@ class CovarianceGains:
     def __init__(self, field, k_min=500.0, k_max=3000.0, K_default=1500.0, D_default=120.0):
         cov = getattr(field, "covariances_", None)
         if cov is None:
-            raise ValueError("field: has no covariances_ (is the FlowField fitted?)")
+            raise InputError("field: has no covariances_ (is the FlowField fitted?)")
         self.k_min, self.k_max = positive_finite(k_min, "k_min"), positive_finite(k_max, "k_max")
         self.K_default = positive_finite(K_default, "K_default")
         self.D_default = positive_finite(D_default, "D_default")
         self.component_K_ = component_stiffness(cov, self.k_min, self.k_max)
         if self.component_K_.shape[1] != 3:
-            raise ValueError(f"field: the covariances are {self.component_K_.shape[1]}-D, "
+            raise InputError(f"field: the covariances are {self.component_K_.shape[1]}-D, "
                              "the arm's task space is 3-D")
         self._K0 = self.K_default * np.eye(3)
         self._c = self.D_default / math.sqrt(self.K_default)
@@ -103,14 +103,14 @@ class CovarianceGains:
 
         Raises
         ------
-        ValueError
+        InputError
             If weights is not a finite (K,) array of values >= 0.
         """
         h = np.asarray(weights, dtype=float).reshape(-1)
         if h.shape != (self.n_components,):
-            raise ValueError(f"weights: expected shape ({self.n_components},), got {h.shape}")
+            raise InputError(f"weights: expected shape ({self.n_components},), got {h.shape}")
         if not math.isfinite(h.sum()) or np.any(h < 0):
-            raise ValueError("weights: must be finite and >= 0")
+            raise InputError("weights: must be finite and >= 0")
         total = float(h.sum())
         if total <= 0.0:
             K = self._K0
