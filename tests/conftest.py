@@ -18,7 +18,8 @@ def wam():
 
 @pytest.fixture
 def kernels(monkeypatch):
-    """Switch between the compiled and the numpy path: ``kernels(True)``, ``kernels(False)``."""
+    """Switch the kernels between compiled and their pure-Python version: ``kernels(True)``,
+    ``kernels(False)`` (restored after the test)."""
     from drake_flowfield import _numba
 
     def switch(on):

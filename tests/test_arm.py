@@ -1,5 +1,5 @@
-"""Tests of drake_flowfield.robot.arm and the models in models/ against the WAM sheet
-(/work/shared/wam/WAM_FACTS.md) and against our own numpy kinematics."""
+"""Tests of drake_flowfield.robot.arm and the models in models/ against Barrett's public
+WAM numbers (the sources in models/README.md) and against our own numpy kinematics."""
 
 from __future__ import annotations
 

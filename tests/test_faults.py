@@ -11,9 +11,12 @@ FlowFieldSource) following letter A learned on the board (3-D pen paths, K = 9,
   or resumes its task inside the region (back within 1 cm of the unfaulted
   drawing and staying there).
 
-The peak true tip speed and the peak torques are printed (``pytest -s``).
-Python LeafSystems are not freed in Drake 1.51, so the file builds few
-diagrams (eight) and keeps each simulation short.
+Every variant is built through :func:`~drake_flowfield.robot.diagram.BuildArmDiagram`:
+the sensor faults as its measurement model (between the plant's state and
+what the controller and the field read), the skipped updates by its source
+factory. The peak true tip speed and the peak torques are printed
+(``pytest -s``). Python LeafSystems are not freed in Drake 1.51, so the file
+builds few diagrams (eight) and keeps each simulation short.
 """
 
 from __future__ import annotations
@@ -22,27 +25,26 @@ import functools
 
 import numpy as np
 import pytest
-from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
 from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.analysis import Simulator
-from pydrake.systems.framework import BasicVector, DiagramBuilder, LeafSystem
+from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput
 
 import drake_flowfield as dff
-from drake_flowfield.robot.arm import (
-    R_WT_PEN_FORWARD,
-    WAM_BOARD,
-    WAM_MODEL_URL,
-    WAM_TIP_FRAME,
-    AddArm,
-    AddWritingBoard,
-    SolveTipIK,
-    arm_limits,
+from drake_flowfield.robot.arm import R_WT_PEN_FORWARD, WAM_BOARD, SolveTipIK, arm_limits
+from drake_flowfield.robot.diagram import (
+    ArmConfig,
+    ArmDiagramConfig,
+    BuildArmDiagram,
+    ControlConfig,
+    MakeArmDiagram,
+    read_logs,
+    simulate,
 )
-from drake_flowfield.robot.diagram import MakeArmDiagram, simulate
 from drake_flowfield.learning.safety import BoundedField
 from drake_flowfield.data.strokes import BoardFrame, letter_to_board
-from drake_flowfield.robot.systems import FlowFieldSource, ImpedanceController, PushSegment, TipStateSource
+from drake_flowfield.robot.systems import PushSegment
+from fault_models import SkippingFlowFieldSource, faulty_sensors
 
 LOG_PERIOD = 0.002          # [s]
 REST_SPEED = 1e-3           # [m/s]
@@ -92,152 +94,41 @@ def start_point():
     return tuple(np.mean([p[0] for p in paths], axis=0))
 
 
-# --------------------------------------------------------- fault injection
-class StateFaultInjector(LeafSystem):
-    """Measured state = true state + sampled Gaussian noise, or NaN in a time window.
-
-    Input ``state`` (14,) [q; v] of the plant; output ``measured_state`` (14,).
-    The noise ``N(0, std_q)`` on q [rad] and ``N(0, std_v)`` on v [rad/s] is
-    drawn every ``period`` [s] from a seeded generator and held between draws.
-    During ``[t_nan[0], t_nan[1])`` every output entry is NaN.
-    """
-
-    def __init__(self, nq, nv, *, std_q=0.0, std_v=0.0, period=1e-3, t_nan=None, seed=0):
-        super().__init__()
-        self._n = nq + nv
-        self._std = np.concatenate([np.full(nq, std_q), np.full(nv, std_v)])
-        self._rng = np.random.default_rng(seed)
-        self._t_nan = t_nan
-        self._in = self.DeclareVectorInputPort("state", self._n)
-        self._noise = self.DeclareDiscreteState(self._n)
-        if np.any(self._std > 0):
-            self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self.UpdateNoise)
-        self.DeclareVectorOutputPort("measured_state", self._n, self.CalcMeasured)
-
-    def UpdateNoise(self, context, discrete_state):
-        discrete_state.get_mutable_vector(self._noise).SetFromVector(
-            self._std * self._rng.standard_normal(self._n))
-
-    def CalcMeasured(self, context, output: BasicVector):
-        t = context.get_time()
-        if self._t_nan is not None and self._t_nan[0] <= t < self._t_nan[1]:
-            output.SetFromVector(np.full(self._n, np.nan))
-            return
-        x = self._in.Eval(context)
-        output.SetFromVector(x + context.get_discrete_state(self._noise).get_value())
-
-
-class TipFaultInjector(LeafSystem):
-    """p_WT, v_WT (3,) each passed through, NaN during ``[t_nan[0], t_nan[1])``.
-
-    Sits between the tip state and the FlowFieldSource: TipStateSource itself
-    cannot take a non-finite plant state (Drake's SetPositionsAndVelocities
-    aborts on it), so a NaN reading of the encoders is presented to the
-    source as a NaN tip measurement.
-    """
-
-    def __init__(self, t_nan=None):
-        super().__init__()
-        self._t_nan = t_nan
-        self._p_in = self.DeclareVectorInputPort("p_WT", 3)
-        self._v_in = self.DeclareVectorInputPort("v_WT", 3)
-        self.DeclareVectorOutputPort("p_WT_measured", 3, self.CalcPosition)
-        self.DeclareVectorOutputPort("v_WT_measured", 3, self.CalcVelocity)
-
-    def _Faulty(self, context):
-        t = context.get_time()
-        return self._t_nan is not None and self._t_nan[0] <= t < self._t_nan[1]
-
-    def CalcPosition(self, context, output: BasicVector):
-        output.SetFromVector(np.full(3, np.nan) if self._Faulty(context)
-                             else self._p_in.Eval(context))
-
-    def CalcVelocity(self, context, output: BasicVector):
-        output.SetFromVector(np.full(3, np.nan) if self._Faulty(context)
-                             else self._v_in.Eval(context))
-
-
-class SkippingFlowFieldSource(FlowFieldSource):
-    """A FlowFieldSource whose updates at the given times do not happen (state kept)."""
-
-    def __init__(self, field, period, skip_times):
-        super().__init__(field, period)
-        self._skip_times = np.asarray(skip_times, dtype=float)
-        self.skipped = []
-
-    def _Update(self, context, discrete_state):
-        t = context.get_time()
-        if self._skip_times.size and np.min(np.abs(self._skip_times - t)) < 1e-7:
-            self.skipped.append(t)
-            old = context.get_discrete_state(self._state_index).get_value()
-            discrete_state.get_mutable_vector(self._state_index).SetFromVector(old)
-            return
-        super()._Update(context, discrete_state)
-
-
 def build_faulty(field, q0, *, std_q=0.0, std_v=0.0, t_nan=None, skip_times=()):
-    """The closed loop of MakeArmDiagram with faults between the sensors and the control.
+    """The closed loop of MakeArmDiagram with faults between the sensors and the control."""
+    config = ArmDiagramConfig(arm=ArmConfig(q0=q0), control=ControlConfig(controller=CONTROLLER),
+                              log_period=LOG_PERIOD)
 
-    plant state -> noise -> TipStateSource -> NaN window -> FlowFieldSource;
-    plant state -> noise, NaN window -> ImpedanceController. A second
-    TipStateSource on the true state is logged.
+    def source_factory(field, period, **kwargs):
+        return SkippingFlowFieldSource(field, period, skip_times, **kwargs)
+    return BuildArmDiagram(config, field, measurement=faulty_sensors(std_q=std_q, std_v=std_v,
+                                                                     t_nan=t_nan),
+                           source_factory=source_factory)
+
+
+def run_faulty(built, duration):
+    """The logs of ``duration`` s from ``built.q0`` at rest, and the final root context.
+
+    The diagram is composed into an outer one that logs the torque loop's
+    signals at 1 ms from its exported outputs (every controller fault step
+    shows); the rest are its own logs, every ``LOG_PERIOD``.
     """
     builder = DiagramBuilder()
-    plant, _ = AddMultibodyPlantSceneGraph(builder, 1e-3)
-    instance = AddArm(plant, WAM_MODEL_URL)
-    AddWritingBoard(plant, WAM_BOARD)
-    plant.Finalize()
-    plant.SetDefaultPositions(instance, q0)
-    frame = plant.GetFrameByName(WAM_TIP_FRAME, instance)
-    nq, nv = plant.num_positions(), plant.num_velocities()
-    noisy = builder.AddSystem(StateFaultInjector(nq, nv, std_q=std_q, std_v=std_v))
-    builder.Connect(plant.get_state_output_port(), noisy.get_input_port(0))
-    nan = builder.AddSystem(StateFaultInjector(nq, nv, t_nan=t_nan))
-    builder.Connect(noisy.GetOutputPort("measured_state"), nan.get_input_port(0))
-    measured = nan.GetOutputPort("measured_state")
-    tip_meas = builder.AddSystem(TipStateSource(plant, frame))
-    builder.Connect(noisy.GetOutputPort("measured_state"), tip_meas.get_input_port(0))
-    tip_nan = builder.AddSystem(TipFaultInjector(t_nan))
-    builder.Connect(tip_meas.GetOutputPort("p_WT"), tip_nan.GetInputPort("p_WT"))
-    builder.Connect(tip_meas.GetOutputPort("v_WT"), tip_nan.GetInputPort("v_WT"))
-    source = builder.AddSystem(SkippingFlowFieldSource(field, 0.01, skip_times))
-    builder.Connect(tip_nan.GetOutputPort("p_WT_measured"), source.GetInputPort("p_WT"))
-    builder.Connect(tip_nan.GetOutputPort("v_WT_measured"), source.GetInputPort("v_WT"))
-    ctrl = builder.AddSystem(ImpedanceController(plant, instance, frame, **CONTROLLER))
-    builder.Connect(measured, ctrl.GetInputPort("state"))
-    builder.Connect(ctrl.GetOutputPort("tau"), plant.get_actuation_input_port(instance))
-    for name in ("p_WT_desired", "v_WT_desired", "a_WT_desired"):
-        builder.Connect(source.GetOutputPort(name), ctrl.GetInputPort(name))
-    tip_true = builder.AddSystem(TipStateSource(plant, frame))
-    builder.Connect(plant.get_state_output_port(), tip_true.get_input_port(0))
-    loggers = {
-        "p_WT": LogVectorOutput(tip_true.GetOutputPort("p_WT"), builder, LOG_PERIOD),
-        "v_WT": LogVectorOutput(tip_true.GetOutputPort("v_WT"), builder, LOG_PERIOD),
-        "tau": LogVectorOutput(ctrl.GetOutputPort("tau"), builder, 1e-3),
-        "fault": LogVectorOutput(ctrl.GetOutputPort("fault"), builder, 1e-3),
-        "weights": LogVectorOutput(source.GetOutputPort("weights"), builder, LOG_PERIOD),
-        "source_fault": LogVectorOutput(source.GetOutputPort("fault"), builder, 1e-3),
-        "x": LogVectorOutput(plant.get_state_output_port(), builder, LOG_PERIOD),
-    }
-    diagram = builder.Build()
-    return diagram, plant, instance, ctrl, source, loggers
-
-
-def run_faulty(built, duration, q0):
-    diagram, plant, instance, ctrl, source, loggers = built
-    sim = Simulator(diagram)
-    ctx = sim.get_mutable_context()
-    plant.SetPositions(plant.GetMyMutableContextFromRoot(ctx), instance, q0)
-    sim.Initialize()
-    sim.AdvanceTo(duration)
-    out = {}
-    for name, logger in loggers.items():
-        log = logger.FindLog(ctx)
-        out[name] = log.data().T.copy()
-        out["t_" + name] = log.sample_times().copy()
-    out["t"] = out["t_p_WT"]
-    out["q"] = out["x"][:, :plant.num_positions()]
-    return out
+    arm = builder.AddSystem(built.diagram)
+    every_step = {key: LogVectorOutput(arm.GetOutputPort(port), builder, 1e-3)
+                  for key, port in (("tau", "controller.actuation"), ("fault", "controller.fault"),
+                                    ("source_fault", "source.fault"))}
+    outer = builder.Build()
+    context = outer.CreateDefaultContext()
+    built.plant.SetPositions(built.plant.GetMyMutableContextFromRoot(context), built.instance,
+                             built.q0)
+    simulator = Simulator(outer, context)
+    simulator.Initialize()
+    simulator.AdvanceTo(duration)
+    out = read_logs(built, context)
+    for key, logger in every_step.items():
+        out[key] = logger.FindLog(context).data().T.copy()
+    return out, context
 
 
 # ---------------------------------------------------------------- checks
@@ -364,7 +255,7 @@ def test_push_that_drives_a_joint_into_its_limit():
 def test_sensor_noise_throughout_a_drawing():
     q0, _, limits = posture(start_point())
     built = build_faulty(skill("gated"), q0, std_q=NOISE_STD_Q, std_v=NOISE_STD_V)
-    r = run_faulty(built, 3.0, q0)
+    r, _ = run_faulty(built, 3.0)
     ref = reference()
     # The noise lasts throughout: the task must go on, close to the noise-free drawing,
     # and end on it (the tip finishes the letter, inside the region).
@@ -385,9 +276,8 @@ def test_skipped_and_late_flow_field_updates():
     q0, _, limits = posture(start_point())
     skip = [0.5] + [1.0 + 0.01 * k for k in range(5)]       # one skipped; one 50 ms late
     built = build_faulty(skill("gated"), q0, skip_times=skip)
-    r = run_faulty(built, 1.05 + RECOVERY_TIME + 0.35, q0)
-    source = built[4]
-    assert len(source.skipped) == len(skip)
+    r, context = run_faulty(built, 1.05 + RECOVERY_TIME + 0.35)
+    assert built.systems["source"].skipped(context) == len(skip)
     kind, speed, dist = outcome(r, 1.05, reference()["p_WT"],
                                 "skipped (t = 0.5 s) and 50 ms late (t = 1.0 s) updates", limits)
     assert kind == "resumed"
@@ -397,7 +287,7 @@ def test_skipped_and_late_flow_field_updates():
 def test_nan_in_the_measured_state_for_one_step():
     q0, _, limits = posture(start_point())
     built = build_faulty(skill("gated"), q0, t_nan=(0.9995, 1.0005))
-    r = run_faulty(built, 1.0 + RECOVERY_TIME + 0.35, q0)
+    r, _ = run_faulty(built, 1.0 + RECOVERY_TIME + 0.35)
     n_ctrl = int(r["fault"].sum())
     n_src = int(np.sum(np.diff(np.concatenate([[0.0], r["source_fault"][:, 0]])) > 0))
     print(f"NaN for one step: controller fault steps {n_ctrl}, source fault periods {n_src}")

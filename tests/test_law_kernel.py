@@ -1,14 +1,123 @@
-"""The compiled impedance-law kernel (numba) computes what the numpy code computes."""
+"""The impedance law written once: compiled, its pure-Python version and a plain reference agree.
+
+The one implementation is :mod:`drake_flowfield.robot._law_kernel`; the
+reference is ``tests/reference_law.py``.
+"""
+
+import warnings
 
 import numpy as np
 import pytest
+from pydrake.multibody.tree import JacobianWrtVariable
 
-from drake_flowfield import _numba as _kernels
-from drake_flowfield.robot._law_kernel import impedance_law as _impedance_law
+import reference_law as reference
+from drake_flowfield import _numba
+from drake_flowfield.robot import _law_kernel
 
-pytestmark = pytest.mark.skipif(not _kernels.AVAILABLE, reason="numba is not installed")
+pytestmark = pytest.mark.skipif(not _numba.AVAILABLE, reason="numba is not installed")
 
 RNG = np.random.default_rng(11)
+PYTHON = _law_kernel.PURE_PYTHON
+
+
+def _random_rotation():
+    R, _ = np.linalg.qr(RNG.normal(size=(3, 3)))
+    return R * np.sign(np.linalg.det(R))
+
+
+def _drake_terms(plant, frame, x, ctx=None):
+    """M, C v, X34, J, Jdot v, v, tau_g of the WAM at state x, as the controller gets them."""
+    ctx = plant.CreateDefaultContext() if ctx is None else ctx
+    plant.SetPositionsAndVelocities(ctx, x)
+    W = plant.world_frame()
+    J = plant.CalcJacobianSpatialVelocity(ctx, JacobianWrtVariable.kV, frame, np.zeros(3), W, W)
+    Jdot_v = plant.CalcBiasSpatialAcceleration(ctx, JacobianWrtVariable.kV, frame, np.zeros(3),
+                                               W, W).get_coeffs()
+    return (plant.CalcMassMatrix(ctx), plant.CalcBiasTerm(ctx),
+            frame.CalcPoseInWorld(ctx).GetAsMatrix34(), J, Jdot_v, x[7:],
+            plant.CalcGravityGeneralizedForces(ctx))
+
+
+def _gains(m):
+    """[K_T D_T] (m, 2m): random symmetric positive definite blocks."""
+    def spd(scale):
+        A = RNG.normal(size=(3, 3))
+        return scale * (np.eye(3) + 0.2 * A @ A.T)
+    Z = np.zeros((3, 3))
+    if m == 3:
+        return np.hstack([spd(1500.0), spd(120.0)])
+    return np.hstack([np.block([[spd(400.0), Z], [Z, spd(1500.0)]]),
+                      np.block([[spd(2.5), Z], [Z, spd(120.0)]])])
+
+
+CASES = {   # (task rows, singular_damping, damping_ratio)
+    "pose": (6, 1e-3, 0.0),
+    "position": (3, 1e-3, 0.0),
+    "critical damping": (6, 1e-3, 0.8),
+    "critical damping, position": (3, 1e-3, 1.0),
+    "no singular damping": (6, 0.0, 0.0),
+}
+
+
+@pytest.mark.parametrize("case", sorted(CASES))
+def test_compiled_law_equals_its_python_version_and_the_reference(wam, case):
+    from drake_flowfield.robot.arm import WAM_DRAWING_POSTURE
+
+    plant, _, frame = wam
+    m, singular_damping, zeta = CASES[case]
+    q0 = np.asarray(WAM_DRAWING_POSTURE, float)
+    ctx = plant.CreateDefaultContext()
+    worst_py, worst_ref, scale = 0.0, 0.0, 0.0
+    for _ in range(20):
+        x = np.concatenate([q0 + 0.3 * RNG.normal(size=7), RNG.normal(size=7)])
+        M, Cv, X34, J, Jdot_v, v, tau_g = _drake_terms(plant, frame, x, ctx)
+        if m == 3:
+            J, Jdot_v = J[3:], Jdot_v[3:]
+        args = (M, Cv, X34, J, Jdot_v, v, tau_g, RNG.normal(scale=0.5, size=3),
+                RNG.normal(scale=0.2, size=3), RNG.normal(size=3), _random_rotation(),
+                _gains(m), 50.0, singular_damping, zeta)
+        compiled = _law_kernel.impedance_law(*args)
+        worst_py = max(worst_py, float(np.max(np.abs(compiled - PYTHON["impedance_law"](*args)))))
+        ref = reference.impedance_law(*args)
+        worst_ref = max(worst_ref, float(np.max(np.abs(compiled - ref))))
+        scale = max(scale, float(np.max(np.abs(ref))))
+    assert scale > 1.0                                  # real torques [N m], not a no-op
+    assert worst_py <= 1e-12 * scale
+    assert worst_ref < 1e-8 * scale
+
+
+def test_rotation_vector_and_the_damping_helpers_equal_the_reference():
+    for _ in range(50):
+        R = _random_rotation()
+        np.testing.assert_allclose(_law_kernel.rotation_vector(R), reference.rotation_vector(R),
+                                   atol=1e-12)
+        np.testing.assert_array_equal(_law_kernel.rotation_vector(R),
+                                      PYTHON["rotation_vector"](R))
+    A = RNG.normal(size=(6, 6))
+    Linv = A @ A.T + 0.01 * np.eye(6)
+    for damping in (1e-3, 0.0):
+        Lam = _law_kernel.damped_task_inertia(Linv, damping)
+        np.testing.assert_allclose(Lam, reference.damped_task_inertia(Linv, damping),
+                                   rtol=1e-9, atol=1e-9 * np.abs(Lam).max())
+    K = np.diag([400.0, 300.0, 40.0, 1500.0, 1200.0, 1000.0])
+    D = _law_kernel.critical_damping(Lam, K, 0.7)
+    np.testing.assert_allclose(D, reference.critical_damping(Lam, K, 0.7), rtol=1e-8,
+                               atol=1e-8 * np.abs(D).max())
+
+
+def test_damped_inverse_takes_the_eigen_route_where_the_cholesky_solve_fails():
+    """A rank-one J M^-1 J^T with a damping below rounding: S^2 + damping^2 I is not
+    numerically positive definite, so the damped inverse comes from S's eigenvalues."""
+    u = np.array([1.0, 2.0, 0.5])
+    Linv = np.outer(u, u)
+    s = 1.0 / np.sqrt(np.diag(Linv))
+    S = Linv * np.outer(s, s)
+    S2 = S @ S + 1e-24 * np.eye(3)
+    assert np.all(np.isnan(_law_kernel._cholesky_solve(S2, S)))      # the solve does fail
+    Lam = _law_kernel.damped_task_inertia(Linv, 1e-12)
+    assert np.all(np.isfinite(Lam))
+    np.testing.assert_allclose(Lam, reference.damped_task_inertia(Linv, 1e-12), atol=1e-12)
+    np.testing.assert_array_equal(Lam, PYTHON["damped_task_inertia"](Linv, 1e-12))
 
 
 def test_law_kernel_nan_when_mass_matrix_is_not_positive_definite():
@@ -16,8 +125,30 @@ def test_law_kernel_nan_when_mass_matrix_is_not_positive_definite():
     J = RNG.normal(size=(m, nv))
     args = (-np.eye(nv), np.zeros(nv), np.hstack([np.eye(3), np.zeros((3, 1))]), J, np.zeros(m),
             np.zeros(nv), np.zeros(nv), np.zeros(3), np.zeros(3), np.zeros(3), np.eye(3),
-            np.hstack([np.eye(m), np.eye(m)]), 50.0, 1e-3)
-    assert np.all(np.isnan(_impedance_law(*args)))
+            np.hstack([np.eye(m), np.eye(m)]), 50.0, 1e-3, 0.0)
+    assert np.all(np.isnan(_law_kernel.impedance_law(*args)))
+    assert np.all(np.isnan(PYTHON["impedance_law"](*args)))
+
+
+def test_a_numba_failure_warns_once_and_the_python_version_answers(monkeypatch):
+    monkeypatch.setattr(_numba, "ENABLED", True)       # restored after the test
+    assert _numba.ready()                              # compiled before the failure below
+
+    def broken(*args):
+        raise RuntimeError("simulated numba failure")
+    monkeypatch.setattr(_law_kernel, "impedance_law", broken)
+    A = RNG.normal(size=(7, 7))
+    J = RNG.normal(size=(6, 7))
+    args = (A @ A.T + np.eye(7), np.ones(7), np.hstack([np.eye(3), np.ones((3, 1))]), J,
+            np.ones(6), np.ones(7), np.ones(7), np.zeros(3), np.zeros(3), np.zeros(3), np.eye(3),
+            np.hstack([np.eye(6), np.eye(6)]), 50.0, 1e-3, 0.0)
+    with pytest.warns(RuntimeWarning, match="simulated numba failure"):
+        tau = _law_kernel.call("impedance_law", *args)
+    assert not _numba.ENABLED
+    np.testing.assert_array_equal(tau, PYTHON["impedance_law"](*args))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")                 # no second warning
+        np.testing.assert_array_equal(_law_kernel.call("impedance_law", *args), tau)
 
 
 @pytest.fixture(scope="module")
@@ -30,46 +161,57 @@ def wam_controllers(wam):
         "pose": ImpedanceController(plant, instance, tip),
         "position": ImpedanceController(plant, instance, tip, task="position"),
         "variable gains": ImpedanceController(plant, instance, tip, variable_gains=True),
+        "critical damping": ImpedanceController(plant, instance, tip, damping_ratio=0.9),
     }
     return plant, np.asarray(WAM_DRAWING_POSTURE, float), ctrls, instance
 
 
-@pytest.mark.parametrize("name", ["pose", "position", "variable gains"])
-def test_law_kernel_equals_numpy(kernels, wam_controllers, name):
+@pytest.mark.parametrize("name", ["pose", "position", "variable gains", "critical damping"])
+def test_controller_law_compiled_and_python_agree_with_the_reference(kernels, wam_controllers,
+                                                                     name):
+    """The controller's generalized forces: compiled kernel, pure-Python kernel, reference."""
     plant, q0, ctrls, _ = wam_controllers
     ctrl = ctrls[name]
     ctx = ctrl.CreateDefaultContext()
-    R_WD = RNG.normal(size=(3, 3))
-    R_WD, _ = np.linalg.qr(R_WD)
-    R_WD *= np.sign(np.linalg.det(R_WD))
+    R_WD = _random_rotation()
+    m = 3 if name == "position" else 6
+    KD = ctrl.gains.stacked("position" if m == 3 else "pose").copy()
     if name == "variable gains":
         A = RNG.normal(size=(3, 3))
         K = 800.0 * np.eye(3) + 100.0 * (A @ A.T)
         ctrl.GetInputPort("K_trans").FixValue(ctx, K.reshape(-1))
         ctrl.GetInputPort("D_trans").FixValue(ctx, (0.05 * K).reshape(-1))
-    worst, scale = 0.0, 0.0
-    for _ in range(50):
+        KD[3:, 3:6], KD[3:, 9:] = K, 0.05 * K
+    worst, worst_ref, scale = 0.0, 0.0, 0.0
+    for _ in range(30):
         x = np.concatenate([q0 + 0.3 * RNG.normal(size=7), RNG.normal(size=7)])
-        ctrl.get_input_port(0).FixValue(ctx, x)
-        for port, value in (("p_WT_desired", RNG.normal(scale=0.5, size=3)),
-                            ("v_WT_desired", RNG.normal(scale=0.2, size=3)),
-                            ("a_WT_desired", RNG.normal(scale=1.0, size=3))):
+        ctrl.GetInputPort("estimated_state").FixValue(ctx, x)
+        desired = [RNG.normal(scale=0.5, size=3), RNG.normal(scale=0.2, size=3),
+                   RNG.normal(scale=1.0, size=3)]
+        for port, value in zip(("p_WT_desired", "v_WT_desired", "a_WT_desired"), desired):
             ctrl.GetInputPort(port).FixValue(ctx, value)
         kernels(True)
         fast, fault_fast = ctrl.CalcGeneralizedForces(ctx, R_WD)
         kernels(False)
-        ref, fault_ref = ctrl.CalcGeneralizedForces(ctx, R_WD)
-        assert not fault_fast and not fault_ref
-        worst = max(worst, float(np.max(np.abs(fast - ref))))
+        slow, fault_slow = ctrl.CalcGeneralizedForces(ctx, R_WD)
+        assert not fault_fast and not fault_slow
+        M, Cv, X34, J, Jdot_v, v, tau_g = _drake_terms(plant, ctrl.tip_frame, x)
+        if m == 3:
+            J, Jdot_v = J[3:], Jdot_v[3:]
+        ref = reference.impedance_law(M, Cv, X34, J, Jdot_v, v, tau_g, *desired, R_WD, KD, 50.0,
+                                      1e-3, ctrl.gains.damping_ratio)
+        worst = max(worst, float(np.max(np.abs(fast - slow))))
+        worst_ref = max(worst_ref, float(np.max(np.abs(fast - ref))))
         scale = max(scale, float(np.max(np.abs(ref))))
     assert scale > 1.0                        # real torques [N m], not a no-op
-    assert worst < 1e-9 * scale
+    assert worst <= 1e-12 * scale
+    assert worst_ref < 1e-8 * scale
 
 
 def test_closed_loop_is_the_same_with_and_without_kernels(kernels):
     """The WAM drawing a learned field on the board: one tip path, either way."""
     from drake_flowfield.robot.arm import WamPenIK
-    from drake_flowfield.bench.perf import letters_field
+    from drake_flowfield.experiments.letters import letters_field
     from drake_flowfield.robot.diagram import MakeArmDiagram, simulate
 
     field, p_start = letters_field(n_per_letter=4, n_demos=3)
@@ -84,21 +226,19 @@ def test_closed_loop_is_the_same_with_and_without_kernels(kernels):
     assert float(np.max(np.abs(paths[True] - paths[False]))) < 1e-12      # [m]
 
 
-def test_law_kernel_that_is_not_finite_defers_to_numpy(kernels, wam_controllers, monkeypatch):
-    """Where the kernel's damped Cholesky fails (a tiny singular_damping near a
-    singularity) it returns NaN; the numpy code then decides, by its eigen route."""
+def test_law_kernel_that_is_not_finite_gives_the_fail_safe(kernels, wam_controllers,
+                                                           monkeypatch):
+    """A non-finite law (M not positive definite) gives gravity compensation and the fault."""
     plant, q0, ctrls, _ = wam_controllers
     ctrl = ctrls["pose"]
     ctx = ctrl.CreateDefaultContext()
-    ctrl.get_input_port(0).FixValue(ctx, np.concatenate([q0, np.full(7, 0.1)]))
+    x = np.concatenate([q0, np.full(7, 0.1)])
+    ctrl.GetInputPort("estimated_state").FixValue(ctx, x)
     for port in ("p_WT_desired", "v_WT_desired", "a_WT_desired"):
         ctrl.GetInputPort(port).FixValue(ctx, np.full(3, 0.01))
-    kernels(False)
-    ref, fault_ref = ctrl.CalcGeneralizedForces(ctx, np.eye(3))
     kernels(True)
-    from drake_flowfield.robot.systems import impedance as _impedance_module
-    monkeypatch.setattr(_impedance_module, "impedance_law", lambda *args: np.full(7, np.nan))
+    monkeypatch.setattr(_law_kernel, "impedance_law", lambda *args: np.full(7, np.nan))
     out, fault = ctrl.CalcGeneralizedForces(ctx, np.eye(3))
-    assert not fault and not fault_ref
-    np.testing.assert_array_equal(out, ref)
-    assert np.max(np.abs(ref)) > 1.0
+    assert fault
+    tau_g = _drake_terms(plant, ctrl.tip_frame, x)[-1]
+    np.testing.assert_array_equal(out, -tau_g)

@@ -84,8 +84,8 @@ def test_source_outputs_the_gains_of_its_weights(field):
     source.GetInputPort("p_WT").FixValue(ctx, p)
     source.GetInputPort("v_WT").FixValue(ctx, np.zeros(3))
     sim.Initialize()
-    K = source.GetOutputPort("K_WT").Eval(ctx).reshape(3, 3)
-    D = source.GetOutputPort("D_WT").Eval(ctx).reshape(3, 3)
+    K = source.GetOutputPort("K_trans").Eval(ctx).reshape(3, 3)
+    D = source.GetOutputPort("D_trans").Eval(ctx).reshape(3, 3)
     K_ref, D_ref = g.gains(field.weights(p))
     np.testing.assert_allclose(K, K_ref, rtol=1e-12)
     np.testing.assert_allclose(D, D_ref, rtol=1e-12)
@@ -97,7 +97,7 @@ def _torque(ctrl, q, p_d, K=None, D=None, v=None, v_d=None, a_d=None):
     sim = Simulator(ctrl)
     _KEEP.append(sim)
     ctx = sim.get_mutable_context()
-    inputs = {"state": np.concatenate([q, np.zeros(7) if v is None else v]), "p_WT_desired": p_d,
+    inputs = {"estimated_state": np.concatenate([q, np.zeros(7) if v is None else v]), "p_WT_desired": p_d,
               "v_WT_desired": np.zeros(3) if v_d is None else v_d,
               "a_WT_desired": np.zeros(3) if a_d is None else a_d}
     if K is not None:
@@ -106,7 +106,7 @@ def _torque(ctrl, q, p_d, K=None, D=None, v=None, v_d=None, a_d=None):
         ctrl.GetInputPort(name).FixValue(ctx, value)
     sim.Initialize()
     sim.AdvanceTo(1e-9)
-    return ctrl.GetOutputPort("tau").Eval(ctx).copy(), ctrl.GetOutputPort("fault").Eval(ctx)[0]
+    return ctrl.GetOutputPort("actuation").Eval(ctx).copy(), ctrl.GetOutputPort("fault").Eval(ctx)[0]
 
 
 def _spd(rng, lo, hi):
@@ -177,7 +177,7 @@ def test_wam_draws_with_covariance_gains_stiffer_normal_to_the_board():
     """Drawing A, a 20 N pull off the board for 0.3 s moves the pen less with covariance
     gains (stiff and damped across the board, where the handwritings agree)."""
     from drake_flowfield.robot.arm import WamPenIK
-    from drake_flowfield.bench.perf import letters_field
+    from drake_flowfield.experiments.letters import letters_field
     from drake_flowfield.robot.diagram import MakeArmDiagram, simulate
     from drake_flowfield.robot.systems import PushSegment
 

@@ -188,29 +188,36 @@ def test_flow_source_validation():
 # ------------------------------------------------------------------- plant
 def _controller_context(ctrl, plant, q, v, p_d, v_d=np.zeros(3), a_d=np.zeros(3)):
     """Context after initialisation (R_WT_desired latched) and the update at t = 0."""
-    sim, ctx = _initialized(ctrl, {"state": np.concatenate([q, v]), "p_WT_desired": p_d,
+    sim, ctx = _initialized(ctrl, {"estimated_state": np.concatenate([q, v]),
+                                   "p_WT_desired": p_d,
                                    "v_WT_desired": v_d, "a_WT_desired": a_d})
     sim.AdvanceTo(1e-9)  # dispatches the periodic update at t = 0
     return ctx
 
 
 def _update(ctrl, ctx):
-    return ctrl.GetOutputPort("tau").Eval(ctx).copy(), ctrl.GetOutputPort("fault").Eval(ctx)[0]
+    return (ctrl.GetOutputPort("actuation").Eval(ctx).copy(),
+            ctrl.GetOutputPort("fault").Eval(ctx)[0])
+
+
+def _at(plant, q, v=None):
+    """A plant context at q (and v), and the gravity generalized forces there."""
+    ctx = plant.CreateDefaultContext()
+    plant.SetPositions(ctx, q)
+    if v is not None:
+        plant.SetVelocities(ctx, v)
+    return ctx, plant.CalcGravityGeneralizedForces(ctx)
 
 
 def _tip(plant, frame, q):
-    ctx = plant.CreateDefaultContext()
-    plant.SetPositions(ctx, q)
-    return frame.CalcPoseInWorld(ctx)
+    return frame.CalcPoseInWorld(_at(plant, q)[0])
 
 
 def test_gravity_compensation_mode_equals_minus_tau_g(wam):
     plant, instance, frame = wam
     ctrl = ImpedanceController(plant, instance, frame, gravity_compensation_only=True)
-    ctx = plant.CreateDefaultContext()
     for q in (np.array(WAM_DRAWING_POSTURE), np.array([0.3, -0.5, 0.2, 1.0, 0.1, -0.4, 0.2])):
-        plant.SetPositions(ctx, q)
-        tau_g = plant.CalcGravityGeneralizedForces(ctx)
+        ctx, tau_g = _at(plant, q)
         c = _controller_context(ctrl, plant, q, np.zeros(7), np.zeros(3))
         tau, fault = _update(ctrl, c)
         print(f"gravity compensation at q={np.round(q, 2)}: tau = {np.round(tau, 3)} N m")
@@ -234,9 +241,7 @@ def test_stiffness_term_pulls_the_tip_back(wam):
     plant, instance, frame = wam
     q = np.array(WAM_DRAWING_POSTURE)
     X_WT = _tip(plant, frame, q)
-    ctx = plant.CreateDefaultContext()
-    plant.SetPositions(ctx, q)
-    tau_g = plant.CalcGravityGeneralizedForces(ctx)
+    ctx, tau_g = _at(plant, q)
     J = plant.CalcJacobianSpatialVelocity(ctx, JacobianWrtVariable.kV, frame, np.zeros(3),
                                           plant.world_frame(), plant.world_frame())
     ctrl = ImpedanceController(plant, instance, frame, R_WT_desired=X_WT.rotation(),
@@ -278,9 +283,7 @@ def test_nan_input_gives_finite_torque_and_fault(wam):
     plant, instance, frame = wam
     q = np.array(WAM_DRAWING_POSTURE)
     ctrl = ImpedanceController(plant, instance, frame)
-    ctx = plant.CreateDefaultContext()
-    plant.SetPositions(ctx, q)
-    tau_g = plant.CalcGravityGeneralizedForces(ctx)
+    _, tau_g = _at(plant, q)
     for p_d, v_d, a_d in (([np.nan, 0, 0], [0, 0, 0], [0, 0, 0]),
                           ([0.8, 0, 0.4], [0, np.inf, 0], [0, 0, 0]),
                           ([0.8, 0, 0.4], [0, 0, 0], [0, 0, -np.inf])):
@@ -311,12 +314,9 @@ def test_task_dynamics_are_those_of_the_impedance(wam):
     v_d, a_d = np.array([0.05, 0.1, 0.0]), np.array([0.2, -0.3, 0.1])
     c = _controller_context(ctrl, plant, q, v, p_d, v_d, a_d)
     tau, _ = _update(ctrl, c)
-    ctx = plant.CreateDefaultContext()
-    plant.SetPositions(ctx, q)
-    plant.SetVelocities(ctx, v)
+    ctx, tau_g = _at(plant, q, v)
     M = plant.CalcMassMatrix(ctx)
-    vdot = np.linalg.solve(M, tau + plant.CalcGravityGeneralizedForces(ctx)
-                           - plant.CalcBiasTerm(ctx))
+    vdot = np.linalg.solve(M, tau + tau_g - plant.CalcBiasTerm(ctx))
     W = plant.world_frame()
     J = plant.CalcJacobianSpatialVelocity(ctx, JacobianWrtVariable.kV, frame, np.zeros(3), W, W)
     Ab = plant.CalcBiasSpatialAcceleration(ctx, JacobianWrtVariable.kV, frame, np.zeros(3), W, W)
@@ -357,15 +357,11 @@ def test_rotation_error():
     np.testing.assert_allclose(rotation_error(R, Rd), 0.7 * axis, atol=1e-12)
 
 
-def test_matrix_rotation_vector_matches_drakes_quaternion_route():
-    """The control loop's Shepperd route equals Drake's ToQuaternion route at every angle."""
+def test_rotation_vector_matches_drakes_angle_axis():
+    """The control law's rotation vector (Shepperd's quaternion route) equals Drake's
+    ``RotationMatrix.ToAngleAxis`` at every angle."""
     from pydrake.common.eigen_geometry import AngleAxis
     from pydrake.math import RotationMatrix
-
-    from drake_flowfield.robot.systems.impedance import (
-        _matrix_rotation_vector,
-        _quaternion_rotation_vector,
-    )
 
     rng = np.random.default_rng(3)
     # Every branch of Shepperd's method: small angles, about pi around each
@@ -376,8 +372,9 @@ def test_matrix_rotation_vector_matches_drakes_quaternion_route():
         axis = np.eye(3)[i % 3] if i < 15 else rng.standard_normal(3)
         axis = axis / np.linalg.norm(axis)
         R = RotationMatrix(AngleAxis(angle, axis)).matrix()
-        ours = _matrix_rotation_vector(R)
-        drakes = _quaternion_rotation_vector(RotationMatrix(R).ToQuaternion())
+        ours = rotation_error(R, np.eye(3))
+        aa = RotationMatrix(R).ToAngleAxis()
+        drakes = aa.angle() * aa.axis()
         if angle > np.pi - 1e-5:
             # At pi the sign of the axis is arbitrary (both are the same
             # rotation), and near it the axis is ill-conditioned in R.
@@ -416,7 +413,8 @@ def test_stacked_desired_input_gives_the_same_torque(wam):
     stacked = ImpedanceController(plant, instance, frame, desired_input="stacked")
     assert not stacked.HasInputPort("p_WT_desired")
     desired = np.concatenate([p_d, v_d, a_d])
-    sim, ctx = _initialized(stacked, {"state": np.concatenate([q, v]), "desired_WT": desired})
+    x = np.concatenate([q, v])
+    sim, ctx = _initialized(stacked, {"estimated_state": x, "desired_WT": desired})
     sim.AdvanceTo(1e-9)
     tau_st, fault_st = _update(stacked, ctx)
     assert fault_sep == fault_st == 0.0
@@ -424,12 +422,12 @@ def test_stacked_desired_input_gives_the_same_torque(wam):
     np.testing.assert_array_equal(tau_st, tau_sep)
     # A NaN anywhere in the stacked input: gravity compensation and the fault flag.
     desired[7] = np.nan
-    sim, ctx = _initialized(stacked, {"state": np.concatenate([q, v]), "desired_WT": desired})
+    sim, ctx = _initialized(stacked, {"estimated_state": x, "desired_WT": desired})
     sim.AdvanceTo(1e-9)
     tau_nan, fault_nan = _update(stacked, ctx)
     assert fault_nan == 1.0 and np.all(np.isfinite(tau_nan))
     gravity_only = ImpedanceController(plant, instance, frame, gravity_compensation_only=True)
-    sim, ctx = _initialized(gravity_only, {"state": np.concatenate([q, v])})
+    sim, ctx = _initialized(gravity_only, {"estimated_state": np.concatenate([q, v])})
     sim.AdvanceTo(1e-9)
     np.testing.assert_allclose(tau_nan, _update(gravity_only, ctx)[0], atol=1e-12)
 
@@ -442,11 +440,10 @@ def test_position_task_has_three_rows(wam):
     delta = np.array([0.0, 0.004, -0.002])
     c = _controller_context(ctrl, plant, q, np.zeros(7), _tip(plant, frame, q).translation() - delta)
     tau, _ = _update(ctrl, c)
-    ctx = plant.CreateDefaultContext()
-    plant.SetPositions(ctx, q)
+    ctx, tau_g = _at(plant, q)
     Jv = plant.CalcJacobianTranslationalVelocity(ctx, JacobianWrtVariable.kV, frame, np.zeros(3),
                                                 plant.world_frame(), plant.world_frame())
-    np.testing.assert_allclose(tau + plant.CalcGravityGeneralizedForces(ctx),
+    np.testing.assert_allclose(tau + tau_g,
                                Jv.T @ (-1500.0 * delta), atol=1e-9)
 
 
@@ -502,8 +499,8 @@ def test_min_jerk_endpoints():
 def _human_context(human, t, p, v):
     ctx = human.CreateDefaultContext()
     ctx.SetTime(t)
-    human.GetInputPort("p_WT").FixValue(ctx, p)
-    human.GetInputPort("v_WT").FixValue(ctx, v)
+    human.GetInputPort("p_WH").FixValue(ctx, p)
+    human.GetInputPort("v_WH").FixValue(ctx, v)
     return ctx
 
 

@@ -1,21 +1,28 @@
-"""The impedance law's arithmetic after Drake's dynamics calls, compiled by numba.
+"""The impedance law's arithmetic after Drake's dynamics calls, written once.
 
-The formulas of :meth:`drake_flowfield.robot.systems.impedance.ImpedanceController`'s
-law (constant or variable gains, pose or position task, ``singular_damping >
-0``), in loops that numba compiles; see :mod:`drake_flowfield._numba` for when
-the compiled version runs. No Drake import.
+Everything :class:`drake_flowfield.robot.systems.ImpedanceController` computes
+from M, C v, X_WT, J and Jdot v (docs/method.md, section 6): the damped task
+inertia, the rotation vector of the orientation error, the feedback with
+constant or critical damping, the null-space damping. The functions are plain
+Python loops that numba compiles (:mod:`drake_flowfield._numba`);
+:func:`call` runs the compiled version, or, where numba is switched off or
+fails, the same functions' pure-Python ``py_func`` (one RuntimeWarning on a
+failure). No Drake import.
 """
 
 from __future__ import annotations
 
 import math
+import types
 
 import numpy as np
 
+from drake_flowfield import _numba
 from drake_flowfield._numba import jit as _jit
 from drake_flowfield._numba import register_warmup
 
-__all__ = ["impedance_law"]
+__all__ = ["call", "critical_damping", "damped_task_inertia", "impedance_law",
+           "rotation_vector"]
 
 
 @_jit
@@ -52,8 +59,12 @@ def _cholesky_solve(A, B):
 
 
 @_jit
-def _rotation_vector(R):
-    """Rotation vector (3,) of a rotation matrix: Shepperd's quaternion, angle in [0, pi]."""
+def rotation_vector(R):
+    """Rotation vector (3,) [rad] of a rotation matrix R (3, 3), angle in [0, pi].
+
+    The unit quaternion by Shepperd's method (from the largest of its four
+    components, stable at every angle), then axis times angle.
+    """
     r00, r01, r02 = R[0, 0], R[0, 1], R[0, 2]
     r10, r11, r12 = R[1, 0], R[1, 1], R[1, 2]
     r20, r21, r22 = R[2, 0], R[2, 1], R[2, 2]
@@ -75,11 +86,125 @@ def _rotation_vector(R):
     s = math.sqrt(x * x + y * y + z * z)
     out = np.empty(3)
     if s < 1e-12:
-        out[0], out[1], out[2] = 2.0 * x, 2.0 * y, 2.0 * z
+        out[0], out[1], out[2] = 2.0 * x, 2.0 * y, 2.0 * z       # small-angle limit
     else:
         k = 2.0 * math.atan2(s, w) / s
         out[0], out[1], out[2] = k * x, k * y, k * z
     return out
+
+
+@_jit
+def _eigen_function(U, f):
+    """U diag(f) U^T (n, n) for U (n, n), f (n,)."""
+    n = U.shape[0]
+    out = np.zeros((n, n))
+    for i in range(n):
+        for j in range(n):
+            acc = 0.0
+            for k in range(n):
+                acc += U[i, k] * f[k] * U[j, k]
+            out[i, j] = acc
+    return out
+
+
+@_jit
+def _symmetric_eigh(A):
+    """Eigenvalues (n,) and eigenvectors (n, n) of the symmetric part of A."""
+    return np.linalg.eigh(0.5 * (A + A.T))
+
+
+@_jit
+def _eigen_damped_inverse(S, damping):
+    """(S^2 + damping^2 I)^-1 S by S's eigenvalues e: e / (e^2 + damping^2), 0 where e <= 0."""
+    if not np.all(np.isfinite(S)):
+        return np.full(S.shape, np.nan)
+    e, U = _symmetric_eigh(S)
+    inv_e = np.zeros(e.shape[0])
+    for k in range(e.shape[0]):
+        if e[k] > 0.0:
+            inv_e[k] = e[k] / (e[k] * e[k] + damping * damping)
+    return _eigen_function(U, inv_e)
+
+
+@_jit
+def damped_task_inertia(Linv, damping):
+    """Lambda (m, m) = (J M^-1 J^T)^-1 with a damped inverse that stays bounded at singularities.
+
+    The matrix is first scaled to unit diagonal (``S = s Linv s`` with
+    ``s = diag(Linv)^-1/2``), which makes the damping independent of the
+    units of the rows (rad vs m). Each eigenvalue ``e`` of S is inverted as
+    ``e / (e^2 + damping^2)``: ``1 / e`` to a relative error below
+    ``(damping / e)^2`` away from singularities, and smoothly to zero along a
+    singular direction (no inertia, hence no force, commanded there).
+    ``(S^2 + damping^2 I)^-1 S`` has that spectrum; it is computed by one
+    Cholesky solve, or, for ``damping = 0`` or where that solve fails, from
+    the eigendecomposition of S (1 / e, and zero along exactly singular
+    directions).
+
+    Parameters
+    ----------
+    Linv : array, shape (m, m)
+        ``J M^-1 J^T``, symmetric positive semi-definite.
+    damping : float
+        Damping of the normalised eigenvalues (>= 0).
+
+    Returns
+    -------
+    ndarray, shape (m, m)
+        The (damped) task-space inertia Lambda.
+    """
+    m = Linv.shape[0]
+    s = np.empty(m)
+    for i in range(m):
+        s[i] = 1.0 / math.sqrt(max(Linv[i, i], 1e-300))
+    S = np.empty((m, m))
+    for i in range(m):
+        for j in range(m):
+            S[i, j] = Linv[i, j] * s[i] * s[j]
+    Lam = np.full((m, m), np.nan)
+    if damping > 0.0:
+        S2 = S @ S
+        for i in range(m):
+            S2[i, i] += damping * damping
+        Lam = _cholesky_solve(S2, S)
+    if math.isnan(Lam[0, 0]):
+        Lam = _eigen_damped_inverse(S, damping)
+    for i in range(m):
+        for j in range(m):
+            Lam[i, j] *= s[i] * s[j]
+    return Lam
+
+
+@_jit
+def critical_damping(Lam, K, zeta):
+    """Damping (m, m) that gives every mode of ``Lambda e'' + D e' + K e = 0`` the ratio ``zeta``.
+
+    ``D = 2 zeta Lambda^1/2 (Lambda^-1/2 K Lambda^-1/2)^1/2 Lambda^1/2`` (the
+    generalised critical damping); for scalars ``D = 2 zeta sqrt(K Lambda)``.
+    Symmetric positive semi-definite; it goes to zero along a direction in
+    which the (damped) task inertia vanishes.
+
+    Parameters
+    ----------
+    Lam : array, shape (m, m)
+        Task-space inertia, symmetric positive semi-definite.
+    K : array, shape (m, m)
+        Stiffness, symmetric positive definite.
+    zeta : float
+        Damping ratio [-].
+    """
+    w, U = _symmetric_eigh(Lam)
+    floor = 1e-12 * max(np.max(w), 1e-300)
+    root = np.empty(w.shape[0])
+    for k in range(w.shape[0]):
+        root[k] = math.sqrt(max(w[k], floor))
+    L_half = _eigen_function(U, root)
+    L_mhalf = _eigen_function(U, 1.0 / root)
+    wk, V = _symmetric_eigh(L_mhalf @ K @ L_mhalf)
+    for k in range(wk.shape[0]):
+        wk[k] = math.sqrt(max(wk[k], 0.0))
+    D = 2.0 * zeta * (L_half @ _eigen_function(V, wk) @ L_half)
+    return 0.5 * (D + D.T)
 
 
 @_jit
@@ -96,36 +221,54 @@ def _gains_times(KD, e, dV):
 
 
 @_jit
-def impedance_law(M, Cv, X34, J, Jdot_v, v, tau_g, p_d, v_d, a_d, R_WD, KD, null_damping,
-                  singular_damping):
-    """tau (nv,) of eq. (8)-(12), as ImpedanceController._ImpedanceLaw computes it.
+def _critically_damped_feedback(KD, R_WT, Lam, e, dV, zeta):
+    """K e + D dV with K = T K_T T^T in the world frame and D = critical_damping(Lam, K, zeta)."""
+    m = e.shape[0]
+    K = np.ascontiguousarray(KD[:, :m])
+    if m == 6:                                  # T = diag(R_WT, I)
+        T = np.eye(6)
+        T[:3, :3] = R_WT
+        K = T @ K @ np.ascontiguousarray(T.T)
+    return K @ e + critical_damping(Lam, K, zeta) @ dV
 
-    ``J`` and ``Jdot_v`` have 6 rows (pose task: angular, then translational)
-    or 3 (position task); ``X34`` is ``[R_WT | p_WT]`` (3, 4); ``KD`` the
-    controller's ``[K_T D_T]`` (m, 2m); ``singular_damping > 0``. NaN if M is
-    not positive definite.
+
+@_jit
+def impedance_law(M, Cv, X34, J, Jdot_v, v, tau_g, p_d, v_d, a_d, R_WD, KD, null_damping,
+                  singular_damping, damping_ratio):
+    """Generalized forces tau (nv,) [N m] of eq. (8)-(12), docs/method.md, section 6.
+
+    ``F = Lambda (a_d + (M^-1 J^T)^T C v - Jdot v) - K e - D (V - V_d)`` and
+    ``tau = J^T (F + d_null Lambda V) - tau_g - d_null M v`` (the null-space
+    damping ``-d_null (I - J^T Jbar^T) M v`` gathered in), with the error
+    ``e = [rotation_vector(R_WT R_WD^T); p_WT - p_d]``, ``V = J v`` and
+    ``V_d = [0; v_d]``. In the pose task ``K = T K_T T^T`` and
+    ``D = T D_T T^T`` with ``T = diag(R_WT, I)`` (the rotational gains are
+    expressed in the tip frame); with ``damping_ratio > 0`` the damping is
+    :func:`critical_damping` (Lambda, K, damping_ratio) instead of D_T.
+
+    Parameters
+    ----------
+    M : (nv, nv) mass matrix; Cv : (nv,) bias term C(q, v) v.
+    X34 : (3, 4) ``[R_WT | p_WT]`` of the tip frame T.
+    J, Jdot_v : (m, nv), (m,) the tip's spatial velocity Jacobian and bias
+        acceleration (kV, world frame): 6 rows (angular, then translational)
+        in the pose task, 3 in the position task.
+    v : (nv,) joint velocities; tau_g : (nv,) gravity generalized forces.
+    p_d, v_d, a_d : (3,) desired tip position, velocity, acceleration, world frame.
+    R_WD : (3, 3) desired orientation (pose task only).
+    KD : (m, 2m) ``[K_T D_T]``.
+    null_damping, singular_damping, damping_ratio : floats (0 = no critical damping).
+
+    Returns NaN if M is not positive definite.
     """
     J = np.ascontiguousarray(J)
     M = np.ascontiguousarray(M)
     m, nv = J.shape
     JT = np.ascontiguousarray(J.T)
     Minv_JT = _cholesky_solve(M, JT)                              # (nv, m)
-    Linv = J @ Minv_JT                                            # J M^-1 J^T
-    # damped_task_inertia: S = s Linv s, Lambda = s (S^2 + damping^2 I)^-1 S s.
-    s = np.empty(m)
-    for i in range(m):
-        s[i] = 1.0 / math.sqrt(max(Linv[i, i], 1e-300))
-    S = np.empty((m, m))
-    for i in range(m):
-        for j in range(m):
-            S[i, j] = Linv[i, j] * s[i] * s[j]
-    S2 = S @ S
-    for i in range(m):
-        S2[i, i] += singular_damping * singular_damping
-    Lam = _cholesky_solve(S2, S)
-    for i in range(m):
-        for j in range(m):
-            Lam[i, j] *= s[i] * s[j]
+    if math.isnan(Minv_JT[0, 0]):
+        return np.full(nv, np.nan)
+    Lam = damped_task_inertia(J @ Minv_JT, singular_damping)
     V = J @ v
     r = Cv @ Minv_JT - Jdot_v + null_damping * V
     e = np.empty(m)
@@ -137,11 +280,19 @@ def impedance_law(M, Cv, X34, J, Jdot_v, v, tau_g, p_d, v_d, a_d, R_WD, KD, null
             for j in range(3):
                 for k in range(3):
                     R_err[i, j] += R_WT[i, k] * R_WD[j, k]
-        e[:3] = _rotation_vector(R_err)
+        e[:3] = rotation_vector(R_err)
         for i in range(3):
             e[3 + i] = X34[i, 3] - p_d[i]
             dV[3 + i] -= v_d[i]
             r[3 + i] += a_d[i]
+    else:
+        for i in range(3):
+            e[i] = X34[i, 3] - p_d[i]
+            dV[i] -= v_d[i]
+            r[i] += a_d[i]
+    if damping_ratio > 0.0:
+        F_fb = _critically_damped_feedback(KD, R_WT, Lam, e, dV, damping_ratio)
+    elif m == 6:
         # K e + D dV = T (K_T T^T e + D_T T^T dV), T = diag(R_WT, I).
         eT = e.copy()
         dT = dV.copy()
@@ -153,18 +304,50 @@ def impedance_law(M, Cv, X34, J, Jdot_v, v, tau_g, p_d, v_d, a_d, R_WD, KD, null
         for i in range(3):
             F_fb[i] = R_WT[i, 0] * y[0] + R_WT[i, 1] * y[1] + R_WT[i, 2] * y[2]
     else:
-        for i in range(3):
-            e[i] = X34[i, 3] - p_d[i]
-            dV[i] -= v_d[i]
-            r[i] += a_d[i]
         F_fb = _gains_times(KD, e, dV)
     F = Lam @ r - F_fb
     return JT @ F - tau_g - null_damping * (M @ v)
 
 
+def _pure_python_twins() -> dict:
+    """The module's compiled functions as plain Python, calling one another's plain versions.
+
+    A compiled function's ``py_func`` still calls the compiled helpers (they
+    are the module's globals); these copies share a namespace in which every
+    helper is its ``py_func`` too, so nothing in them needs numba.
+    """
+    namespace = dict(globals())
+    for name, value in globals().items():
+        fn = getattr(value, "py_func", None)
+        if fn is not None:
+            namespace[name] = types.FunctionType(fn.__code__, namespace, fn.__name__,
+                                                 fn.__defaults__, fn.__closure__)
+    return namespace
+
+
+#: name -> the pure-Python version of this module's function of that name.
+PURE_PYTHON = {name: fn for name, fn in _pure_python_twins().items()
+               if name in __all__ and name != "call"}
+
+
+def call(name: str, *args):
+    """Run this module's function ``name`` compiled, or as plain Python where numba cannot.
+
+    A failure of numba (to compile, or at run time) switches the kernels off
+    with one RuntimeWarning (:func:`drake_flowfield._numba.disable`); the call
+    is then answered by the same function's pure-Python version.
+    """
+    if _numba.ENABLED and _numba.ready():
+        try:
+            return globals()[name](*args)
+        except Exception as err:         # a numba failure: plain Python from now on
+            _numba.disable(err)
+    return PURE_PYTHON[name](*args)
+
+
 @register_warmup
 def _warmup():
-    """Call the kernel once on small arrays laid out as its callers pass them.
+    """Call the kernels once on small arrays laid out as their callers pass them.
 
     Drake returns M, J and the pose column-major; the position task passes
     the last 3 rows of J (not contiguous); the held orientation is read-only.
@@ -178,4 +361,5 @@ def _warmup():
         m = J.shape[0]
         impedance_law(np.asfortranarray(np.eye(nv)), z(nv), np.asfortranarray(z((3, 4))),
                       J, z(m), z(nv), z(nv), z(3), z(3), z(3), R,
-                      z((m, 2 * m)), 1.0, 1e-3)
+                      z((m, 2 * m)), 1.0, 1e-3, 0.0)
+    rotation_vector(np.eye(3))

@@ -28,6 +28,7 @@ from pydrake.multibody.parsing import PackageMap, Parser
 from pydrake.multibody.plant import CoulombFriction, MultibodyPlant
 from pydrake.multibody.tree import JacobianWrtVariable, SpatialInertia
 
+from drake_flowfield._validate import InputError
 from drake_flowfield.resources import models_dir
 
 PACKAGE_NAME = "drake_flowfield_models"
@@ -102,19 +103,19 @@ class WritingBoard:
     def __post_init__(self):
         center = np.array(self.center, dtype=float)
         if center.shape != (3,) or not np.all(np.isfinite(center)):
-            raise ValueError(
+            raise InputError(
                 f"center must be a finite (3,) position [m], got {self.center!r}")
         for name in ("surface_x", "drawing_x", "width", "height", "thickness"):
             if not np.isfinite(getattr(self, name)):
-                raise ValueError(f"{name} must be finite, got {getattr(self, name)!r}")
+                raise InputError(f"{name} must be finite, got {getattr(self, name)!r}")
         for name in ("width", "height", "thickness"):
             if getattr(self, name) <= 0:
-                raise ValueError(f"{name} must be positive, got {getattr(self, name)!r}")
+                raise InputError(f"{name} must be positive, got {getattr(self, name)!r}")
         if abs(center[0] - self.surface_x) > 1e-12:
-            raise ValueError(
+            raise InputError(
                 f"center[0] ({center[0]}) must equal surface_x ({self.surface_x})")
         if not self.drawing_x < self.surface_x:
-            raise ValueError(
+            raise InputError(
                 f"drawing_x ({self.drawing_x}) must be in front of (less than) "
                 f"surface_x ({self.surface_x})")
         center.flags.writeable = False
@@ -130,7 +131,7 @@ WAM_BOARD = WritingBoard(
 )
 """The WAM's board: the letter region y in [-0.12, 0.12] m, z in
 WAM_BASE_TO_SHOULDER + [-0.10, 0.25] m on the drawing plane is reachable with
-the pen along +x (tool plate at x = 0.70 m, the sheet's board postures). models/wam7/writing_board.sdf
+the pen along +x (tool plate at x = 0.70 m). ``models/wam7/writing_board.sdf``
 describes the same board."""
 
 WAM_LETTER_REGION_Y = (-0.12, 0.12)
@@ -191,13 +192,13 @@ def resolve_model(model: str | os.PathLike) -> str:
 
     Raises
     ------
-    ValueError
+    InputError
         If the URL's package is unknown, or the file type is not URDF/SDFormat.
     FileNotFoundError
         If the file does not exist, is not a regular file, or is unreadable.
     """
     if not isinstance(model, (str, os.PathLike)):
-        raise ValueError(f"model must be a URL or a path, got {type(model).__name__}")
+        raise InputError(f"model must be a URL or a path, got {type(model).__name__}")
     text = os.fspath(model)
     if isinstance(text, bytes):
         text = os.fsdecode(text)
@@ -209,12 +210,12 @@ def resolve_model(model: str | os.PathLike) -> str:
         except RuntimeError as err:
             if "does not exist" in str(err) or "not found" in str(err).lower():
                 raise FileNotFoundError(f"model {text!r}: {err}") from err
-            raise ValueError(f"model URL {text!r} cannot be resolved: {err}") from err
+            raise InputError(f"model URL {text!r} cannot be resolved: {err}") from err
     else:
         path = Path(text)
     path = path.expanduser().resolve()
     if path.suffix.lower() not in (".urdf", ".sdf"):
-        raise ValueError(f"model {str(path)!r} is neither a .urdf nor a .sdf file")
+        raise InputError(f"model {str(path)!r} is neither a .urdf nor a .sdf file")
     if not path.exists():
         raise FileNotFoundError(f"model file {str(path)!r} does not exist")
     if not path.is_file():
@@ -265,7 +266,7 @@ def AddArm(plant: MultibodyPlant, model: str | os.PathLike = WAM_MODEL_URL, *,
 
     Raises
     ------
-    ValueError
+    InputError
         If the plant is finalized, the file does not parse, holds no or several
         models, is not a single tree, has joints other than 1-dof ones, or
         leaves a joint without an actuator.
@@ -273,51 +274,51 @@ def AddArm(plant: MultibodyPlant, model: str | os.PathLike = WAM_MODEL_URL, *,
         If the file is missing or unreadable.
     """
     if plant.is_finalized():
-        raise ValueError("plant is finalized; AddArm needs a plant under construction")
+        raise InputError("plant is finalized; AddArm needs a plant under construction")
     X_WB = RigidTransform() if X_WB is None else X_WB
     if not isinstance(X_WB, RigidTransform):
-        raise ValueError(f"X_WB must be a RigidTransform, got {type(X_WB).__name__}")
+        raise InputError(f"X_WB must be a RigidTransform, got {type(X_WB).__name__}")
     path = resolve_model(model)
     parser = Parser(plant)
     ConfigureParser(parser)
     try:
         instances = parser.AddModels(file_name=path)
     except RuntimeError as err:
-        raise ValueError(f"model file {path!r} could not be parsed: {err}") from err
+        raise InputError(f"model file {path!r} could not be parsed: {err}") from err
     if len(instances) != 1:
-        raise ValueError(f"model file {path!r} holds {len(instances)} models, expected one arm")
+        raise InputError(f"model file {path!r} holds {len(instances)} models, expected one arm")
     instance = instances[0]
     if name is not None:
         try:
             plant.RenameModelInstance(instance, name)
         except RuntimeError as err:
-            raise ValueError(f"name {name!r} cannot be used for the arm: {err}") from err
+            raise InputError(f"name {name!r} cannot be used for the arm: {err}") from err
 
     joints = [plant.get_joint(j) for j in plant.GetJointIndices(instance)]
     moving = [j for j in joints if j.num_velocities() > 0]
     if not moving:
-        raise ValueError(f"model file {path!r} has no movable joint")
+        raise InputError(f"model file {path!r} has no movable joint")
     bad = [j.name() for j in moving
            if j.num_velocities() != 1 or j.num_positions() != 1]
     if bad:
-        raise ValueError(f"model file {path!r}: joints {bad} are not 1-dof joints")
+        raise InputError(f"model file {path!r}: joints {bad} are not 1-dof joints")
     actuated = {a.joint().index() for a in _instance_actuators(plant, instance)}
     if not actuated:
-        raise ValueError(f"model file {path!r} has no actuators (transmissions)")
+        raise InputError(f"model file {path!r} has no actuators (transmissions)")
     unactuated = [j.name() for j in moving if j.index() not in actuated]
     if unactuated:
-        raise ValueError(f"model file {path!r}: joints {unactuated} have no actuator")
+        raise InputError(f"model file {path!r}: joints {unactuated} have no actuator")
 
     roots = _root_bodies(plant, instance)
     world = plant.world_body()
     welded_in_file = any(j.parent_body().index() == world.index() for j in joints)
     if welded_in_file:
         if roots or not X_WB.IsExactlyIdentity():
-            raise ValueError(
+            raise InputError(
                 f"model file {path!r} attaches itself to the world; it cannot be "
                 "placed with X_WB")
     elif len(roots) != 1:
-        raise ValueError(
+        raise InputError(
             f"model file {path!r} is not a single tree: root bodies "
             f"{[b.name() for b in roots]}")
     else:
@@ -344,9 +345,9 @@ def AddWritingBoard(plant: MultibodyPlant, board: WritingBoard = WAM_BOARD):
         The board body (model instance ``writing_board``).
     """
     if plant.is_finalized():
-        raise ValueError("plant is finalized; AddWritingBoard needs a plant under construction")
+        raise InputError("plant is finalized; AddWritingBoard needs a plant under construction")
     if not isinstance(board, WritingBoard):
-        raise ValueError(f"board must be a WritingBoard, got {type(board).__name__}")
+        raise InputError(f"board must be a WritingBoard, got {type(board).__name__}")
     instance = plant.AddModelInstance("writing_board")
     body = plant.AddRigidBody(
         "writing_board", instance,
@@ -396,9 +397,9 @@ def arm_limits(plant: MultibodyPlant, instance) -> ArmLimits:
 def _as_rotation(R_WT):
     R = R_WT.matrix() if isinstance(R_WT, RotationMatrix) else np.asarray(R_WT, dtype=float)
     if R.shape != (3, 3) or not np.all(np.isfinite(R)):
-        raise ValueError(f"R_WT must be a finite (3, 3) rotation matrix, got shape {R.shape}")
+        raise InputError(f"R_WT must be a finite (3, 3) rotation matrix, got shape {R.shape}")
     if np.max(np.abs(R @ R.T - np.eye(3))) > 1e-9 or np.linalg.det(R) < 0:
-        raise ValueError("R_WT is not a proper rotation matrix (orthonormal, det +1)")
+        raise InputError("R_WT is not a proper rotation matrix (orthonormal, det +1)")
     return R
 
 
@@ -442,25 +443,25 @@ def SolveTipIK(plant: MultibodyPlant, plant_context, tip_frame, p_WT, R_WT=None,
 
     Raises
     ------
-    ValueError
+    InputError
         For malformed arguments.
     TipIKError
         If the target is not reached within ``max_iters`` steps.
     """
     if not plant.is_finalized():
-        raise ValueError("plant must be finalized")
+        raise InputError("plant must be finalized")
     p_WT = np.asarray(p_WT, dtype=float)
     if p_WT.shape != (3,) or not np.all(np.isfinite(p_WT)):
-        raise ValueError(f"p_WT must be a finite (3,) position [m], got {p_WT!r}")
+        raise InputError(f"p_WT must be a finite (3,) position [m], got {p_WT!r}")
     R_target = None if R_WT is None else _as_rotation(R_WT)
     if not (tol > 0 and np.isfinite(tol)):
-        raise ValueError(f"tol must be positive, got {tol!r}")
+        raise InputError(f"tol must be positive, got {tol!r}")
     if int(max_iters) < 1:
-        raise ValueError(f"max_iters must be >= 1, got {max_iters!r}")
+        raise InputError(f"max_iters must be >= 1, got {max_iters!r}")
     instance = tip_frame.model_instance()
     n = plant.num_positions(instance)
     if n != plant.num_velocities(instance) or n == 0:
-        raise ValueError("tip_frame's model instance must have 1-dof joints only")
+        raise InputError("tip_frame's model instance must have 1-dof joints only")
     limits = arm_limits(plant, instance)
     lower, upper = np.asarray(limits.q_lower), np.asarray(limits.q_upper)
     if q_guess is None:
@@ -468,7 +469,7 @@ def SolveTipIK(plant: MultibodyPlant, plant_context, tip_frame, p_WT, R_WT=None,
     else:
         q = np.asarray(q_guess, dtype=float).copy()
         if q.shape != (n,) or not np.all(np.isfinite(q)):
-            raise ValueError(f"q_guess must be a finite ({n},) array [rad], got {q_guess!r}")
+            raise InputError(f"q_guess must be a finite ({n},) array [rad], got {q_guess!r}")
     q = np.clip(q, lower, upper)
     columns = _instance_velocity_indices(plant, instance)
     world = plant.world_frame()

@@ -1,10 +1,22 @@
-"""Building and simulating the closed loop: arm, flow field, impedance controller, human.
+"""The closed loop of one arm as data: configuration, building, simulating, Graphviz.
 
 The diagram (all headless, no Meshcat)::
 
-    plant --state--> TipStateSource --p_WT, v_WT--> FlowFieldSource --p/v/a desired-->
-        ImpedanceController --tau--> plant
-    plant --state--> TipStateSource(grasped point) --> HumanForceScript --spatial_force--> plant
+    plant --state--> [measurement] --> TipStateSource --p_WT, v_WT--> FlowFieldSource
+    FlowFieldSource --desired_WT (, K_trans, D_trans)--> ImpedanceController
+    [measurement] --estimated_state--> ImpedanceController --actuation--> plant
+    plant --state--> TipStateSource(point H) --p_WH, v_WH--> HumanForceScript
+    HumanForceScript --spatial_force--> plant
+
+In the manner of the manipulation course's ``MakeHardwareStation``: an
+:class:`ArmDiagramConfig` (the arm, its control, the scripted human, the
+logging) says what to build; :func:`BuildArmDiagram` builds it, with two
+hooks to compose variants (a measurement model between the plant and the
+control; a factory for the FlowFieldSource), and returns an
+:class:`ArmDiagram` that names its systems, loggers and exported outputs.
+:func:`MakeArmDiagram` is the same with the configuration as keywords.
+:func:`simulate` runs it and returns the logs (the run format of the
+README: ``t``, ``q``, ``p_WT``, ``v_WT``, ``p_WT_desired``, ...).
 
 ``field=None`` leaves the FlowFieldSource out: the controller then either
 holds a fixed tip position (``p_WT_hold``) or runs in gravity compensation
@@ -13,170 +25,214 @@ only (the teaching mode).
 
 from __future__ import annotations
 
+import dataclasses
 import shutil
 import subprocess
-from dataclasses import dataclass, field as dc_field
+import typing
 from pathlib import Path
 
 import numpy as np
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
+from pydrake.systems.primitives import LogVectorOutput
 
+from drake_flowfield import _validate
+from drake_flowfield.learning.stiffness import CovarianceGains
 from drake_flowfield.robot.arm import (
     ARM7_DRAWING_POSTURE,
     ARM7_MODEL_URL,
+    WAM_BOARD,
     WAM_DRAWING_POSTURE,
     WAM_MODEL_URL,
     WAM_TIP_FRAME,
-    WAM_BOARD,
     AddArm,
     AddWritingBoard,
+    WritingBoard,
 )
-from drake_flowfield.learning.stiffness import CovarianceGains
-from drake_flowfield.robot.systems import (
-    FlowFieldSource,
-    HumanForceScript,
-    ImpedanceController,
-    TipStateSource,
-    TipVelocityEstimator,
+from drake_flowfield.robot.builders import (
+    DESIRED_PORTS,
+    AddFlowFieldSource,
+    AddHumanForceScript,
+    AddImpedanceController,
+    AddTipStateSource,
 )
+from drake_flowfield.robot.systems import FlowFieldSource, TipVelocityEstimator
 
 __all__ = [
     "AddTipStateSource",
     "AddFlowFieldSource",
     "AddImpedanceController",
     "AddHumanForceScript",
+    "ArmConfig",
+    "ArmDiagram",
+    "ArmDiagramConfig",
+    "BuildArmDiagram",
     "BuiltArmDiagram",
+    "ControlConfig",
+    "HumanConfig",
     "MakeArmDiagram",
+    "initial_context",
+    "read_logs",
     "simulate",
     "write_graphviz",
 ]
 
 
-def AddTipStateSource(builder, plant, frame, p_FT=(0.0, 0.0, 0.0), *, name=None):
-    """Add a :class:`TipStateSource` for a point of ``frame``, wired to the plant state."""
-    tip = builder.AddSystem(TipStateSource(plant, frame, p_FT))
-    if name:
-        tip.set_name(name)
-    builder.Connect(plant.get_state_output_port(), tip.get_input_port(0))
-    return tip
+# ------------------------------------------------------------- configuration
+@dataclasses.dataclass
+class ArmConfig:
+    """The arm and its world: what the plant holds.
 
-
-def AddFlowFieldSource(builder, field, tip_state, *, period=0.01, **kwargs):
-    """Add a :class:`FlowFieldSource` fed by ``tip_state``'s ``p_WT`` and ``v_WT``."""
-    source = builder.AddSystem(FlowFieldSource(field, period, **kwargs))
-    source.set_name("flow_field_source")
-    builder.Connect(tip_state.GetOutputPort("p_WT"), source.GetInputPort("p_WT"))
-    builder.Connect(tip_state.GetOutputPort("v_WT"), source.GetInputPort("v_WT"))
-    return source
-
-
-def AddImpedanceController(builder, plant, instance, tip_frame, *, desired=None, **kwargs):
-    """Add an :class:`ImpedanceController` wired to the plant's state and actuation.
-
-    Parameters
+    Attributes
     ----------
-    desired : system, (3,) array or None
-        A system with outputs ``p_WT_desired``, ``v_WT_desired``,
-        ``a_WT_desired`` (e.g. a FlowFieldSource, whose stacked
-        ``desired_WT`` is then used: ``desired_input="stacked"`` unless
-        given); or a fixed tip position
-        p_WT [m] to hold (zero desired velocity and acceleration); or None for
-        gravity compensation only.
-    **kwargs
-        Passed to :class:`ImpedanceController` (gains, period, task, ...).
+    model : str
+        URL or path of the arm model (default the WAM).
+    tip_frame : str
+        Name of the tip frame T in the model.
+    time_step : float
+        Discrete MultibodyPlant step [s].
+    q0 : array, shape (nq,), optional
+        Initial posture [rad], set as the plant's default positions; default
+        the drawing posture of the WAM / arm7, else zeros.
+    with_board : bool
+        Add the writing board (only meaningful for the WAM's workspace).
+    board : WritingBoard
     """
-    if desired is None:
-        kwargs["gravity_compensation_only"] = True
-    stacked = hasattr(desired, "HasOutputPort") and desired.HasOutputPort("desired_WT")
-    if stacked:   # one port read per control step instead of three
-        kwargs.setdefault("desired_input", "stacked")
-    controller = builder.AddSystem(ImpedanceController(plant, instance, tip_frame, **kwargs))
-    controller.set_name("impedance_controller")
-    builder.Connect(plant.get_state_output_port(instance), controller.GetInputPort("state"))
-    builder.Connect(controller.GetOutputPort("tau"), plant.get_actuation_input_port(instance))
-    names = ("p_WT_desired", "v_WT_desired", "a_WT_desired")
-    if desired is None or not hasattr(desired, "GetOutputPort"):
-        p = np.zeros(3) if desired is None else np.asarray(desired, dtype=float)
-        if p.shape != (3,) or not np.all(np.isfinite(p)):
-            raise ValueError(f"desired: expected a system, a finite (3,) position or None, "
-                             f"got {desired!r}")
-        stacked = controller.HasInputPort("desired_WT")     # desired_input="stacked" given
-        for name, value in zip(names, (p, np.zeros(3), np.zeros(3))):
-            src = builder.AddSystem(ConstantVectorSource(value))
-            src.set_name(name + "_source")        # (also what MakeArmDiagram logs)
-            if not stacked:
-                builder.Connect(src.get_output_port(), controller.GetInputPort(name))
-        if stacked:
-            src = builder.AddSystem(ConstantVectorSource(np.concatenate([p, np.zeros(6)])))
-            src.set_name("desired_WT_source")
-            builder.Connect(src.get_output_port(), controller.GetInputPort("desired_WT"))
-    elif controller.HasInputPort("desired_WT"):
-        builder.Connect(desired.GetOutputPort("desired_WT"), controller.GetInputPort("desired_WT"))
-    else:
-        for name in names:
-            builder.Connect(desired.GetOutputPort(name), controller.GetInputPort(name))
-    if kwargs.get("variable_gains"):
-        if desired is None or not hasattr(desired, "HasOutputPort") or \
-                not desired.HasOutputPort("K_WT"):
-            raise ValueError("variable_gains: needs a FlowFieldSource built with gains")
-        builder.Connect(desired.GetOutputPort("K_WT"), controller.GetInputPort("K_trans"))
-        builder.Connect(desired.GetOutputPort("D_WT"), controller.GetInputPort("D_trans"))
-    return controller
+
+    model: str = WAM_MODEL_URL
+    tip_frame: str = WAM_TIP_FRAME
+    time_step: float = 1e-3
+    q0: typing.Optional[np.ndarray] = None
+    with_board: bool = True
+    board: WritingBoard = WAM_BOARD
 
 
-def AddHumanForceScript(builder, plant, segments, frame, p_FT=(0.0, 0.0, 0.0), *, name=None):
-    """Add a :class:`HumanForceScript` on a point of ``frame`` and its own tip-state source.
+@dataclasses.dataclass
+class ControlConfig:
+    """What drives the tip: the field through a FlowFieldSource, a held point, or nothing.
 
-    Returns
-    -------
-    HumanForceScript
-        Its ``spatial_force`` output is connected to the plant's applied
-        spatial force input.
+    Attributes
+    ----------
+    field_period : float
+        FlowFieldSource period [s].
+    source : dict
+        Further keyword arguments of :class:`FlowFieldSource`.
+    controller : dict
+        Keyword arguments of :class:`ImpedanceController` (gains, period, task, ...).
+    p_WT_hold : (3,) array or "initial", optional
+        Without a field: hold this tip position (``"initial"``: the tip
+        position at ``q0``); None: gravity compensation only.
+    covariance_gains : dict or CovarianceGains, optional
+        Take the translational stiffness and damping from the covariances of
+        the active components (:class:`drake_flowfield.learning.stiffness.CovarianceGains`;
+        a dict holds its keyword arguments ``k_min``, ``k_max``; ``K_default``
+        and ``D_default`` default to the controller's gains). None: the
+        controller's constant gains, as in the paper's experiments.
     """
-    point = AddTipStateSource(builder, plant, frame, p_FT, name=(name or "human") + "_point")
-    human = builder.AddSystem(HumanForceScript(segments, plant, frame, p_FT))
-    human.set_name(name or "human")
-    builder.Connect(point.GetOutputPort("p_WT"), human.GetInputPort("p_WT"))
-    builder.Connect(point.GetOutputPort("v_WT"), human.GetInputPort("v_WT"))
-    builder.Connect(human.GetOutputPort("spatial_force"),
-                    plant.get_applied_spatial_force_input_port())
-    return human
+
+    field_period: float = 0.01
+    source: dict = dataclasses.field(default_factory=dict)
+    controller: dict = dataclasses.field(default_factory=dict)
+    p_WT_hold: typing.Any = None
+    covariance_gains: typing.Any = None
 
 
-@dataclass
-class BuiltArmDiagram:
-    """What :func:`MakeArmDiagram` returns.
+@dataclasses.dataclass
+class HumanConfig:
+    """The scripted human hand.
+
+    Attributes
+    ----------
+    segments : sequence of GraspSegment / PushSegment
+        None by default (no human system then).
+    frame : str, optional
+        Frame of the grasped or pushed point H; default the tip frame.
+    p_FH : array, shape (3,)
+        The point H in ``frame`` [m].
+    """
+
+    segments: typing.Sequence = ()
+    frame: typing.Optional[str] = None
+    p_FH: typing.Sequence[float] = (0.0, 0.0, 0.0)
+
+
+@dataclasses.dataclass
+class ArmDiagramConfig:
+    """Everything :func:`BuildArmDiagram` builds, as data.
+
+    Attributes
+    ----------
+    arm : ArmConfig
+    control : ControlConfig
+    human : HumanConfig
+    log_period : float, optional
+        Logging period [s]; default the plant's time step.
+    estimator_cutoff_hz : float, optional
+        Add a :class:`TipVelocityEstimator` (sampled at the plant's time step,
+        on the measured tip) with this cutoff and log its output (it is not
+        fed to the controller).
+    """
+
+    arm: ArmConfig = dataclasses.field(default_factory=ArmConfig)
+    control: ControlConfig = dataclasses.field(default_factory=ControlConfig)
+    human: HumanConfig = dataclasses.field(default_factory=HumanConfig)
+    log_period: typing.Optional[float] = None
+    estimator_cutoff_hz: typing.Optional[float] = None
+
+
+@dataclasses.dataclass
+class ArmDiagram:
+    """What :func:`BuildArmDiagram` returns.
 
     Attributes
     ----------
     diagram : Diagram
     plant : MultibodyPlant
+    scene_graph : SceneGraph
     instance : ModelInstanceIndex
         The arm.
     tip_frame : Frame
     q0 : ndarray, shape (nq,)
         The initial posture (also the plant's default positions) [rad].
     systems : dict of str -> System
-        ``tip``, ``controller`` and, where present, ``source``, ``human``,
-        ``estimator``.
+        ``tip`` (the tip state the source and the logs read), ``controller``
+        and, where present, ``source``, ``human``, ``estimator``; with a
+        measurement model, ``tip`` reads the measured state and ``tip_true``
+        the plant's.
     loggers : dict of str -> VectorLogSink
-        ``q``, ``v``, ``p_WT``, ``v_WT``, ``p_WT_desired``, ``v_WT_desired``,
-        ``a_WT_desired``, ``weights``, ``tau``, ``fault``, ``f_human``,
-        ``p_WH`` (the grasped point), ``v_WT_estimated`` (where present).
+        By log key: ``x``, ``p_WT``, ``v_WT``, ``p_WT_desired``,
+        ``v_WT_desired``, ``a_WT_desired``, ``weights``, ``source_fault``,
+        ``tau``, ``fault``, ``f_human``, ``grasping``, ``p_WH`` (the grasped
+        point), ``v_WT_estimated`` (where present). ``p_WT`` and ``v_WT``
+        are the true tip's.
+    exported : tuple of str
+        The diagram's output ports, named ``<system>.<port>``:
+        ``plant.state``, ``tip.p_WT``, ``tip.v_WT``, ``controller.actuation``,
+        ``controller.fault`` and, where present, ``source.desired_WT``,
+        ``source.weights``, ``source.fault``, ``human.f_human_W``,
+        ``human.p_WH``.
     """
 
     diagram: object
     plant: object
+    scene_graph: object
     instance: object
     tip_frame: object
     q0: np.ndarray
-    systems: dict = dc_field(default_factory=dict)
-    loggers: dict = dc_field(default_factory=dict)
+    systems: dict = dataclasses.field(default_factory=dict)
+    loggers: dict = dataclasses.field(default_factory=dict)
+    exported: tuple = ()
 
 
+#: The former name of :class:`ArmDiagram`.
+BuiltArmDiagram = ArmDiagram
+
+#: ``measurement(builder, state_port) -> OutputPort``: a model of the sensors.
+MeasurementModel = typing.Callable[[DiagramBuilder, object], object]
+
+
+# ------------------------------------------------------------------ building
 def _default_posture(model, nq):
     if model == WAM_MODEL_URL:
         return np.array(WAM_DRAWING_POSTURE)
@@ -185,177 +241,256 @@ def _default_posture(model, nq):
     return np.zeros(nq)
 
 
+def _AddArmPlant(builder, arm: ArmConfig):
+    """The plant and scene graph with the arm (and board), finalized; default posture set."""
+    time_step = _validate.positive_finite(arm.time_step, "time_step")
+    plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step)
+    instance = AddArm(plant, arm.model)
+    if arm.with_board:
+        AddWritingBoard(plant, arm.board)
+    plant.Finalize()
+    if not plant.HasFrameNamed(arm.tip_frame, instance):
+        raise _validate.InputError(f"tip_frame: the model has no frame named {arm.tip_frame!r}")
+    frame = plant.GetFrameByName(arm.tip_frame, instance)
+    nq = plant.num_positions(instance)
+    q0 = _default_posture(arm.model, nq) if arm.q0 is None else \
+        _validate.vector(arm.q0, "q0", nq)
+    plant.SetDefaultPositions(instance, q0)
+    return plant, scene_graph, instance, frame, q0
+
+
+def _held_position(plant, frame, p_WT_hold):
+    """The tip position to hold [m] (``"initial"``: at the default posture), or None."""
+    if isinstance(p_WT_hold, str):
+        if p_WT_hold != "initial":
+            raise _validate.InputError(f"p_WT_hold: expected a (3,) array or 'initial', "
+                                       f"got {p_WT_hold!r}")
+        return frame.CalcPoseInWorld(plant.CreateDefaultContext()).translation()
+    return None if p_WT_hold is None else np.asarray(p_WT_hold, dtype=float)
+
+
+def _source_and_controller_options(control: ControlConfig, field):
+    """The FlowFieldSource's and the controller's keyword arguments, covariance gains added."""
+    if field is not None and control.p_WT_hold is not None:
+        raise _validate.InputError("p_WT_hold: only used with field=None")
+    source, controller = dict(control.source), dict(control.controller)
+    gains = control.covariance_gains
+    if gains is None:
+        return source, controller
+    if field is None:
+        raise _validate.InputError("covariance_gains: needs a field")
+    if not isinstance(gains, CovarianceGains):
+        opts = dict(gains)
+        for key, name, default in (("K_default", "K_trans", 1500.0),
+                                   ("D_default", "D_trans", 120.0)):
+            opts.setdefault(key, float(np.mean(np.diag(np.atleast_2d(
+                controller.get(name, default))))))
+        gains = CovarianceGains(field, **opts)
+    source["gains"] = gains
+    controller["variable_gains"] = True
+    return source, controller
+
+
+def _AddControl(builder, parts, control: ControlConfig, field, measured, source_factory):
+    """The tip state, the FlowFieldSource (or a held point) and the controller."""
+    plant, instance, frame = parts["plant"], parts["instance"], parts["frame"]
+    source_options, controller_options = _source_and_controller_options(control, field)
+    systems = {"tip": AddTipStateSource(builder, plant, frame, name="tip_state", state=measured)}
+    if measured is not None:
+        systems["tip_true"] = AddTipStateSource(builder, plant, frame, name="tip_state_true")
+    if field is not None:
+        desired = AddFlowFieldSource(builder, field, systems["tip"], period=control.field_period,
+                                     factory=source_factory or FlowFieldSource,
+                                     **source_options)
+        systems["source"] = desired
+    else:
+        desired = _held_position(plant, frame, control.p_WT_hold)
+    systems["controller"] = AddImpedanceController(
+        builder, plant, instance, frame, desired=desired, estimated_state=measured,
+        **controller_options)
+    return systems
+
+
+def _AddLogsAndExports(builder, built: ArmDiagram, log_period):
+    """The loggers (by log key) and the exported outputs (``<system>.<port>``)."""
+    systems, plant = built.systems, built.plant
+    true_tip = systems.get("tip_true", systems["tip"])
+    source, ctrl, human = systems.get("source"), systems["controller"], systems.get("human")
+    ports = {"x": ("plant.state", plant.get_state_output_port(built.instance)),
+             "p_WT": ("tip.p_WT", true_tip.GetOutputPort("p_WT")),
+             "v_WT": ("tip.v_WT", true_tip.GetOutputPort("v_WT"))}
+    for name in DESIRED_PORTS:
+        ports[name] = (None, source.GetOutputPort(name) if source is not None else
+                       builder.GetSubsystemByName(name + "_source").get_output_port())
+    if source is not None:
+        ports["weights"] = ("source.weights", source.GetOutputPort("weights"))
+        ports["source_fault"] = ("source.fault", source.GetOutputPort("fault"))
+    ports["tau"] = ("controller.actuation", ctrl.GetOutputPort("actuation"))
+    ports["fault"] = ("controller.fault", ctrl.GetOutputPort("fault"))
+    if human is not None:
+        ports["f_human"] = ("human.f_human_W", human.GetOutputPort("f_human_W"))
+        ports["grasping"] = (None, human.GetOutputPort("grasping"))
+        ports["p_WH"] = ("human.p_WH",
+                         builder.GetSubsystemByName(human.get_name() + "_point")
+                         .GetOutputPort("p_WH"))
+    if "estimator" in systems:
+        ports["v_WT_estimated"] = (None, systems["estimator"].get_output_port(0))
+    exported = []
+    for key, (export, port) in ports.items():
+        logger = LogVectorOutput(port, builder, log_period)
+        logger.set_name("log_" + key)
+        built.loggers[key] = logger
+        if export:
+            builder.ExportOutput(port, export)
+            exported.append(export)
+    if source is not None:
+        builder.ExportOutput(source.GetOutputPort("desired_WT"), "source.desired_WT")
+        exported.append("source.desired_WT")
+    built.exported = tuple(exported)
+
+
+def BuildArmDiagram(config: ArmDiagramConfig = None, field=None, *,
+                    measurement: MeasurementModel = None, source_factory=None) -> ArmDiagram:
+    """Build the closed-loop diagram of one arm.
+
+    Parameters
+    ----------
+    config : ArmDiagramConfig, optional
+        What to build; default ``ArmDiagramConfig()`` (the WAM on its board,
+        gravity compensation only).
+    field : field protocol object, optional
+        Drives the desired motion through a :class:`FlowFieldSource`.
+    measurement : callable, optional
+        ``measurement(builder, state) -> OutputPort``: adds a model of the
+        sensors (noise, dropped or NaN samples, ...) to ``builder`` between
+        the plant's state output ``state`` and what the control reads (the
+        controller's ``estimated_state`` and the tip state the field is
+        evaluated at); it returns the measured state port (nq + nv). The
+        logged ``p_WT``, ``v_WT`` and ``q`` stay the plant's own.
+    source_factory : callable, optional
+        ``source_factory(field, period, **kwargs)`` builds the
+        FlowFieldSource (default the class).
+
+    Returns
+    -------
+    ArmDiagram
+
+    Examples
+    --------
+    >>> from drake_flowfield.robot.systems import PushSegment
+    >>> config = ArmDiagramConfig(control=ControlConfig(p_WT_hold="initial"),
+    ...                           human=HumanConfig(segments=[PushSegment(0.2, 0.7, [0, 10, 0])]))
+    >>> built = BuildArmDiagram(config)                      # doctest: +SKIP
+    >>> logs = simulate(built, 1.0)                          # doctest: +SKIP
+    """
+    config = ArmDiagramConfig() if config is None else config
+    log_period = config.arm.time_step if config.log_period is None else config.log_period
+    log_period = _validate.positive_finite(log_period, "log_period")
+    builder = DiagramBuilder()
+    plant, scene_graph, instance, frame, q0 = _AddArmPlant(builder, config.arm)
+    measured = None if measurement is None else \
+        measurement(builder, plant.get_state_output_port())
+    systems = _AddControl(builder, {"plant": plant, "instance": instance, "frame": frame},
+                          config.control, field, measured, source_factory)
+    segments = list(config.human.segments)
+    if segments:
+        systems["human"] = AddHumanForceScript(
+            builder, plant, segments,
+            config.human.frame if config.human.frame is not None else frame, config.human.p_FH)
+    if config.estimator_cutoff_hz is not None:
+        est = builder.AddSystem(TipVelocityEstimator(plant.time_step(),
+                                                     config.estimator_cutoff_hz))
+        est.set_name("tip_velocity_estimator")
+        builder.Connect(systems["tip"].GetOutputPort("p_WT"), est.get_input_port(0))
+        systems["estimator"] = est
+    built = ArmDiagram(diagram=None, plant=plant, scene_graph=scene_graph, instance=instance,
+                       tip_frame=frame, q0=q0, systems=systems)
+    _AddLogsAndExports(builder, built, log_period)
+    built.diagram = builder.Build()
+    built.diagram.set_name("arm_diagram")
+    return built
+
+
 def MakeArmDiagram(field=None, model=WAM_MODEL_URL, tip_frame=WAM_TIP_FRAME, *,
                    time_step=1e-3, q0=None, segments=(), human_frame=None,
                    p_FH=(0.0, 0.0, 0.0), p_WT_hold=None, controller=None,
                    field_period=0.01, source=None, log_period=None, with_board=True,
                    board=WAM_BOARD, estimator_cutoff_hz=None, covariance_gains=None):
-    """Build the closed-loop diagram of one arm.
+    """:func:`BuildArmDiagram` with the configuration given as keywords.
 
-    Parameters
-    ----------
-    field : field protocol object, optional
-        Drives the desired motion through a :class:`FlowFieldSource`. None:
-        hold ``p_WT_hold`` if given, else gravity compensation only.
-    model : str
-        URL or path of the arm model (default the WAM).
-    tip_frame : str
-        Name of the tip frame T in the model.
-    time_step : float, default=1e-3
-        Discrete MultibodyPlant step [s].
-    q0 : array, shape (nq,), optional
-        Initial posture [rad], set as the plant's default positions; default
-        the drawing posture of the WAM / arm7, else zeros.
-    segments : sequence of GraspSegment / PushSegment
-        The scripted human; none by default (no human system then).
-    human_frame : str, optional
-        Frame of the grasped or pushed point; default the tip frame.
-    p_FH : array, shape (3,)
-        The point in ``human_frame`` [m].
-    p_WT_hold : (3,) array or "initial", optional
-        With ``field=None``: hold this tip position (``"initial"``: the tip
-        position at ``q0``).
-    controller : dict, optional
-        Keyword arguments of :class:`ImpedanceController` (gains, period,
-        task, ...).
-    field_period : float, default=0.01
-        FlowFieldSource period [s].
-    source : dict, optional
-        Further keyword arguments of :class:`FlowFieldSource`.
-    log_period : float, optional
-        Logging period [s]; default ``time_step``.
-    with_board : bool, default=True
-        Add the writing board (only meaningful for the WAM's workspace).
-    board : WritingBoard
-    estimator_cutoff_hz : float, optional
-        Add a :class:`TipVelocityEstimator` (sampled at ``time_step``) with
-        this cutoff and log its output (it is not fed to the controller).
-    covariance_gains : dict or CovarianceGains, optional
-        Take the translational stiffness and damping from the covariances of
-        the active components (:class:`drake_flowfield.learning.stiffness.CovarianceGains`;
-        a dict holds its keyword arguments ``k_min``, ``k_max``; ``K_default``
-        and ``D_default`` default to the controller's gains). None (default):
-        the controller's constant gains, as in the paper's experiments.
+    Each keyword is the attribute of the same name of :class:`ArmConfig`
+    (``model``, ``tip_frame``, ``time_step``, ``q0``, ``with_board``,
+    ``board``), :class:`ControlConfig` (``field_period``, ``source``,
+    ``controller``, ``p_WT_hold``, ``covariance_gains``), :class:`HumanConfig`
+    (``segments``, ``human_frame`` for its ``frame``, ``p_FH``) or
+    :class:`ArmDiagramConfig` (``log_period``, ``estimator_cutoff_hz``).
 
     Returns
     -------
-    BuiltArmDiagram
+    ArmDiagram
     """
-    time_step = float(time_step)
-    if not (np.isfinite(time_step) and time_step > 0):
-        raise ValueError(f"time_step: must be finite and > 0, got {time_step!r}")
-    log_period = time_step if log_period is None else float(log_period)
-    if not (np.isfinite(log_period) and log_period > 0):
-        raise ValueError(f"log_period: must be finite and > 0, got {log_period!r}")
-    if field is not None and p_WT_hold is not None:
-        raise ValueError("p_WT_hold: only used with field=None")
-
-    builder = DiagramBuilder()
-    plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step)
-    instance = AddArm(plant, model)
-    if with_board:
-        AddWritingBoard(plant, board)
-    plant.Finalize()
-    if not plant.HasFrameNamed(tip_frame, instance):
-        raise ValueError(f"tip_frame: the model has no frame named {tip_frame!r}")
-    frame = plant.GetFrameByName(tip_frame, instance)
-    nq = plant.num_positions(instance)
-    q0 = _default_posture(model, nq) if q0 is None else np.asarray(q0, dtype=float)
-    if q0.shape != (nq,) or not np.all(np.isfinite(q0)):
-        raise ValueError(f"q0: expected a finite ({nq},) array, got {q0!r}")
-    plant.SetDefaultPositions(instance, q0)
-
-    systems, loggers = {}, {}
-    tip = AddTipStateSource(builder, plant, frame, name="tip_state")
-    systems["tip"] = tip
-
-    desired = None
-    controller = dict(controller or {})
-    source = dict(source or {})
-    if covariance_gains is not None:
-        if field is None:
-            raise ValueError("covariance_gains: needs a field")
-        if not isinstance(covariance_gains, CovarianceGains):
-            opts = dict(covariance_gains)
-            opts.setdefault("K_default", float(np.mean(np.diag(np.atleast_2d(
-                controller.get("K_trans", 1500.0))))))
-            opts.setdefault("D_default", float(np.mean(np.diag(np.atleast_2d(
-                controller.get("D_trans", 120.0))))))
-            covariance_gains = CovarianceGains(field, **opts)
-        source["gains"] = covariance_gains
-        controller["variable_gains"] = True
-    if field is not None:
-        desired = AddFlowFieldSource(builder, field, tip, period=field_period, **source)
-        systems["source"] = desired
-    elif p_WT_hold is not None:
-        if isinstance(p_WT_hold, str):
-            if p_WT_hold != "initial":
-                raise ValueError(f"p_WT_hold: expected a (3,) array or 'initial', "
-                                 f"got {p_WT_hold!r}")
-            ctx = plant.CreateDefaultContext()
-            p_WT_hold = frame.CalcPoseInWorld(ctx).translation()
-        desired = np.asarray(p_WT_hold, dtype=float)
-    ctrl = AddImpedanceController(builder, plant, instance, frame, desired=desired,
-                                  **controller)
-    systems["controller"] = ctrl
-
-    def log(name, port):
-        logger = LogVectorOutput(port, builder, log_period)
-        logger.set_name("log_" + name)
-        loggers[name] = logger
-
-    state = plant.get_state_output_port(instance)
-    log("x", state)
-    log("p_WT", tip.GetOutputPort("p_WT"))
-    log("v_WT", tip.GetOutputPort("v_WT"))
-    for name in ("p_WT_desired", "v_WT_desired", "a_WT_desired"):
-        log(name, _desired_port(builder, desired, ctrl, name))
-    if "source" in systems:
-        log("weights", systems["source"].GetOutputPort("weights"))
-        log("source_fault", systems["source"].GetOutputPort("fault"))
-    log("tau", ctrl.GetOutputPort("tau"))
-    log("fault", ctrl.GetOutputPort("fault"))
-    segments = list(segments)
-    if segments:
-        human = AddHumanForceScript(builder, plant, segments,
-                                    human_frame if human_frame is not None else frame, p_FH)
-        systems["human"] = human
-        log("f_human", human.GetOutputPort("f_human_W"))
-        log("grasping", human.GetOutputPort("grasping"))
-        point = builder.GetSubsystemByName("human_point")
-        log("p_WH", point.GetOutputPort("p_WT"))
-    if estimator_cutoff_hz is not None:
-        est = builder.AddSystem(TipVelocityEstimator(time_step, estimator_cutoff_hz))
-        est.set_name("tip_velocity_estimator")
-        builder.Connect(tip.GetOutputPort("p_WT"), est.get_input_port(0))
-        systems["estimator"] = est
-        log("v_WT_estimated", est.get_output_port(0))
-
-    diagram = builder.Build()
-    diagram.set_name("arm_diagram")
-    return BuiltArmDiagram(diagram=diagram, plant=plant, instance=instance, tip_frame=frame,
-                           q0=q0, systems=systems, loggers=loggers)
+    config = ArmDiagramConfig(
+        arm=ArmConfig(model=model, tip_frame=tip_frame, time_step=time_step, q0=q0,
+                      with_board=with_board, board=board),
+        control=ControlConfig(field_period=field_period, source=dict(source or {}),
+                              controller=dict(controller or {}), p_WT_hold=p_WT_hold,
+                              covariance_gains=covariance_gains),
+        human=HumanConfig(segments=tuple(segments), frame=human_frame, p_FH=p_FH),
+        log_period=log_period, estimator_cutoff_hz=estimator_cutoff_hz)
+    return BuildArmDiagram(config, field)
 
 
-def _desired_port(builder, desired, controller, name):
-    """The output port that feeds the controller's desired input ``name``."""
-    if desired is not None and hasattr(desired, "GetOutputPort"):
-        return desired.GetOutputPort(name)
-    return builder.GetSubsystemByName(name + "_source").get_output_port()
+# ---------------------------------------------------------------- simulating
+def initial_context(built: ArmDiagram, q0=None, v0=None):
+    """A new context of ``built.diagram`` with the arm at ``q0`` (default ``built.q0``), ``v0``.
+
+    ``v0`` (nv,) [rad/s] defaults to zeros.
+    """
+    plant, instance = built.plant, built.instance
+    nq, nv = plant.num_positions(instance), plant.num_velocities(instance)
+    q0 = built.q0 if q0 is None else _validate.vector(q0, "q0", nq)
+    v0 = np.zeros(nv) if v0 is None else _validate.vector(v0, "v0", nv)
+    context = built.diagram.CreateDefaultContext()
+    plant_context = plant.GetMyMutableContextFromRoot(context)
+    plant.SetPositions(plant_context, instance, q0)
+    plant.SetVelocities(plant_context, instance, v0)
+    return context
 
 
-def simulate(built: BuiltArmDiagram, duration, q0=None, v0=None):
+def read_logs(built: ArmDiagram, context) -> dict:
+    """The logs in ``context`` as :func:`simulate` returns them."""
+    nq = built.plant.num_positions(built.instance)
+    out = {}
+    n = None
+    for name, logger in built.loggers.items():
+        log = logger.FindLog(context)
+        if n is None:
+            out["t"] = log.sample_times().copy()
+            n = len(out["t"])
+        out[name] = log.data().T.copy()[:n]
+    x = out.pop("x")
+    out["q"], out["v"] = x[:, :nq], x[:, nq:]
+    if "f_human" not in out:
+        out["f_human"] = np.zeros((n, 3))
+    return out
+
+
+def simulate(built: ArmDiagram, duration, q0=None, v0=None, *, context=None):
     """Simulate a built diagram from rest (or ``v0``) and return the logs.
 
     Parameters
     ----------
-    built : BuiltArmDiagram
+    built : ArmDiagram
     duration : float
         Simulated time [s], > 0.
     q0 : array, shape (nq,), optional
         Initial posture [rad]; default ``built.q0``.
     v0 : array, shape (nv,), optional
         Initial joint velocities [rad/s]; default zeros.
+    context : Context, optional
+        Start from this context of ``built.diagram`` instead (e.g. a clone
+        of an :func:`initial_context`); it is advanced in place by
+        ``duration`` and its logs are cleared first. Not with ``q0``, ``v0``.
 
     Returns
     -------
@@ -367,39 +502,17 @@ def simulate(built: BuiltArmDiagram, duration, q0=None, v0=None):
         ``p_WH``, ``v_WT_estimated``. ``f_human`` is zeros without a human.
         All rows share the times ``t``.
     """
-    duration = float(duration)
-    if not (np.isfinite(duration) and duration > 0):
-        raise ValueError(f"duration: must be finite and > 0, got {duration!r}")
-    plant, instance = built.plant, built.instance
-    nq, nv = plant.num_positions(instance), plant.num_velocities(instance)
-    q0 = built.q0 if q0 is None else np.asarray(q0, dtype=float)
-    v0 = np.zeros(nv) if v0 is None else np.asarray(v0, dtype=float)
-    if q0.shape != (nq,) or not np.all(np.isfinite(q0)):
-        raise ValueError(f"q0: expected a finite ({nq},) array, got {q0!r}")
-    if v0.shape != (nv,) or not np.all(np.isfinite(v0)):
-        raise ValueError(f"v0: expected a finite ({nv},) array, got {v0!r}")
-    simulator = Simulator(built.diagram)
-    context = simulator.get_mutable_context()
-    plant_context = plant.GetMyMutableContextFromRoot(context)
-    plant.SetPositions(plant_context, instance, q0)
-    plant.SetVelocities(plant_context, instance, v0)
+    duration = _validate.positive_finite(duration, "duration")
+    if context is None:
+        context = initial_context(built, q0, v0)
+    elif q0 is not None or v0 is not None:
+        raise _validate.InputError("context: q0 and v0 are set in the context, not given")
+    for logger in built.loggers.values():
+        logger.FindMutableLog(context).Clear()
+    simulator = Simulator(built.diagram, context)
     simulator.Initialize()
-    simulator.AdvanceTo(duration)
-
-    out = {}
-    n = None
-    for name, logger in built.loggers.items():
-        log = logger.FindLog(context)
-        if n is None:
-            out["t"] = log.sample_times().copy()
-            n = len(out["t"])
-        data = log.data().T.copy()
-        out[name] = data[:n]
-    x = out.pop("x")
-    out["q"], out["v"] = x[:, :nq], x[:, nq:]
-    if "f_human" not in out:
-        out["f_human"] = np.zeros((n, 3))
-    return out
+    simulator.AdvanceTo(context.get_time() + duration)
+    return read_logs(built, simulator.get_context())
 
 
 def write_graphviz(diagram, path_dot):

@@ -17,7 +17,7 @@ from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
 from pydrake.systems.framework import DiagramBuilder
 
 from drake_flowfield._files import atomic_write_text
-from drake_flowfield._validate import positive_finite
+from drake_flowfield._validate import InputError, positive_finite
 from drake_flowfield.robot.arm import WAM_BOARD, WAM_MODEL_URL, AddArm, AddWritingBoard
 
 __all__ = ["write_html_replay"]
@@ -67,22 +67,22 @@ def write_html_replay(path, t, q, *, model=WAM_MODEL_URL, with_board=True, board
 
     Raises
     ------
-    ValueError
+    InputError
         On shapes that do not match the model, non-finite or non-increasing
         times, a missing folder.
     """
     path = Path(path)
     if not path.parent.is_dir():
-        raise ValueError(f"path: the folder {str(path.parent)!r} does not exist")
+        raise InputError(f"path: the folder {str(path.parent)!r} does not exist")
     t = np.asarray(t, dtype=float).reshape(-1)
     q = np.asarray(q, dtype=float)
     if len(t) < 1 or q.ndim != 2 or q.shape[0] != len(t):
-        raise ValueError(f"q: expected shape (N, nq) with N = len(t) = {len(t)}, got {q.shape}")
+        raise InputError(f"q: expected shape (N, nq) with N = len(t) = {len(t)}, got {q.shape}")
     if not (np.all(np.isfinite(t)) and np.all(np.diff(t) > 0)):
-        raise ValueError("t: must be finite and increasing")
+        raise InputError("t: must be finite and increasing")
     fps = positive_finite(fps, "fps")
     if not np.any(np.all(np.isfinite(q), axis=1)):
-        raise ValueError("q: no row of the log is finite; nothing to replay")
+        raise InputError("q: no row of the log is finite; nothing to replay")
 
     builder = DiagramBuilder()
     plant, scene_graph = AddMultibodyPlantSceneGraph(builder, 0.0)
@@ -92,7 +92,7 @@ def write_html_replay(path, t, q, *, model=WAM_MODEL_URL, with_board=True, board
     plant.Finalize()
     nq = plant.num_positions(instance)
     if q.shape[1] != nq:
-        raise ValueError(f"q: the model has {nq} joints, the log {q.shape[1]}")
+        raise InputError(f"q: the model has {nq} joints, the log {q.shape[1]}")
     meshcat = _meshcat()
     visualizer = MeshcatVisualizer.AddToBuilder(builder, scene_graph, meshcat)
     diagram = builder.Build()
@@ -113,10 +113,10 @@ def write_html_replay(path, t, q, *, model=WAM_MODEL_URL, with_board=True, board
     for name, (points, rgba) in (lines or {}).items():
         points = np.asarray(points, dtype=float)
         if points.ndim != 2 or points.shape[1] != 3:
-            raise ValueError(f"lines[{name!r}]: expected an (M, 3) array, got {points.shape}")
+            raise InputError(f"lines[{name!r}]: expected an (M, 3) array, got {points.shape}")
         points = points[np.all(np.isfinite(points), axis=1)]
         if len(points) < 2:
-            raise ValueError(f"lines[{name!r}]: needs at least 2 finite points")
+            raise InputError(f"lines[{name!r}]: needs at least 2 finite points")
         meshcat.SetLine(f"/lines/{name}", np.ascontiguousarray(points.T), 2.0,
                         Rgba(*map(float, rgba)))
     html = meshcat.StaticHtml()

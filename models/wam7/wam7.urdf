@@ -1,9 +1,9 @@
 <?xml version="1.0"?>
 <!--
   Barrett WAM, 7 degrees of freedom (no hand), with a pen on the tool plate.
-  Written for drake_flowfield from the public numbers collected in
-  /work/shared/wam/WAM_FACTS.md ("the sheet"); no file of Barrett's or of any
-  other model is copied. SI units throughout (m, kg, kg m^2, rad, N m, s).
+  Written for drake_flowfield from Barrett's public numbers (the sources are
+  listed in models/README.md; "the sheet" below is that collection); no file
+  of Barrett's or of any other model is copied. SI units throughout (m, kg, kg m^2, rad, N m, s).
 
   Kinematics: Barrett's standard (Spong) DH table (MAN Table 5 / libbarrett
   wam7w.conf), written with the sheet's section 1.3 recipe: joint i origin =

@@ -1,9 +1,19 @@
 """Drake systems of drake_flowfield: the flow-field source, the impedance controller,
-the scripted human hand and the tip-state systems."""
+the scripted human hand and the tip-state systems. Each keeps its state in its Context."""
 
 from drake_flowfield.robot.systems.flow_source import FlowFieldSource
-from drake_flowfield.robot.systems.human import GraspSegment, HumanForceScript, PushSegment, min_jerk
-from drake_flowfield.robot.systems.impedance import ImpedanceController, damped_task_inertia, rotation_error
+from drake_flowfield.robot.systems.human import (
+    GraspSegment,
+    HumanForceScript,
+    PushSegment,
+    min_jerk,
+)
+from drake_flowfield.robot.systems.impedance import (
+    ImpedanceController,
+    ImpedanceGains,
+    damped_task_inertia,
+    rotation_error,
+)
 from drake_flowfield.robot.systems.tip import TipStateSource, TipVelocityEstimator
 
 __all__ = [
@@ -11,6 +21,7 @@ __all__ = [
     "GraspSegment",
     "HumanForceScript",
     "ImpedanceController",
+    "ImpedanceGains",
     "PushSegment",
     "TipStateSource",
     "TipVelocityEstimator",

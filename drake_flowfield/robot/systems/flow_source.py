@@ -7,6 +7,7 @@ import numbers
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
+from drake_flowfield import _validate
 from drake_flowfield.robot.systems._checks import all_finite
 
 __all__ = ["FlowFieldSource", "PRESENTATIONS", "ACCELERATION_ALONG"]
@@ -21,33 +22,52 @@ def _check_field(field) -> int:
     """Validate the field protocol; return K."""
     for name in ("velocity", "acceleration", "weights"):
         if not callable(getattr(field, name, None)):
-            raise ValueError(
+            raise _validate.InputError(
                 f"field: {type(field).__name__} has no callable '{name}' "
                 "(the field protocol needs velocity(x), acceleration(x, xdot), weights(x))")
     K = getattr(field, "n_components_", None)
     if K is None:
-        raise ValueError(f"field: {type(field).__name__} has no 'n_components_' "
-                         "(is the FlowField fitted?)")
+        raise _validate.InputError(f"field: {type(field).__name__} has no 'n_components_' "
+                                   "(is the FlowField fitted?)")
     if not isinstance(K, numbers.Integral) or K < 0:
-        raise ValueError(f"field: n_components_ must be an integer >= 0, got {K!r}")
+        raise _validate.InputError(f"field: n_components_ must be an integer >= 0, got {K!r}")
     d = getattr(field, "dim_", 3)
     if d != 3:
-        raise ValueError(f"field: the task space of the arm is 3-D, but field.dim_ = {d}")
+        raise _validate.InputError(
+            f"field: the task space of the arm is 3-D, but field.dim_ = {d}")
     return int(K)
 
 
 class FlowFieldSource(LeafSystem):
     """The desired tip motion of a flow field, re-anchored on the measured tip.
 
+    .. pydrake_system::
+
+        name: FlowFieldSource
+        input_ports:
+        - p_WT
+        - v_WT
+        output_ports:
+        - p_WT_desired
+        - v_WT_desired
+        - a_WT_desired
+        - desired_WT
+        - weights
+        - fault
+        - K_trans (gains given)
+        - D_trans (gains given)
+
     At every update time ``t_k`` (a periodic discrete update, period ``dt``) it
     reads the MEASURED tip position ``x = p_WT(t_k)`` and computes::
 
         v_d = field.velocity(x)                     # eq. (1)
-        a_d = field.acceleration(x, v_d)            # method.md section 4
+        a_d = field.acceleration(x, v_d)            # docs/method.md, section 4
         p_d(t_k + dt) = x + dt v_d + 0.5 dt^2 a_d    # eq. (7)
 
     Because the anchor is the measured position, no spring pulls the tip back
-    to a stored path after a person has moved it (method.md section 5).
+    to a stored path after a person has moved it (docs/method.md, section 5).
+    Everything an update computes (anchor, v_d, a_d, weights, fault flag,
+    update time and, with gains, the gains) is discrete state.
 
     Between two updates the desired position is presented as:
 
@@ -90,6 +110,7 @@ class FlowFieldSource(LeafSystem):
         of three).
     weights : (K,) the field's weights at the anchor [-] (K may be 0).
     fault : (1,) 1.0 while the last update was faulty, else 0.0.
+    K_trans, D_trans : (9,) each, with ``gains``: see below.
 
     Parameters
     ----------
@@ -106,11 +127,12 @@ class FlowFieldSource(LeafSystem):
         Anchor used before the first update if the measurement is not finite;
         default the origin.
     gains : CovarianceGains, optional
-        Adds the outputs ``K_WT`` and ``D_WT`` (9 each: 3 x 3 row-major,
+        Adds the outputs ``K_trans`` and ``D_trans`` (9 each: 3 x 3 row-major,
         world frame [N/m], [N s/m]): the translational stiffness and damping
         from the covariances of the active components
-        (:class:`drake_flowfield.learning.stiffness.CovarianceGains`), for an
-        :class:`ImpedanceController` built with ``variable_gains=True``.
+        (:class:`drake_flowfield.learning.stiffness.CovarianceGains`), for the
+        inputs of the same names of an :class:`ImpedanceController` built with
+        ``variable_gains=True``.
     """
 
     def __init__(self, field, period=0.01, *, presentation="polynomial",
@@ -120,43 +142,30 @@ class FlowFieldSource(LeafSystem):
         if gains is not None:
             if not callable(getattr(gains, "gains", None)) or \
                     getattr(gains, "n_components", None) != self._K:
-                raise ValueError(
+                raise _validate.InputError(
                     "gains: expected an object with gains(weights) -> (K, D) and n_components "
                     f"equal to the field's ({self._K}), e.g. a CovarianceGains of this field")
         self._gains = gains
         self._field = field
         fast = getattr(field, "velocity_acceleration_weights", None)
         self._fast = fast if callable(fast) else None
-        try:
-            period = float(period)
-        except (TypeError, ValueError) as err:
-            raise ValueError(f"period: expected a positive number, got {period!r}") from err
-        if not (np.isfinite(period) and period > 0.0):
-            raise ValueError(f"period: must be finite and > 0, got {period!r}")
-        if presentation not in PRESENTATIONS:
-            raise ValueError(f"presentation: must be one of {PRESENTATIONS}, got {presentation!r}")
-        if acceleration_along not in ACCELERATION_ALONG:
-            raise ValueError(f"acceleration_along: must be one of {ACCELERATION_ALONG}, "
-                             f"got {acceleration_along!r}")
-        if p_WT_initial is None:
-            p_WT_initial = np.zeros(3)
-        p_WT_initial = np.asarray(p_WT_initial, dtype=float)
-        if p_WT_initial.shape != (3,) or not np.all(np.isfinite(p_WT_initial)):
-            raise ValueError(f"p_WT_initial: expected a finite (3,) array, got {p_WT_initial}")
-        self._period = period
-        self._presentation = presentation
-        self._along = acceleration_along
+        self._period = _validate.positive_finite(period, "period")
+        self._presentation = _validate.choice(presentation, "presentation", PRESENTATIONS)
+        self._along = _validate.choice(acceleration_along, "acceleration_along",
+                                       ACCELERATION_ALONG)
+        p_WT_initial = np.zeros(3) if p_WT_initial is None else \
+            _validate.vector(p_WT_initial, "p_WT_initial", 3)
         K = self._K
 
         # Discrete state: [anchor p (3), v_d (3), a_d (3), weights (K), fault, t_k]
-        # (+ [K_WT (9), D_WT (9)] with gains).
+        # (+ [K_trans (9), D_trans (9)] with gains).
         self._i_p = slice(0, 3)
         self._i_v = slice(3, 6)
         self._i_a = slice(6, 9)
         self._i_w = slice(9, 9 + K)
         self._i_fault = 9 + K
         self._i_t = 10 + K
-        # With gains: [K_WT (9), D_WT (9)] of the weights, once per update.
+        # With gains: [K_trans (9), D_trans (9)] of the weights, once per update.
         n_gains = 18 if gains is not None else 0
         self._i_gains = slice(11 + K, 11 + K + n_gains)
         x0 = np.zeros(11 + K + n_gains)
@@ -168,8 +177,8 @@ class FlowFieldSource(LeafSystem):
         self._p_port = self.DeclareVectorInputPort("p_WT", 3)
         self._v_port = self.DeclareVectorInputPort("v_WT", 3)
 
-        self.DeclareInitializationDiscreteUpdateEvent(self._Update)
-        self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._Update)
+        self.DeclareInitializationDiscreteUpdateEvent(self.UpdateAnchor)
+        self.DeclarePeriodicDiscreteUpdateEvent(self._period, 0.0, self.UpdateAnchor)
 
         state_and_time = {self.xd_ticket(), self.time_ticket()}
         self._p_desired_port = self.DeclareVectorOutputPort(
@@ -186,9 +195,9 @@ class FlowFieldSource(LeafSystem):
         self._fault_port = self.DeclareVectorOutputPort(
             "fault", 1, self.CalcFault, prerequisites_of_calc={self.xd_ticket()})
         if gains is not None:
-            self.DeclareVectorOutputPort("K_WT", 9, self.CalcStiffness,
+            self.DeclareVectorOutputPort("K_trans", 9, self.CalcStiffness,
                                          prerequisites_of_calc={self.xd_ticket()})
-            self.DeclareVectorOutputPort("D_WT", 9, self.CalcDamping,
+            self.DeclareVectorOutputPort("D_trans", 9, self.CalcDamping,
                                          prerequisites_of_calc={self.xd_ticket()})
 
     # ----------------------------------------------------------------- info
@@ -228,8 +237,13 @@ class FlowFieldSource(LeafSystem):
             return None
         return v_d, a_d, w
 
-    def _Update(self, context, discrete_state):
-        # Written in place into the new state (it starts as a copy of the old).
+    def UpdateAnchor(self, context, discrete_state):
+        """The initialisation and periodic update: anchor, v_d, a_d, weights at the measured tip.
+
+        Written in place into ``discrete_state`` (Drake starts it as a copy
+        of the context's). A subclass may override it (e.g. to model a
+        skipped update by leaving the state as it is).
+        """
         x = discrete_state.get_mutable_vector(self._state_index).get_mutable_value()
         p = self._p_port.Eval(context)
         p_ok = all_finite(p)

@@ -9,12 +9,15 @@ from scipy.interpolate import CubicSpline
 from pydrake.common.value import Value
 from pydrake.multibody.math import SpatialForce
 from pydrake.multibody.plant import ExternallyAppliedSpatialForce_
-from pydrake.multibody.tree import Frame
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from drake_flowfield.robot.systems._checks import all_finite
+from drake_flowfield import _validate
+from drake_flowfield.robot.systems._checks import all_finite, resolve_frame
 
 __all__ = ["GraspSegment", "PushSegment", "HumanForceScript", "min_jerk"]
+
+#: How a GraspSegment's hand moves between waypoints.
+INTERPOLATIONS = ("min_jerk", "spline")
 
 
 def min_jerk(s):
@@ -32,26 +35,17 @@ def min_jerk(s):
 
 
 def _check_times(t_start, t_end, name):
+    """(t_start, t_end) as floats; InputError naming ``name`` unless finite with t_end > t_start."""
     try:
         t0, t1 = float(t_start), float(t_end)
     except (TypeError, ValueError) as err:
-        raise ValueError(f"{name}: t_start and t_end must be numbers") from err
+        raise _validate.InputError(f"{name}: t_start and t_end must be numbers") from err
     if not (np.isfinite(t0) and np.isfinite(t1)):
-        raise ValueError(f"{name}: t_start and t_end must be finite, got {t0}, {t1}")
+        raise _validate.InputError(f"{name}: t_start and t_end must be finite, got {t0}, {t1}")
     if not t1 > t0:
-        raise ValueError(f"{name}: needs t_end > t_start (a positive duration), got "
-                         f"t_start={t0}, t_end={t1}")
+        raise _validate.InputError(f"{name}: needs t_end > t_start (a positive duration), got "
+                                   f"t_start={t0}, t_end={t1}")
     return t0, t1
-
-
-def _nonneg(value, name):
-    try:
-        val = float(value)
-    except (TypeError, ValueError) as err:
-        raise ValueError(f"{name}: expected a number >= 0, got {value!r}") from err
-    if not (np.isfinite(val) and val >= 0.0):
-        raise ValueError(f"{name}: must be finite and >= 0, got {value!r}")
-    return val
 
 
 @dataclass
@@ -106,45 +100,43 @@ class GraspSegment:
 
     def __post_init__(self):
         self.t_start, self.t_end = _check_times(self.t_start, self.t_end, "GraspSegment")
-        P = np.asarray(self.p_W_hand, dtype=float)
-        if P.ndim == 1:
-            P = P[None, :]
-        if P.ndim != 2 or P.shape[1] != 3 or P.shape[0] < 1:
-            raise ValueError(f"GraspSegment.p_W_hand: expected shape (M, 3) with M >= 1, "
-                             f"got {np.shape(self.p_W_hand)}")
-        if not np.all(np.isfinite(P)):
-            raise ValueError("GraspSegment.p_W_hand: waypoints must be finite")
+        P, _ = _validate.points_or_point(self.p_W_hand, "GraspSegment.p_W_hand", 3,
+                                         dim_note="x, y, z")
         self.p_W_hand = P
         M = P.shape[0]
-        if self.interpolation not in ("min_jerk", "spline"):
-            raise ValueError(f"GraspSegment.interpolation: expected 'min_jerk' or 'spline', "
-                             f"got {self.interpolation!r}")
+        _validate.choice(self.interpolation, "GraspSegment.interpolation", INTERPOLATIONS)
         self.from_tip = bool(self.from_tip)
         if self.times is None and self.from_tip:
             T = np.linspace(self.t_start, self.t_end, M + 1)[1:]
         elif self.times is None:
             T = np.linspace(self.t_start, self.t_end, M) if M > 1 else np.array([self.t_start])
         else:
-            T = np.asarray(self.times, dtype=float).reshape(-1)
-            if T.shape != (M,):
-                raise ValueError(f"GraspSegment.times: expected shape ({M},) to match "
-                                 f"p_W_hand, got {T.shape}")
-            if not np.all(np.isfinite(T)):
-                raise ValueError("GraspSegment.times: must be finite")
-            if M > 1 and not np.all(np.diff(T) > 0):
-                raise ValueError(f"GraspSegment.times: must be strictly increasing, got {T}")
-            if self.from_tip and T[0] <= self.t_start:
-                raise ValueError("GraspSegment.times: with from_tip the first waypoint time must "
-                                 "be after t_start (the hand starts at the tip then)")
-            if T[0] < self.t_start - 1e-12 or T[-1] > self.t_end + 1e-12:
-                raise ValueError(f"GraspSegment.times: must lie within [t_start, t_end] = "
-                                 f"[{self.t_start}, {self.t_end}], got {T}")
+            T = self._checked_times(M)
         self.times = T
         self._spline_cache = None
-        self.K_h = _nonneg(self.K_h, "GraspSegment.K_h")
-        self.D_h = _nonneg(self.D_h, "GraspSegment.D_h")
+        self.K_h = _validate.nonnegative_finite(self.K_h, "GraspSegment.K_h")
+        self.D_h = _validate.nonnegative_finite(self.D_h, "GraspSegment.D_h")
         if self.f_max is not None:
-            self.f_max = _nonneg(self.f_max, "GraspSegment.f_max")
+            self.f_max = _validate.nonnegative_finite(self.f_max, "GraspSegment.f_max")
+
+    def _checked_times(self, M) -> np.ndarray:
+        """The given waypoint times (M,) [s], checked against the waypoints and the interval."""
+        name = "GraspSegment.times"
+        T = np.asarray(self.times, dtype=float).reshape(-1)
+        if T.shape != (M,):
+            raise _validate.InputError(f"{name}: expected shape ({M},) to match p_W_hand, "
+                                       f"got {T.shape}")
+        if not np.all(np.isfinite(T)):
+            raise _validate.InputError(f"{name}: must be finite")
+        if M > 1 and not np.all(np.diff(T) > 0):
+            raise _validate.InputError(f"{name}: must be strictly increasing, got {T}")
+        if self.from_tip and T[0] <= self.t_start:
+            raise _validate.InputError(f"{name}: with from_tip the first waypoint time must "
+                                       "be after t_start (the hand starts at the tip then)")
+        if T[0] < self.t_start - 1e-12 or T[-1] > self.t_end + 1e-12:
+            raise _validate.InputError(f"{name}: must lie within [t_start, t_end] = "
+                                       f"[{self.t_start}, {self.t_end}], got {T}")
+        return T
 
     def _path(self, p_start):
         """Waypoints (M', 3) and times (M',), with the start point when from_tip."""
@@ -159,7 +151,7 @@ class GraspSegment:
         ``p_start`` (3,) is where the point was at ``t_start`` (from_tip only).
         """
         if self.from_tip and (p_start is None or not np.all(np.isfinite(p_start))):
-            raise ValueError("GraspSegment.hand: from_tip needs the start point p_start")
+            raise _validate.InputError("GraspSegment.hand: from_tip needs the start point p_start")
         P, T = self._path(p_start)
         if self.interpolation == "spline" and len(T) > 1 and T[0] < t < T[-1]:
             key = None if not self.from_tip else tuple(np.asarray(p_start, dtype=float))
@@ -177,10 +169,10 @@ class GraspSegment:
         delta = P[i + 1] - P[i]
         return P[i] + phi * delta, (dphi / dt) * delta
 
-    def force(self, t, p_WT, v_WT, p_start=None):
-        """Force on the point (3,) [N], world frame, at time t (inside the segment)."""
+    def force(self, t, p_WH, v_WH, p_start=None):
+        """Force on the point H (3,) [N], world frame, at time t (inside the segment)."""
         p_hand, v_hand = self.hand(t, p_start)
-        F = self.K_h * (p_hand - p_WT) + self.D_h * (v_hand - v_WT)
+        F = self.K_h * (p_hand - p_WH) + self.D_h * (v_hand - v_WH)
         if self.f_max is not None:
             norm = np.linalg.norm(F)
             if norm > self.f_max:
@@ -212,17 +204,14 @@ class PushSegment:
 
     def __post_init__(self):
         self.t_start, self.t_end = _check_times(self.t_start, self.t_end, "PushSegment")
-        f = np.asarray(self.f_W, dtype=float)
-        if f.shape != (3,) or not np.all(np.isfinite(f)):
-            raise ValueError(f"PushSegment.f_W: expected a finite (3,) array, got {self.f_W!r}")
-        self.f_W = f
-        self.ramp = _nonneg(self.ramp, "PushSegment.ramp")
+        self.f_W = _validate.vector(self.f_W, "PushSegment.f_W", 3)
+        self.ramp = _validate.nonnegative_finite(self.ramp, "PushSegment.ramp")
         if self.ramp > 0.5 * (self.t_end - self.t_start):
-            raise ValueError(f"PushSegment.ramp: {self.ramp} s exceeds half the duration "
+            raise _validate.InputError(f"PushSegment.ramp: {self.ramp} s exceeds half the duration "
                              f"{self.t_end - self.t_start} s")
 
-    def force(self, t, p_WT, v_WT, p_start=None):
-        """Force on the point (3,) [N], world frame, at time t (inside the segment)."""
+    def force(self, t, p_WH, v_WH, p_start=None):
+        """Force on the point H (3,) [N], world frame, at time t (inside the segment)."""
         if self.ramp == 0.0:
             return self.f_W.copy()
         scale = min(1.0, (t - self.t_start) / self.ramp, (self.t_end - t) / self.ramp)
@@ -230,25 +219,37 @@ class PushSegment:
 
 
 class HumanForceScript(LeafSystem):
-    """A scripted human hand acting on a point T fixed on a frame of the arm.
+    """A scripted human hand acting on a point H fixed on a frame of the arm.
+
+    .. pydrake_system::
+
+        name: HumanForceScript
+        input_ports:
+        - p_WH
+        - v_WH
+        output_ports:
+        - spatial_force
+        - f_human_W
+        - grasping
 
     Outside every segment the force is zero; inside a segment it is the
     segment's :meth:`force` (the first matching segment wins if they overlap).
-    The force is applied at T on T's body through an
-    ``ExternallyAppliedSpatialForce`` (no moment about T).
+    The force is applied at H on H's body through an
+    ``ExternallyAppliedSpatialForce`` (no moment about H). Where each
+    ``from_tip`` grasp began is discrete state, captured at its ``t_start``.
 
     Input ports
     -----------
-    p_WT : (3,) position of the grasped point T in the world frame [m].
-    v_WT : (3,) velocity of T in the world frame [m/s]
+    p_WH : (3,) position of the grasped point H in the world frame [m].
+    v_WH : (3,) velocity of H in the world frame [m/s]
         (from a :class:`~drake_flowfield.robot.systems.TipStateSource` on the same
-        frame and point).
+        frame and point, built with ``point="H"``).
 
     Output ports
     ------------
     spatial_force : abstract, List[ExternallyAppliedSpatialForce_[float]]
         For ``plant.get_applied_spatial_force_input_port()``.
-    f_human_W : (3,) the force on T in the world frame [N] (for logging).
+    f_human_W : (3,) the force on H in the world frame [N] (logged as ``f_human``).
     grasping : (1,) 1.0 while a segment is active, else 0.0.
 
     Parameters
@@ -257,39 +258,26 @@ class HumanForceScript(LeafSystem):
     plant : MultibodyPlant (finalized)
     frame : Frame or str
         Frame F of the grasped point (the tip frame, or e.g. an elbow link's).
-    p_FT : array, shape (3,), default zeros
+    p_FH : array, shape (3,), default zeros
         The grasped point in frame F [m].
     """
 
-    def __init__(self, segments, plant, frame, p_FT=(0.0, 0.0, 0.0)):
+    def __init__(self, segments, plant, frame, p_FH=(0.0, 0.0, 0.0)):
         super().__init__()
         segments = list(segments)
         for i, seg in enumerate(segments):
             if not isinstance(seg, (GraspSegment, PushSegment)):
-                raise ValueError(f"segments[{i}]: expected a GraspSegment or PushSegment, "
-                                 f"got {type(seg).__name__}")
+                raise _validate.InputError(f"segments[{i}]: expected a GraspSegment or "
+                                           f"PushSegment, got {type(seg).__name__}")
         self._segments = segments
-        if isinstance(frame, str):
-            if not plant.HasFrameNamed(frame):
-                raise ValueError(f"frame: the plant has no frame named {frame!r}")
-            frame = plant.GetFrameByName(frame)
-        if not isinstance(frame, Frame):
-            raise ValueError(f"frame: expected a Frame or a frame name, got {frame!r}")
-        p_FT = np.asarray(p_FT, dtype=float)
-        if p_FT.shape != (3,) or not np.all(np.isfinite(p_FT)):
-            raise ValueError(f"p_FT: expected a finite (3,) array, got {p_FT!r}")
+        frame = resolve_frame(plant, frame)
+        p_FH = _validate.vector(p_FH, "p_FH", 3)
         self._body_index = frame.body().index()
-        X_BF = frame.GetFixedPoseInBodyFrame()
-        self._p_BT = X_BF.multiply(p_FT)
-        # Reused output values (set_value copies them into the port's cache).
-        self._force = ExternallyAppliedSpatialForce_[float]()
-        self._force.body_index = self._body_index
-        self._force.p_BoBq_B = self._p_BT
+        self._p_BH = frame.GetFixedPoseInBodyFrame().multiply(p_FH)
         self._zero3 = np.zeros(3)
-        self._no_forces = []
 
-        self._p_port = self.DeclareVectorInputPort("p_WT", 3)
-        self._v_port = self.DeclareVectorInputPort("v_WT", 3)
+        self._p_port = self.DeclareVectorInputPort("p_WH", 3)
+        self._v_port = self.DeclareVectorInputPort("v_WH", 3)
         # Where the point was when each from_tip grasp began (NaN before).
         self._anchors = self.DeclareDiscreteState(np.full(3 * len(segments), np.nan))
         for i, seg in enumerate(segments):
@@ -320,50 +308,46 @@ class HumanForceScript(LeafSystem):
                 return i
         return None
 
-    def _Active(self, t):
-        i = self._ActiveIndex(t)
-        return None if i is None else self._segments[i]
-
-    def Force(self, t, p_WT, v_WT, p_start=None):
-        """The force (3,) [N] in the world frame at time t for tip state p_WT, v_WT.
+    def Force(self, t, p_WH, v_WH, p_start=None, i=None):
+        """The force (3,) [N] in the world frame at time t for the point's state p_WH, v_WH.
 
         ``p_start`` (3,): where the point was when the active grasp began
-        (needed by from_tip grasps; zero force while it is unknown).
+        (needed by from_tip grasps; zero force while it is unknown). ``i``:
+        the active segment's index, if known.
         """
-        seg = self._Active(t)
-        if seg is None:
+        i = self._ActiveIndex(t) if i is None else i
+        if i is None:
             return np.zeros(3)
-        p_WT = np.asarray(p_WT, dtype=float)
-        v_WT = np.asarray(v_WT, dtype=float)
-        if not (all_finite(p_WT) and all_finite(v_WT)):
+        seg = self._segments[i]
+        p_WH = np.asarray(p_WH, dtype=float)
+        v_WH = np.asarray(v_WH, dtype=float)
+        if not (all_finite(p_WH) and all_finite(v_WH)):
             return np.zeros(3)
         if getattr(seg, "from_tip", False) and (p_start is None or not all_finite(p_start)):
             return np.zeros(3)
-        F = seg.force(t, p_WT, v_WT, p_start)
+        F = seg.force(t, p_WH, v_WH, p_start)
         return F if all_finite(F) else np.zeros(3)
 
-    def _ForceFromContext(self, context, i=None):
-        t = context.get_time()
-        if i is None:
-            i = self._ActiveIndex(t)
-        if i is None:
-            return np.zeros(3)
+    def _ForceFromContext(self, context, i):
         anchors = context.get_discrete_state(self._anchors).get_value()
-        return self.Force(t, self._p_port.Eval(context), self._v_port.Eval(context),
-                          anchors[3 * i:3 * i + 3])
+        return self.Force(context.get_time(), self._p_port.Eval(context),
+                          self._v_port.Eval(context), anchors[3 * i:3 * i + 3], i)
 
     def CalcSpatialForces(self, context, output):
         # Outside every segment: no force at all (the common case, every plant step).
         i = self._ActiveIndex(context.get_time())
         if i is None:
-            output.set_value(self._no_forces)
+            output.set_value([])
             return
-        f = self._force
-        f.F_Bq_W = SpatialForce(self._zero3, self._ForceFromContext(context, i))
-        output.set_value([f])
+        force = ExternallyAppliedSpatialForce_[float]()
+        force.body_index = self._body_index
+        force.p_BoBq_B = self._p_BH
+        force.F_Bq_W = SpatialForce(self._zero3, self._ForceFromContext(context, i))
+        output.set_value([force])
 
     def CalcForceVector(self, context, output: BasicVector):
-        output.SetFromVector(self._ForceFromContext(context))
+        i = self._ActiveIndex(context.get_time())
+        output.SetFromVector(np.zeros(3) if i is None else self._ForceFromContext(context, i))
 
     def CalcGrasping(self, context, output: BasicVector):
-        output.SetFromVector([0.0 if self._Active(context.get_time()) is None else 1.0])
+        output.SetFromVector([0.0 if self._ActiveIndex(context.get_time()) is None else 1.0])

@@ -1,29 +1,35 @@
-"""Tip state: exact tip kinematics from the plant state, and a sampled velocity estimator."""
+"""Point kinematics from the plant state, and a sampled tip-velocity estimator."""
 
 from __future__ import annotations
 
-
 import numpy as np
-from pydrake.multibody.tree import Frame, JacobianWrtVariable
-from pydrake.systems.framework import BasicVector, LeafSystem
+from pydrake.common.value import AbstractValue
+from pydrake.multibody.tree import JacobianWrtVariable
+from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
-from drake_flowfield.robot.systems._checks import all_finite
+from drake_flowfield import _validate
+from drake_flowfield.robot.systems._checks import all_finite, resolve_frame
 
 __all__ = ["TipStateSource", "TipVelocityEstimator"]
-
-
-def _point3(value, name: str) -> np.ndarray:
-    arr = np.asarray(value, dtype=float)
-    if arr.shape != (3,) or not np.all(np.isfinite(arr)):
-        raise ValueError(f"{name}: expected a finite (3,) array, got {value!r}")
-    return arr
 
 
 class TipStateSource(LeafSystem):
     """Position and velocity of a point fixed on a frame of the plant (exact kinematics).
 
-    The point T is ``p_FT`` in frame F (the tool-tip frame by default, with
-    ``p_FT = 0``; any frame, e.g. an elbow link's, for a push on the elbow).
+    .. pydrake_system::
+
+        name: TipStateSource
+        input_ports:
+        - state
+        output_ports:
+        - p_WT
+        - v_WT
+
+    The point (T by default, the tool tip) is ``p_FT`` in frame F (the tool-tip
+    frame, with ``p_FT = 0``; or any frame, e.g. an elbow link's, for the point
+    H a hand pushes). ``point`` is its monogram letter, which names the
+    outputs: ``p_WH`` and ``v_WH`` for ``point="H"``. The plant context the
+    kinematics are computed in is a cache entry of this system's context.
 
     Input ports
     -----------
@@ -31,82 +37,94 @@ class TipStateSource(LeafSystem):
 
     Output ports
     ------------
-    p_WT : (3,) position of T in the world frame [m].
-    v_WT : (3,) translational velocity of T in the world frame [m/s].
+    p_WT : (3,) position of the point in the world frame [m] (NaN if the state is not
+        finite, so that downstream systems take their fail-safe path).
+    v_WT : (3,) its translational velocity in the world frame [m/s] (NaN likewise).
 
     Parameters
     ----------
     plant : MultibodyPlant (finalized)
-        The plant; this system keeps a context of its own.
     frame : Frame or str
         Frame F (a frame of ``plant``, or its name).
     p_FT : array, shape (3,), default zeros
-        The point T in frame F [m].
+        The point in frame F [m].
+    point : str, default="T"
+        The point's monogram letter (the output ports are ``p_W<point>``,
+        ``v_W<point>``).
     """
 
-    def __init__(self, plant, frame, p_FT=(0.0, 0.0, 0.0)):
+    def __init__(self, plant, frame, p_FT=(0.0, 0.0, 0.0), *, point="T"):
         super().__init__()
         if not plant.is_finalized():
-            raise ValueError("plant: must be finalized")
-        if isinstance(frame, str):
-            if not plant.HasFrameNamed(frame):
-                raise ValueError(f"frame: the plant has no frame named {frame!r}")
-            frame = plant.GetFrameByName(frame)
-        if not isinstance(frame, Frame):
-            raise ValueError(f"frame: expected a Frame or a frame name, got {frame!r}")
+            raise _validate.InputError("plant: must be finalized")
+        if not (isinstance(point, str) and point.isidentifier()):
+            raise _validate.InputError(f"point: expected a monogram letter, got {point!r}")
         self._plant = plant
-        self._frame = frame
-        self._p_FT = _point3(p_FT, "p_FT")
+        self._frame = resolve_frame(plant, frame)
+        self._p_FT = _validate.vector(p_FT, "p_FT", 3)
         self._at_origin = not np.any(self._p_FT)
-        self._plant_context = plant.CreateDefaultContext()
         self._world = plant.world_frame()
         nx = plant.num_positions() + plant.num_velocities()
         self._state_port = self.DeclareVectorInputPort("state", nx)
+        state_ticket = {self.input_port_ticket(self._state_port.get_index())}
+        model = AbstractValue.Make(plant.CreateDefaultContext())
+        self._plant_context_entry = self.DeclareCacheEntry(
+            "plant_context_at_state",
+            ValueProducer(allocate=model.Clone, calc=self._CalcPlantContext), state_ticket)
         self._p_port = self.DeclareVectorOutputPort(
-            "p_WT", 3, self.CalcPosition,
-            prerequisites_of_calc={self.input_port_ticket(self._state_port.get_index())})
+            f"p_W{point}", 3, self.CalcPosition, prerequisites_of_calc=state_ticket)
         self._v_port = self.DeclareVectorOutputPort(
-            "v_WT", 3, self.CalcVelocity,
-            prerequisites_of_calc={self.input_port_ticket(self._state_port.get_index())})
+            f"v_W{point}", 3, self.CalcVelocity, prerequisites_of_calc=state_ticket)
 
     @property
     def frame(self):
         return self._frame
 
-    def _SetState(self, context) -> bool:
-        """Copy the state into the private plant context; False if it is not finite."""
+    def _CalcPlantContext(self, context, value):
+        """The cache entry: the plant context set to the state (left as is if NaN)."""
         x = self._state_port.Eval(context)
-        if not all_finite(x):
-            # Drake refuses a non-finite state; report NaN so downstream systems
-            # (FlowFieldSource, HumanForceScript) take their fail-safe path.
-            return False
-        self._plant.SetPositionsAndVelocities(self._plant_context, x)
-        return True
+        if all_finite(x):
+            self._plant.SetPositionsAndVelocities(value.get_mutable_value(), x)
+
+    def _PlantContext(self, context):
+        """The plant context at the input state, or None if that state is not finite."""
+        if not all_finite(self._state_port.Eval(context)):
+            return None
+        return self._plant_context_entry.Eval(context)
 
     def CalcPosition(self, context, output: BasicVector):
-        if not self._SetState(context):
+        plant_context = self._PlantContext(context)
+        if plant_context is None:
             output.SetFromVector(np.full(3, np.nan))
             return
-        p = self._plant.CalcPointsPositions(self._plant_context, self._frame,
-                                            self._p_FT, self._world)
+        p = self._plant.CalcPointsPositions(plant_context, self._frame, self._p_FT, self._world)
         output.SetFromVector(p.reshape(3))
 
     def CalcVelocity(self, context, output: BasicVector):
-        if not self._SetState(context):
+        plant_context = self._PlantContext(context)
+        if plant_context is None:
             output.SetFromVector(np.full(3, np.nan))
             return
         if self._at_origin:   # the frame's own origin: one kinematics call
             output.SetFromVector(
-                self._frame.CalcSpatialVelocityInWorld(self._plant_context).translational())
+                self._frame.CalcSpatialVelocityInWorld(plant_context).translational())
             return
         Jv = self._plant.CalcJacobianTranslationalVelocity(
-            self._plant_context, JacobianWrtVariable.kV, self._frame, self._p_FT,
+            plant_context, JacobianWrtVariable.kV, self._frame, self._p_FT,
             self._world, self._world)
-        output.SetFromVector(Jv @ self._plant.GetVelocities(self._plant_context))
+        output.SetFromVector(Jv @ self._plant.GetVelocities(plant_context))
 
 
 class TipVelocityEstimator(LeafSystem):
-    """Tip velocity from sampled positions, as on the real arm (section IV.A).
+    """Tip velocity from sampled positions, as on the real arm (the paper, section IV.A).
+
+    .. pydrake_system::
+
+        name: TipVelocityEstimator
+        input_ports:
+        - p_WT
+        output_ports:
+        - v_WT_estimated
 
     Every ``period`` it samples ``p_WT``, takes the backward difference
     ``v_raw = (p_k - p_{k-1}) / period`` and low-pass filters it with a
@@ -119,7 +137,8 @@ class TipVelocityEstimator(LeafSystem):
     the true velocity by about ``T / 2 + tau`` for slow signals; a constant
     velocity is reproduced exactly in steady state. At initialisation the
     previous sample is the current position and the estimate is zero.
-    Non-finite samples are skipped (the estimate is held).
+    Non-finite samples are skipped (the estimate is held). The last sample
+    and the estimate are discrete state.
 
     Input ports
     -----------
@@ -139,11 +158,8 @@ class TipVelocityEstimator(LeafSystem):
 
     def __init__(self, period=0.001, cutoff_hz=30.0):
         super().__init__()
-        for name, val in (("period", period), ("cutoff_hz", cutoff_hz)):
-            if not (isinstance(val, (int, float, np.floating)) and np.isfinite(val) and val > 0):
-                raise ValueError(f"{name}: must be a finite number > 0, got {val!r}")
-        self._period = float(period)
-        self._cutoff = float(cutoff_hz)
+        self._period = _validate.positive_finite(period, "period")
+        self._cutoff = _validate.positive_finite(cutoff_hz, "cutoff_hz")
         self._alpha = 1.0 - np.exp(-2.0 * np.pi * self._cutoff * self._period)
         self._p_port = self.DeclareVectorInputPort("p_WT", 3)
         # State: [p_prev (3), v_filtered (3)].

@@ -1,0 +1,158 @@
+"""``AddXxx(builder, plant, ...)`` helpers: each adds one system of the closed loop and wires it.
+
+Each returns the system it added. The state the tip source and the
+controller read defaults to the plant's state output; pass another output
+port (``state=``, ``estimated_state=``) to put a measurement model in between.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.systems.primitives import ConstantVectorSource
+
+from drake_flowfield import _validate
+from drake_flowfield.robot.systems import (
+    FlowFieldSource,
+    HumanForceScript,
+    ImpedanceController,
+    TipStateSource,
+)
+
+__all__ = [
+    "AddTipStateSource",
+    "AddFlowFieldSource",
+    "AddImpedanceController",
+    "AddHumanForceScript",
+]
+
+#: The controller's three desired inputs (and a FlowFieldSource's outputs).
+DESIRED_PORTS = ("p_WT_desired", "v_WT_desired", "a_WT_desired")
+
+
+def AddTipStateSource(builder, plant, frame, p_FT=(0.0, 0.0, 0.0), *, name=None, point="T",
+                      state=None):
+    """Add a :class:`TipStateSource` for a point of ``frame``, fed by ``state``.
+
+    ``state`` defaults to ``plant.get_state_output_port()``; ``point`` is the
+    point's monogram letter (the outputs are ``p_W<point>``, ``v_W<point>``).
+    """
+    tip = builder.AddSystem(TipStateSource(plant, frame, p_FT, point=point))
+    if name:
+        tip.set_name(name)
+    builder.Connect(plant.get_state_output_port() if state is None else state,
+                    tip.GetInputPort("state"))
+    return tip
+
+
+def AddFlowFieldSource(builder, field, tip_state, *, period=0.01, factory=FlowFieldSource,
+                       **kwargs):
+    """Add a :class:`FlowFieldSource` fed by ``tip_state``'s ``p_WT`` and ``v_WT``.
+
+    ``factory(field, period, **kwargs)`` builds it (default the class itself;
+    e.g. a subclass that models faults of the update).
+    """
+    source = builder.AddSystem(factory(field, period, **kwargs))
+    source.set_name("flow_field_source")
+    builder.Connect(tip_state.GetOutputPort("p_WT"), source.GetInputPort("p_WT"))
+    builder.Connect(tip_state.GetOutputPort("v_WT"), source.GetInputPort("v_WT"))
+    return source
+
+
+def AddImpedanceController(builder, plant, instance, tip_frame, *, desired=None,
+                           estimated_state=None, **kwargs):
+    """Add an :class:`ImpedanceController` wired to the plant's actuation input.
+
+    Parameters
+    ----------
+    desired : system, (3,) array or None
+        A system with outputs ``p_WT_desired``, ``v_WT_desired``,
+        ``a_WT_desired`` (e.g. a FlowFieldSource, whose stacked
+        ``desired_WT`` is then used: ``desired_input="stacked"`` unless
+        given; and whose ``K_trans``, ``D_trans`` feed the controller's with
+        ``variable_gains=True``); or a fixed tip position p_WT [m] to hold
+        (zero desired velocity and acceleration); or None for gravity
+        compensation only.
+    estimated_state : OutputPort, optional
+        What the controller reads as the arm's state; default
+        ``plant.get_state_output_port(instance)``.
+    **kwargs
+        Passed to :class:`ImpedanceController` (gains, period, task, ...).
+    """
+    if desired is None:
+        kwargs["gravity_compensation_only"] = True
+    is_system = hasattr(desired, "HasOutputPort")
+    if is_system and desired.HasOutputPort("desired_WT"):  # one port read per step, not three
+        kwargs.setdefault("desired_input", "stacked")
+    controller = builder.AddSystem(ImpedanceController(plant, instance, tip_frame, **kwargs))
+    controller.set_name("impedance_controller")
+    builder.Connect(plant.get_state_output_port(instance) if estimated_state is None
+                    else estimated_state, controller.GetInputPort("estimated_state"))
+    builder.Connect(controller.GetOutputPort("actuation"),
+                    plant.get_actuation_input_port(instance))
+    if is_system:
+        _ConnectDesired(builder, desired, controller)
+    else:
+        _AddHeldPosition(builder, desired, controller)
+    return controller
+
+
+def _ConnectDesired(builder, source, controller):
+    """Connect a source's desired motion (and gains) to the controller's inputs."""
+    if controller.HasInputPort("desired_WT"):
+        builder.Connect(source.GetOutputPort("desired_WT"), controller.GetInputPort("desired_WT"))
+    else:
+        for name in DESIRED_PORTS:
+            builder.Connect(source.GetOutputPort(name), controller.GetInputPort(name))
+    if controller.HasInputPort("K_trans"):
+        if not source.HasOutputPort("K_trans"):
+            raise _validate.InputError("variable_gains: needs a FlowFieldSource built with gains")
+        for name in ("K_trans", "D_trans"):
+            builder.Connect(source.GetOutputPort(name), controller.GetInputPort(name))
+
+
+def _AddHeldPosition(builder, p_WT_hold, controller):
+    """Constant sources for a held tip position (None: the origin, for gravity compensation).
+
+    They are named ``p_WT_desired_source``, ``v_WT_desired_source``,
+    ``a_WT_desired_source`` (and ``desired_WT_source`` for a stacked input).
+    """
+    p = np.zeros(3) if p_WT_hold is None else np.asarray(p_WT_hold, dtype=float)
+    if p.shape != (3,) or not np.all(np.isfinite(p)):
+        raise _validate.InputError(f"desired: expected a system, a finite (3,) position or "
+                                   f"None, got {p_WT_hold!r}")
+    if controller.HasInputPort("K_trans"):
+        raise _validate.InputError("variable_gains: needs a FlowFieldSource built with gains")
+    stacked = controller.HasInputPort("desired_WT")
+    for name, value in zip(DESIRED_PORTS, (p, np.zeros(3), np.zeros(3))):
+        src = builder.AddSystem(ConstantVectorSource(value))
+        src.set_name(name + "_source")
+        if not stacked:
+            builder.Connect(src.get_output_port(), controller.GetInputPort(name))
+    if stacked:
+        src = builder.AddSystem(ConstantVectorSource(np.concatenate([p, np.zeros(6)])))
+        src.set_name("desired_WT_source")
+        builder.Connect(src.get_output_port(), controller.GetInputPort("desired_WT"))
+
+
+def AddHumanForceScript(builder, plant, segments, frame, p_FH=(0.0, 0.0, 0.0), *, name=None):
+    """Add a :class:`HumanForceScript` on a point H of ``frame`` and its own point source.
+
+    The point source (a :class:`TipStateSource` with ``point="H"``, named
+    ``<name>_point``) reads the plant's true state: the hand feels the arm
+    itself, not a measurement of it.
+
+    Returns
+    -------
+    HumanForceScript
+        Its ``spatial_force`` output is connected to the plant's applied
+        spatial force input.
+    """
+    name = name or "human"
+    point = AddTipStateSource(builder, plant, frame, p_FH, name=name + "_point", point="H")
+    human = builder.AddSystem(HumanForceScript(segments, plant, frame, p_FH))
+    human.set_name(name)
+    builder.Connect(point.GetOutputPort("p_WH"), human.GetInputPort("p_WH"))
+    builder.Connect(point.GetOutputPort("v_WH"), human.GetInputPort("v_WH"))
+    builder.Connect(human.GetOutputPort("spatial_force"),
+                    plant.get_applied_spatial_force_input_port())
+    return human

@@ -1,0 +1,103 @@
+"""The closed loop is reproducible from its Context: reset, cloned, with faults and variable gains.
+
+No system keeps state outside its Context, so simulating a context, resetting
+it to its initial value and simulating again gives the same logs bit for bit;
+so does a clone of the initial context, and a clone taken midway and run on.
+The loop here has every stateful part: the field's source with covariance
+gains (variable gains into the controller), a scripted hand that grasps the
+tip, sensor noise, a NaN in the measured state and a skipped field update.
+Two diagrams only (Python LeafSystems are not freed in Drake 1.51).
+"""
+
+import numpy as np
+import pytest
+from pydrake.systems.analysis import InitializeParams, Simulator
+
+from drake_flowfield.robot.arm import WamPenIK
+from drake_flowfield.robot.diagram import (
+    ArmConfig,
+    ArmDiagramConfig,
+    BuildArmDiagram,
+    ControlConfig,
+    HumanConfig,
+    initial_context,
+    read_logs,
+    simulate,
+)
+from drake_flowfield.robot.systems import GraspSegment
+from fault_models import SkippingFlowFieldSource, faulty_sensors
+
+DURATION = 0.6      # [s]
+NAN_WINDOW = (0.2995, 0.3005)
+
+
+@pytest.fixture(scope="module")
+def faulty_loop():
+    from drake_flowfield.experiments.letters import letters_field
+
+    field, p_start = letters_field(n_per_letter=4, n_demos=3)
+    away = np.asarray(p_start) + [-0.05, 0.0, 0.05]
+    config = ArmDiagramConfig(
+        arm=ArmConfig(q0=WamPenIK(p_start)),
+        control=ControlConfig(covariance_gains=dict(k_min=500.0, k_max=3000.0)),
+        human=HumanConfig(segments=[GraspSegment(0.1, 0.5, away[None, :], times=[0.4],
+                                                 from_tip=True)]),
+        log_period=1e-3, estimator_cutoff_hz=30.0)
+
+    def source_factory(field, period, **kwargs):
+        return SkippingFlowFieldSource(field, period, [0.25], **kwargs)
+    return BuildArmDiagram(config, field,
+                           measurement=faulty_sensors(std_q=1e-4, std_v=1e-2, t_nan=NAN_WINDOW),
+                           source_factory=source_factory)
+
+
+def _assert_same(a, b):
+    assert a.keys() == b.keys()
+    for key in a:
+        np.testing.assert_array_equal(a[key], b[key], err_msg=key)
+
+
+def test_faulty_loop_with_variable_gains_is_what_it_claims(faulty_loop):
+    """The loop below does take every faulty and variable path."""
+    built = faulty_loop
+    assert built.systems["controller"].HasInputPort("K_trans")
+    logs = simulate(built, DURATION, context=initial_context(built))
+    assert logs["fault"].max() == 1.0 and logs["source_fault"].max() == 1.0   # the NaN
+    assert np.abs(logs["f_human"]).max() > 1.0                                 # the hand
+    assert np.all(np.isfinite(logs["tau"]))
+
+
+def test_reset_context_gives_identical_logs(faulty_loop):
+    built = faulty_loop
+    initial = initial_context(built)
+    simulator = Simulator(built.diagram, initial.Clone())
+    context = simulator.get_mutable_context()
+    runs = []
+    for _ in range(2):
+        context.SetTimeStateAndParametersFrom(initial)
+        for logger in built.loggers.values():
+            logger.FindMutableLog(context).Clear()
+        simulator.Initialize()
+        simulator.AdvanceTo(DURATION)
+        runs.append(read_logs(built, context))
+    assert len(runs[0]["t"]) == round(DURATION / 1e-3) + 1
+    _assert_same(runs[0], runs[1])
+    # And a fresh simulator on a clone of the initial context: the same again.
+    _assert_same(runs[0], simulate(built, DURATION, context=initial.Clone()))
+
+
+def test_context_cloned_midway_runs_on_identically(faulty_loop):
+    built = faulty_loop
+    straight = simulate(built, DURATION, context=initial_context(built))
+    simulator = Simulator(built.diagram, initial_context(built))
+    simulator.Initialize()
+    # After the skipped update, before the NaN, between two events (none pending).
+    simulator.AdvanceTo(0.2705)
+    midway = simulator.get_context().Clone()
+    simulator.AdvanceTo(DURATION)
+    first = read_logs(built, simulator.get_context())
+    _assert_same(straight, first)
+    other = Simulator(built.diagram, midway)
+    other.Initialize(InitializeParams(suppress_initialization_events=True))
+    other.AdvanceTo(DURATION)
+    _assert_same(first, read_logs(built, other.get_context()))
