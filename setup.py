@@ -6,10 +6,15 @@ files) stay at the top of the repository, where users look for them, and are
 installed as ``drake_flowfield/models`` and ``drake_flowfield/examples``.
 """
 
-from setuptools import find_packages, setup
+from setuptools import find_namespace_packages, find_packages, setup
+
+# models/ holds data only; its subfolders (one per robot) are listed as packages
+# too, so that setuptools ships their files without warning.
+MODELS = ["drake_flowfield.models"] + [
+    f"drake_flowfield.models.{name}" for name in find_namespace_packages(where="models")]
 
 setup(
     packages=find_packages(include=["drake_flowfield", "drake_flowfield.*"])
-    + ["drake_flowfield.models", "drake_flowfield.examples"],
+    + MODELS + ["drake_flowfield.examples"],
     package_dir={"drake_flowfield.models": "models", "drake_flowfield.examples": "examples"},
 )

@@ -8,21 +8,43 @@ Subcommands:
 - ``learn DEMOS --out SKILL``: fit a skill from a demonstration file.
 - ``bench lasa --out DIR``: the LASA handwriting benchmark.
 
-A user error (a missing file, bad YAML, an unknown skill) prints one line
-``drake-flowfield: error: ...`` and exits with status 2, without a traceback.
+Exit status: 0 on success; 2 for a user error, which prints one line
+``drake-flowfield: error: ...`` without a traceback (an
+:class:`~drake_flowfield._validate.InputError` from any layer: a bad argument,
+file, shape or value; a file-system error on a path the user gave; a scenario
+file's YAML error); 1 for anything else, a bug, which shows its traceback.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from pathlib import Path
 
-__all__ = ["main"]
+from drake_flowfield import __version__
+from drake_flowfield._validate import InputError
+
+__all__ = ["main", "UserError", "USER_ERRORS"]
 
 
-class UserError(Exception):
-    """An error in what the user asked for; reported in one line."""
+class UserError(InputError):
+    """An error in what the user asked for on the command line; reported in one line."""
+
+
+#: What the command reports as a user error (one line, exit status 2); anything
+#: else propagates with its traceback (exit status 1). InputError covers the
+#: scenario files' YAML errors (:func:`~drake_flowfield.experiments.config.load_scenario`).
+USER_ERRORS = (InputError, FileNotFoundError, IsADirectoryError, NotADirectoryError,
+               PermissionError)
+
+
+def _draw_to_files():
+    """The commands draw only to files: a non-interactive backend, unless MPLBACKEND is set."""
+    if "MPLBACKEND" not in os.environ:
+        import matplotlib
+
+        matplotlib.use("Agg")
 
 
 def _out_dir(path: str) -> Path:
@@ -63,17 +85,18 @@ def cmd_learn(args) -> int:
     periods = np.concatenate([np.diff(t) for t in times])
     uniform = np.ptp(periods) <= 1e-6 * max(np.mean(periods), 1e-12)
     if uniform and args.smoothing_window:
-        X, Xdot = demonstrations_to_xy(demos, dt=float(np.mean(periods)),
-                                       smoothing_window=args.smoothing_window)
+        X, Xdot, groups = demonstrations_to_xy(demos, dt=float(np.mean(periods)),
+                                               smoothing_window=args.smoothing_window,
+                                               return_groups=True)
     else:
-        X, Xdot = demonstrations_to_xy(demos, times=times)
+        X, Xdot, groups = demonstrations_to_xy(demos, times=times, return_groups=True)
     out = Path(args.out)
     if out.suffix != ".json":
         raise UserError(f"--out: skill files end in .json, got {out.name!r}")
     if not out.parent.is_dir():
         raise UserError(f"--out: the folder {out.parent} does not exist")
     field = FlowField(n_components=args.components, weighting=args.weighting,
-                      random_state=args.seed).fit(X, Xdot)
+                      random_state=args.seed).fit(X, Xdot, groups)
     field.skill_names_ = [args.name or out.stem]
     field.save(out)
     speed = np.linalg.norm(field.velocity(X) - Xdot, axis=1)
@@ -90,20 +113,25 @@ def cmd_bench(args, rest) -> int:
         raise UserError(f"bench: unknown suite {args.suite!r}; available: lasa")
     from drake_flowfield.bench import lasa
 
+    _draw_to_files()
     return lasa.main(rest)
 
 
 def cmd_demo(args) -> int:
-    from drake_flowfield.experiments import paper
+    from drake_flowfield.experiments.demo import main_demo
 
-    return paper.main_demo(_out_dir(args.out), jobs=args.jobs, quick=args.quick, html=args.html)
+    if args.jobs < 1:
+        raise UserError(f"--jobs: expected an integer >= 1, got {args.jobs}")
+    _draw_to_files()
+    return main_demo(_out_dir(args.out), jobs=args.jobs, quick=args.quick, html=args.html)
 
 
 def cmd_run(args) -> int:
-    from drake_flowfield.experiments import config, paper
+    from drake_flowfield.experiments.config import load_scenario
+    from drake_flowfield.experiments.runs import main_run
 
-    scenario = config.load_scenario(args.scenario)
-    return paper.main_run(scenario, _out_dir(args.out), html=args.html)
+    scenario = load_scenario(args.scenario)
+    return main_run(scenario, _out_dir(args.out), html=args.html)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -111,6 +139,7 @@ def build_parser() -> argparse.ArgumentParser:
         prog="drake-flowfield",
         description="Flow fields with independent weights for safe physical human-robot "
                     "interaction (Pistillo, Calinon, Caldwell, IROS 2011), in Drake.")
+    parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     sub = parser.add_subparsers(dest="command", required=True)
 
     p = sub.add_parser("demo", help="teach, learn, stop and switch under every weighting scheme")
@@ -148,23 +177,16 @@ def main(argv=None) -> int:
     args, rest = parser.parse_known_args(argv)
     if rest and args.command != "bench":
         parser.error(f"unrecognized arguments: {' '.join(rest)}")
+    commands = {"learn": cmd_learn, "demo": cmd_demo, "run": cmd_run,
+                "bench": lambda a: cmd_bench(a, rest)}
     try:
-        if args.command == "learn":
-            return cmd_learn(args)
-        if args.command == "bench":
-            return cmd_bench(args, rest)
-        if args.command == "demo":
-            return cmd_demo(args)
-        if args.command == "run":
-            return cmd_run(args)
-    except (UserError, ValueError, FileNotFoundError, IsADirectoryError, PermissionError) as err:
+        return commands[args.command](args)
+    except USER_ERRORS as err:
         print(f"drake-flowfield: error: {err}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("drake-flowfield: interrupted", file=sys.stderr)
         return 130
-    parser.error(f"unknown command {args.command!r}")
-    return 2
 
 
 if __name__ == "__main__":

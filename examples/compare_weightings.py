@@ -33,7 +33,7 @@ from pathlib import Path
 
 import numpy as np
 
-from drake_flowfield import WEIGHTINGS, FlowField, demonstrations_to_xy, load_letter
+from drake_flowfield import WEIGHTINGS, FlowField, InputError, demonstrations_to_xy, load_letter
 from drake_flowfield.bench.metrics import direction_error, far_field_speed, velocity_rmse
 from drake_flowfield.data.demos import load_demonstrations
 
@@ -59,7 +59,7 @@ def evaluate(demos, times, n_components=8, seed=0, folds=None):
     ``folds``: hold out only the first ``folds`` demonstrations (default all).
     """
     if len(demos) < 2:
-        raise ValueError("demos: need at least 2 demonstrations (one is held out in turn)")
+        raise InputError("demos: need at least 2 demonstrations (one is held out in turn)")
     rows = {w: [] for w in WEIGHTINGS}
     for k in range(len(demos) if folds is None else min(folds, len(demos))):
         train = [d for i, d in enumerate(demos) if i != k]
@@ -135,12 +135,12 @@ def main(argv=None) -> dict:
         p.error("--folds: must be >= 1")
     try:
         demos, times, label = _demos(args)
-    except (ValueError, FileNotFoundError, ImportError) as err:
+    except (InputError, FileNotFoundError, ImportError) as err:   # ImportError: the lasa extra
         p.error(str(err))
     args.out.mkdir(parents=True, exist_ok=True)
     try:
         result = evaluate(demos, times, K, folds=args.folds)
-    except ValueError as err:
+    except InputError as err:
         p.error(str(err))
     keys = [("velocity_rmse", "velocity RMSE (held out)", "{:.4g}"),
             ("direction_error", "direction error |1 - cos|", "{:.3f}"),

@@ -34,7 +34,7 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput
 
-from drake_flowfield import FlowField, demonstrations_to_xy
+from drake_flowfield import FlowField, InputError, demonstrations_to_xy
 from drake_flowfield.robot.arm import (
     ARM7_DRAWING_POSTURE,
     ARM7_MODEL_URL,
@@ -45,7 +45,7 @@ from drake_flowfield.robot.arm import (
     AddArm,
 )
 from drake_flowfield.data.demos import load_demonstrations, save_demonstrations
-from drake_flowfield.robot.diagram import (
+from drake_flowfield.robot.builders import (
     AddFlowFieldSource,
     AddHumanForceScript,
     AddImpedanceController,
@@ -73,7 +73,7 @@ def circle_demonstrations(center_W, n=5, radius=0.06, period=4.0, dt=0.01, seed=
 def initial_tip(model, tip_frame, q0=None):
     """(q0 (nq,) [rad], p_WT (3,) [m]): the posture (default zeros) and its tip position.
 
-    Raises ValueError for a tip frame the model does not have or a q0 of the
+    Raises InputError for a tip frame the model does not have or a q0 of the
     wrong size.
     """
     builder = DiagramBuilder()
@@ -82,10 +82,10 @@ def initial_tip(model, tip_frame, q0=None):
     plant.Finalize()
     nq = plant.num_positions(instance)
     if not plant.HasFrameNamed(tip_frame, instance):
-        raise ValueError(f"--tip-frame: the model has no frame named {tip_frame!r}")
+        raise InputError(f"--tip-frame: the model has no frame named {tip_frame!r}")
     q0 = np.zeros(nq) if q0 is None else np.asarray(q0, float)
     if q0.shape != (nq,) or not np.all(np.isfinite(q0)):
-        raise ValueError(f"--q0: the model has {nq} joints; give {nq} finite angles, "
+        raise InputError(f"--q0: the model has {nq} joints; give {nq} finite angles, "
                          f"got {q0.size} values")
     ctx = plant.CreateDefaultContext()
     plant.SetPositions(ctx, instance, q0)
@@ -141,13 +141,13 @@ def main(argv=None) -> dict:
         p.error("--tip-frame and --q0 go with --model")
     try:
         q0, p0 = initial_tip(model, tip_frame, q0)
-    except (ValueError, FileNotFoundError) as err:
+    except (ValueError, FileNotFoundError) as err:   # the model file, frame or posture
         p.error(str(err))
     demos = times = None
     if args.demos:
         try:
             demos, times = load_demonstrations(args.demos)
-        except (ValueError, FileNotFoundError) as err:
+        except (InputError, FileNotFoundError) as err:
             p.error(f"--demos: {err}")
         if any(np.shape(d)[1] != 3 for d in demos):
             p.error("--demos: the arm's tip moves in 3-D: each demonstration must be (T, 3) [m]")
@@ -156,8 +156,8 @@ def main(argv=None) -> dict:
         demos, dt = circle_demonstrations(p0 - np.array([0.0, 0.06, 0.0]))
         save_demonstrations(args.out / "demos_circle.npz", demos, dt=dt)
         demos, times = load_demonstrations(args.out / "demos_circle.npz")
-    X, Xdot = demonstrations_to_xy(demos, times=times)
-    field = FlowField("bic", args.weighting, max_components=12, min_std=0.005).fit(X, Xdot)
+    X, Xdot, groups = demonstrations_to_xy(demos, times=times, return_groups=True)
+    field = FlowField("bic", args.weighting, max_components=12, min_std=0.005).fit(X, Xdot, groups)
     field.save(args.out / f"skill_{args.weighting}.json")
     print(f"learned: {field.describe()}")
 

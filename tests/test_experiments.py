@@ -1,6 +1,6 @@
 """The paper's experiments end to end, through the command line (one full demo run).
 
-Asserted (issue 4): with independent and gated weights the arm stays within
+Asserted: with independent and gated weights the arm stays within
 2 mm of where it is released far away and the commanded speed falls below
 1 mm/s within 1 s; with gated weights the drawn B lies within 5 mm (mean) of
 the B demonstrations, covers at least 90 % of the arc still ahead of it at
@@ -182,3 +182,27 @@ def test_example_scenarios_load_and_validate():
         cfg = load_scenario(path)
         assert cfg.duration > max(g.t_end for g in cfg.grasps)
     assert load_scenario(examples_dir() / "stop_and_switch_bounded.yaml").max_speed == 0.25
+
+
+def test_a_skill_from_a_file_starts_at_its_stored_start_point(tmp_path):
+    """Not at a component mean: the file keeps the mean first demonstration position."""
+    from drake_flowfield import FlowField, demonstrations_to_xy, load_letter
+    from drake_flowfield.experiments.runs import _start_point
+    from drake_flowfield.experiments.teaching import _stand_in_demos
+
+    letter = load_letter("A")
+    demos = [np.column_stack([d / 100.0, np.zeros(len(d))]) for d in letter.demos]
+    field = FlowField(6).fit(*demonstrations_to_xy(demos, dt=letter.dt, return_groups=True))
+    field.save(tmp_path / "a.json")
+    loaded = FlowField.load(tmp_path / "a.json")
+    start = np.mean([d[0] for d in demos], axis=0)
+    np.testing.assert_allclose(_start_point(_stand_in_demos(loaded)), start, atol=1e-12)
+    assert np.min(np.linalg.norm(loaded.means_ - start, axis=1)) > 1e-3
+
+
+def test_teaching_more_demonstrations_than_the_data_hold_is_a_user_error():
+    from drake_flowfield import InputError
+    from drake_flowfield.experiments.letters import letter_paths
+
+    with pytest.raises(InputError, match="teaching.demonstrations"):
+        letter_paths("A", 1000, height=0.16)

@@ -7,9 +7,11 @@ import sys
 import numpy as np
 import pytest
 
-from drake_flowfield.data import lasa
 from drake_flowfield.bench import lasa as bench
+from drake_flowfield.bench import lasa_protocol as protocol
 from drake_flowfield.bench import metrics as M
+from drake_flowfield.bench.lasa_report import CSV_COLUMNS
+from drake_flowfield.data import lasa
 
 needs_lasa = pytest.mark.skipif(not lasa.lasa_available(), reason=lasa.LASA_EXTRA_HINT)
 
@@ -85,7 +87,7 @@ class _Linear:
 
 def test_rollout_batch_is_euler_and_stops_when_slow():
     X0 = np.array([[10.0, 0.0], [0.0, -1.0], [0.0, 0.0]])
-    paths = bench.rollout_batch(_Linear(), X0, dt=0.01, max_steps=3000, stop_speed=0.01)
+    paths = protocol.rollout_batch(_Linear(), X0, dt=0.01, max_steps=3000, stop_speed=0.01)
     # Euler on xdot = -x: x_n = x0 (1 - dt)^n; stops at the first sample with
     # |x_n| < 0.01, i.e. n = ceil(log(0.01 / |x0|) / log(0.99)).
     for x0, p in zip(X0, paths):
@@ -94,14 +96,14 @@ def test_rollout_batch_is_euler_and_stops_when_slow():
         assert len(p) == n_stop + 1
         np.testing.assert_allclose(p, x0 * 0.99 ** np.arange(len(p))[:, None], rtol=1e-9, atol=1e-12)
     # With a threshold never reached, every rollout has max_steps + 1 samples.
-    assert [len(p) for p in bench.rollout_batch(_Linear(), X0[:2], 0.01, 50, 0.0)] == [51, 51]
+    assert [len(p) for p in protocol.rollout_batch(_Linear(), X0[:2], 0.01, 50, 0.0)] == [51, 51]
 
 
 # ------------------------------------------------------- gated vs gmm
 @needs_lasa
 @pytest.mark.parametrize("name", ["Angle", "CShape", "GShape", "Sine", "Worm"])
 def test_gated_matches_gmm_inside_and_is_still_far_away(name):
-    demos = bench.kept_demonstrations(lasa.load_lasa_motion(name))
+    demos = protocol.kept_demonstrations(lasa.load_lasa_motion(name))
     X = np.vstack([p for p, _ in demos[:4]])
     Xdot = np.vstack([v for _, v in demos[:4]])
     Xt = np.vstack([p for p, _ in demos[4:]])
@@ -109,7 +111,7 @@ def test_gated_matches_gmm_inside_and_is_still_far_away(name):
     mean_speed = np.mean(np.linalg.norm(Xdot, axis=1))
     result = {}
     for method in ("gmm", "gated"):
-        model = bench.fit_method(method, X, Xdot, 8, seed=0)
+        model = protocol.fit_method(method, X, Xdot, 8, seed=0)
         far = M.far_field_speed(model, X)
         assert far["n_far"] > 100  # the box reaches well beyond 5 sigma
         result[method] = (M.velocity_rmse(model.velocity(Xt), Xdot_t), far["max"] / mean_speed)
@@ -130,8 +132,8 @@ def test_quick_benchmark_writes_csv_md_png_with_finite_numbers(tmp_path):
         rows = list(csv.DictReader(f))
     # 3 motions x 4 methods x 2 K modes x 2 splits x 1 seed
     assert len(rows) == 3 * 4 * 2 * 2
-    assert {r["motion"] for r in rows} == set(bench.QUICK_MOTIONS)
-    numeric = [c for c in bench.CSV_COLUMNS if c not in ("motion", "single_shape", "method", "k_mode",
+    assert {r["motion"] for r in rows} == set(protocol.QUICK_MOTIONS)
+    numeric = [c for c in CSV_COLUMNS if c not in ("motion", "single_shape", "method", "k_mode",
                                                          "split", "seed")]
     for r in rows:
         for c in numeric:
@@ -151,7 +153,7 @@ def test_quick_benchmark_writes_csv_md_png_with_finite_numbers(tmp_path):
             assert float(r["far_max_rel"]) > 1e-6
     summary = res["paths"]["summary"].read_text()
     assert "SEDS (reference)" in summary and "3.58 ± 1.21" in summary and "0.099 ± 0.062" in summary
-    for method in bench.METHODS:
+    for method in protocol.METHODS:
         assert f"| {method} | bic |" in summary and f"| {method} | fixed |" in summary
     assert res["paths"]["png"].read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 

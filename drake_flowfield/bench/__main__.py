@@ -1,9 +1,9 @@
-"""``python -m drake_flowfield.bench``: the performance benchmarks (issue 7).
+"""``python -m drake_flowfield.bench``: the performance benchmarks.
 
 Usage::
 
-    python -m drake_flowfield.bench --json perf.json        # full sizes, a few minutes
-    python -m drake_flowfield.bench --json perf.json --tiny # every size shrunk (seconds)
+    python -m drake_flowfield.bench --json perf.json        # full sizes
+    python -m drake_flowfield.bench --json perf.json --tiny # every size shrunk (a smoke run)
 
 Prints one line per benchmark against its target and writes every number
 (medians with min and max, ratios measured side by side) to the JSON file.
@@ -27,6 +27,7 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     from pathlib import Path
 
+    from drake_flowfield._validate import InputError
     from drake_flowfield.bench.perf import format_report, run_perf_benchmarks, write_json
 
     path = Path(args.json)
@@ -39,7 +40,7 @@ def main(argv=None) -> int:
                                  progress=lambda msg: print(msg, file=sys.stderr, flush=True))
     try:
         write_json(result, path)
-    except (ValueError, PermissionError) as err:
+    except (InputError, PermissionError) as err:
         print(f"python -m drake_flowfield.bench: error: {err}", file=sys.stderr)
         return 2
     print(format_report(result))

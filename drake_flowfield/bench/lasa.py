@@ -4,8 +4,8 @@ Run as ``drake-flowfield bench lasa --out DIR`` (or :func:`main`), or from
 Python with :func:`run_lasa_benchmark`.
 
 Protocol (that of the LPV-DS evaluation, nbfigueroa/ds-opt,
-``evaluation-scripts/evaluate_LPVDS.m``, sibling of the ``evaluate_SEDS.m``
-the issue cites):
+``evaluation-scripts/evaluate_LPVDS.m``, sibling of its ``evaluate_SEDS.m``;
+the settings are :class:`~drake_flowfield.bench.lasa_protocol.Protocol`):
 
 * every 2nd sample of each demonstration is kept (500 of 1000);
 * split ``"4/3"``: fit on demonstrations 1-4, metrics on them (train) and on
@@ -36,191 +36,45 @@ the issue cites):
 
 Outputs in ``out_dir``: ``results.csv`` (one row per motion x method x K
 mode x split x seed), ``summary.md`` (mean +- std over motions, with the
-SEDS numbers of the LPV-DS authors beside ours) and ``rollouts.png``.
-No Drake import.
+SEDS numbers of the LPV-DS authors beside ours) and ``rollouts.png``
+(:mod:`drake_flowfield.bench.lasa_report`). No Drake import.
 """
 
 from __future__ import annotations
 
 import argparse
-import csv
-import math
 import sys
 import time
 from concurrent.futures import ProcessPoolExecutor
-from dataclasses import asdict, dataclass
+from dataclasses import asdict
 from pathlib import Path
 
 import numpy as np
 
+from drake_flowfield._validate import InputError, integer
 from drake_flowfield.bench import metrics as M
-from drake_flowfield.learning.flowfield import FlowField
-from drake_flowfield.learning.gmr import GMRField
+from drake_flowfield.bench.lasa_protocol import (
+    K_MODES,
+    METHODS,
+    QUICK_MOTIONS,
+    SPLITS,
+    Protocol,
+    fit_method,
+    kept_demonstrations,
+    rollout_batch,
+)
+from drake_flowfield.bench.lasa_report import plot_rollouts, summary_markdown, write_csv
 from drake_flowfield.data.lasa import (
+    LASA_EXTRA_HINT,
+    lasa_available,
     lasa_motion_names,
     lasa_single_shape_names,
     load_lasa_motion,
 )
+from drake_flowfield.learning.flowfield import FlowField
+from drake_flowfield.learning.gmr import GMRField
 
-__all__ = [
-    "METHODS",
-    "K_MODES",
-    "SEDS_REFERENCE",
-    "Protocol",
-    "evaluate_motion",
-    "fit_method",
-    "kept_demonstrations",
-    "main",
-    "rollout_batch",
-    "run_lasa_benchmark",
-]
-
-#: The methods compared: the three weighting schemes and the GMR baseline.
-METHODS = ("independent", "gmm", "gated", "gmr")
-#: How K is chosen.
-K_MODES = ("bic", "fixed")
-#: Splits: fit on the first ``n`` demonstrations, test on the rest.
-SPLITS = {"4/3": 4, "7/0": 7}
-#: Motions of ``--quick``.
-QUICK_MOTIONS = ("Angle", "Sine", "Worm")
-
-#: SEDS on the 26 single shapes, from the LPV-DS authors' stored results
-#: (nbfigueroa/ds-opt, results/seds_stats_all.mat): mean and std.
-SEDS_REFERENCE = {
-    "rmse_train": (3.58, 1.21),
-    "rmse_test": (6.34, 6.71),
-    "edot_train": (0.066, 0.071),
-    "edot_test": (0.099, 0.062),
-}
-
-# Rollout coordinates are clipped here [mm] so that a diverging field stays
-# finite (the flow field refuses inputs beyond 1e12).
-_CLIP = 1e9
-
-
-@dataclass(frozen=True)
-class Protocol:
-    """Settings of the benchmark protocol (defaults: the LPV-DS evaluation).
-
-    Attributes
-    ----------
-    sample_step : int
-        Keep every ``sample_step``-th sample.
-    start_index : int
-        Rollouts start at this kept sample (0-based; 19 is the 20th).
-    dt : float
-        Rollout step [s].
-    max_steps : int
-        Rollout length limit.
-    stop_speed_fraction : float
-        A rollout stops when its speed is below this fraction of the mean
-        training speed.
-    far_threshold : float
-        Mahalanobis radius of the far-field metric.
-    far_grid : int
-        Grid points per axis of the far-field metric.
-    max_components : int
-        Upper end of the BIC search.
-    bic_step : int
-        The BIC search sees every ``bic_step``-th training sample (2, as the
-        LPV-DS script); the chosen K is then fitted on all of them.
-    """
-
-    sample_step: int = 2
-    start_index: int = 19
-    dt: float = 0.01
-    max_steps: int = 3000
-    stop_speed_fraction: float = 1e-2
-    far_threshold: float = 5.0
-    far_grid: int = 101
-    max_components: int = 15
-    bic_step: int = 2
-
-
-# --------------------------------------------------------------- building
-def kept_demonstrations(motion, sample_step: int = 2):
-    """Every ``sample_step``-th sample of each demonstration.
-
-    Parameters
-    ----------
-    motion : LasaMotion
-    sample_step : int
-
-    Returns
-    -------
-    demos : list of (positions, velocities)
-        Arrays of shape (ceil(1000 / sample_step), 2), [mm] and [mm/s].
-    """
-    return [(p[::sample_step], v[::sample_step]) for p, v in zip(motion.positions, motion.velocities)]
-
-
-def fit_method(method: str, X, Xdot, n_components, seed: int, max_components: int = 15):
-    """Fit one method.
-
-    Parameters
-    ----------
-    method : {"independent", "gmm", "gated", "gmr"}
-    X, Xdot : array, shape (N, 2)
-        Training positions [mm] and velocities [mm/s].
-    n_components : int or "bic"
-    seed : int
-        EM seed.
-    max_components : int
-
-    Returns
-    -------
-    model : FlowField or GMRField
-        Fitted.
-    """
-    if method == "gmr":
-        model = GMRField(n_components=n_components, random_state=seed, max_components=max_components)
-    elif method in METHODS:
-        model = FlowField(n_components=n_components, weighting=method, random_state=seed,
-                          max_components=max_components)
-    else:
-        raise ValueError(f"method: unknown {method!r}; choose one of {', '.join(METHODS)}")
-    return model.fit(X, Xdot)
-
-
-def rollout_batch(model, X0, dt: float, max_steps: int, stop_speed: float):
-    """Euler rollouts of a field from several start points at once.
-
-    Parameters
-    ----------
-    model : object with ``velocity(X) -> (N, d)``
-    X0 : array, shape (n, d)
-        Start points.
-    dt : float
-        Step [s].
-    max_steps : int
-    stop_speed : float
-        A rollout ends at the first sample whose commanded speed is below
-        this (units of velocity); that sample is its last.
-
-    Returns
-    -------
-    paths : list of array, shape (n_i, d)
-        ``n_i <= max_steps + 1``; ``paths[j][0] = X0[j]``.
-    """
-    X0 = np.array(X0, dtype=float)
-    n, d = X0.shape
-    out = np.empty((max_steps + 1, n, d))
-    out[0] = X0
-    lengths = np.full(n, max_steps + 1)
-    active = np.ones(n, dtype=bool)
-    x = X0.copy()
-    for i in range(max_steps):
-        idx = np.flatnonzero(active)
-        if idx.size == 0:
-            break
-        v = np.asarray(model.velocity(x[idx]), dtype=float)
-        slow = np.linalg.norm(v, axis=1) < stop_speed
-        lengths[idx[slow]] = i + 1
-        active[idx[slow]] = False
-        move = idx[~slow]
-        x[move] = np.clip(x[move] + dt * v[~slow], -_CLIP, _CLIP)
-        out[i + 1] = x
-    return [out[: lengths[j], j].copy() for j in range(n)]
+__all__ = ["evaluate_motion", "main", "run_lasa_benchmark"]
 
 
 # ------------------------------------------------------------- evaluation
@@ -243,6 +97,63 @@ def _speed_grid(model, X, n=70):
     return gx, gy, speed, rmin
 
 
+def _choose_k(X, Xdot, seed, methods, protocol):
+    """K by BIC for the flow fields (once: the schemes share the position mixture) and GMR.
+
+    As the script's ``discover_local_models(Xi_ref_train(:, 1:sample:end), ...)``,
+    the search sees every ``protocol.bic_step``-th training sample.
+
+    Returns
+    -------
+    chosen, search_time : dict of {"ff", "gmr"} -> int, float [s]
+    """
+    Xs, Xdots = X[::protocol.bic_step], Xdot[::protocol.bic_step]
+    searches = {"ff": lambda: FlowField(n_components="bic", weighting="gmm", random_state=seed,
+                                        max_components=protocol.max_components)}
+    if "gmr" in methods:
+        searches["gmr"] = lambda: GMRField(n_components="bic", random_state=seed,
+                                           max_components=protocol.max_components)
+    chosen, search_time = {}, {}
+    for family, make in searches.items():
+        t = time.perf_counter()
+        chosen[family] = make().fit(Xs, Xdots).n_components_
+        search_time[family] = time.perf_counter() - t
+    return chosen, search_time
+
+
+def _evaluate_model(model, X, Xdot, test_data, paths, refs, train, test, protocol, mean_speed):
+    """The metrics of one fitted model: velocities, rollouts (train and test), far field."""
+    far = M.far_field_speed(model, X, protocol.far_threshold, protocol.far_grid)
+    dtw_tr, sea_tr, end_tr, steps_tr = _path_metrics(
+        [paths[i] for i in train], [refs[i] for i in train])
+    V = model.velocity(X)
+    row = {
+        "rmse_train": M.velocity_rmse(V, Xdot),
+        "edot_train": M.direction_error(V, Xdot),
+        "dtw_train": dtw_tr,
+        "sea_train": sea_tr,
+        "endpoint_train": end_tr,
+        "rollout_steps_train": steps_tr,
+        "rmse_test": "", "edot_test": "", "dtw_test": "", "sea_test": "",
+        "endpoint_test": "", "rollout_steps_test": "",
+        "far_max": far["max"],
+        "far_median": far["median"],
+        "far_max_rel": far["max"] / mean_speed,
+        "far_median_rel": far["median"] / mean_speed,
+        "far_n": far["n_far"],
+        "far_grid_n": far["n_grid"],
+    }
+    if test:
+        Xt, Xdt = test_data
+        Vt = model.velocity(Xt)
+        dtw_te, sea_te, end_te, steps_te = _path_metrics(
+            [paths[i] for i in test], [refs[i] for i in test])
+        row.update(rmse_test=M.velocity_rmse(Vt, Xdt), edot_test=M.direction_error(Vt, Xdt),
+                   dtw_test=dtw_te, sea_test=sea_te, endpoint_test=end_te,
+                   rollout_steps_test=steps_te)
+    return row
+
+
 def evaluate_motion(name: str, seeds=(0, 1, 2), fixed_k: int = 8, methods=METHODS,
                     k_modes=K_MODES, splits=("4/3", "7/0"), protocol: Protocol = Protocol(),
                     with_plot: bool = True) -> dict:
@@ -259,8 +170,8 @@ def evaluate_motion(name: str, seeds=(0, 1, 2), fixed_k: int = 8, methods=METHOD
         Subsets of :data:`METHODS`, :data:`K_MODES`, :data:`SPLITS`.
     protocol : Protocol
     with_plot : bool
-        Also return what :func:`plot_rollouts` draws (first seed, fixed K,
-        the first split).
+        Also return what :func:`~drake_flowfield.bench.lasa_report.plot_rollouts`
+        draws (first seed, fixed K, the first split).
 
     Returns
     -------
@@ -281,25 +192,12 @@ def evaluate_motion(name: str, seeds=(0, 1, 2), fixed_k: int = 8, methods=METHOD
         X = np.vstack([demos[i][0] for i in train])
         Xdot = np.vstack([demos[i][1] for i in train])
         mean_speed = float(np.mean(np.linalg.norm(Xdot, axis=1)))
-        if test:
-            Xt = np.vstack([demos[i][0] for i in test])
-            Xdt = np.vstack([demos[i][1] for i in test])
+        test_data = (np.vstack([demos[i][0] for i in test]),
+                     np.vstack([demos[i][1] for i in test])) if test else None
         stop_speed = protocol.stop_speed_fraction * mean_speed
         for seed in seeds:
-            chosen, search_time = {}, {}
-            if "bic" in k_modes:
-                # K is chosen on every 2nd training sample, as the script's
-                # discover_local_models(Xi_ref_train(:, 1:sample:end), ...).
-                Xs, Xdots = X[::protocol.bic_step], Xdot[::protocol.bic_step]
-                t = time.perf_counter()
-                chosen["ff"] = FlowField(n_components="bic", weighting="gmm", random_state=seed,
-                                         max_components=protocol.max_components).fit(Xs, Xdots).n_components_
-                search_time["ff"] = time.perf_counter() - t
-                if "gmr" in methods:
-                    t = time.perf_counter()
-                    chosen["gmr"] = GMRField(n_components="bic", random_state=seed,
-                                             max_components=protocol.max_components).fit(Xs, Xdots).n_components_
-                    search_time["gmr"] = time.perf_counter() - t
+            chosen, search_time = (_choose_k(X, Xdot, seed, methods, protocol)
+                                   if "bic" in k_modes else ({}, {}))
             for k_mode in k_modes:
                 for method in methods:
                     fam = "gmr" if method == "gmr" else "ff"
@@ -308,9 +206,6 @@ def evaluate_motion(name: str, seeds=(0, 1, 2), fixed_k: int = 8, methods=METHOD
                     model = fit_method(method, X, Xdot, k, seed, protocol.max_components)
                     fit_time = time.perf_counter() - t
                     paths = rollout_batch(model, x0_all, protocol.dt, protocol.max_steps, stop_speed)
-                    far = M.far_field_speed(model, X, protocol.far_threshold, protocol.far_grid)
-                    dtw_tr, sea_tr, end_tr, steps_tr = _path_metrics(
-                        [paths[i] for i in train], [refs[i] for i in train])
                     row = {
                         "motion": name,
                         "single_shape": name in lasa_single_shape_names(),
@@ -323,28 +218,9 @@ def evaluate_motion(name: str, seeds=(0, 1, 2), fixed_k: int = 8, methods=METHOD
                         "fit_time_s": fit_time,
                         "bic_search_time_s": search_time.get(fam, "") if k_mode == "bic" else "",
                         "mean_demo_speed": mean_speed,
-                        "rmse_train": M.velocity_rmse(model.velocity(X), Xdot),
-                        "edot_train": M.direction_error(model.velocity(X), Xdot),
-                        "dtw_train": dtw_tr,
-                        "sea_train": sea_tr,
-                        "endpoint_train": end_tr,
-                        "rollout_steps_train": steps_tr,
-                        "rmse_test": "", "edot_test": "", "dtw_test": "", "sea_test": "",
-                        "endpoint_test": "", "rollout_steps_test": "",
-                        "far_max": far["max"],
-                        "far_median": far["median"],
-                        "far_max_rel": far["max"] / mean_speed,
-                        "far_median_rel": far["median"] / mean_speed,
-                        "far_n": far["n_far"],
-                        "far_grid_n": far["n_grid"],
                     }
-                    if test:
-                        V = model.velocity(Xt)
-                        dtw_te, sea_te, end_te, steps_te = _path_metrics(
-                            [paths[i] for i in test], [refs[i] for i in test])
-                        row.update(rmse_test=M.velocity_rmse(V, Xdt), edot_test=M.direction_error(V, Xdt),
-                                   dtw_test=dtw_te, sea_test=sea_te, endpoint_test=end_te,
-                                   rollout_steps_test=steps_te)
+                    row.update(_evaluate_model(model, X, Xdot, test_data, paths, refs, train,
+                                               test, protocol, mean_speed))
                     rows.append(row)
                     if with_plot and split == splits[0] and seed == seeds[0] and k_mode == plot_mode:
                         if plot is None:
@@ -372,257 +248,6 @@ def _evaluate_job(args):
         res = evaluate_motion(name, seeds=(seed,), **kwargs)
     res["time_s"] = time.perf_counter() - t
     return name, seed, res
-
-
-# ---------------------------------------------------------------- outputs
-CSV_COLUMNS = (
-    "motion", "single_shape", "method", "k_mode", "split", "seed", "K", "c",
-    "fit_time_s", "bic_search_time_s", "mean_demo_speed",
-    "rmse_train", "rmse_test", "edot_train", "edot_test",
-    "dtw_train", "dtw_test", "sea_train", "sea_test", "endpoint_train", "endpoint_test",
-    "rollout_steps_train", "rollout_steps_test",
-    "far_max", "far_median", "far_max_rel", "far_median_rel", "far_n", "far_grid_n",
-)
-
-
-def write_csv(rows, path) -> Path:
-    """Write every row to ``path`` (columns :data:`CSV_COLUMNS`)."""
-    path = Path(path)
-    with path.open("w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=CSV_COLUMNS)
-        w.writeheader()
-        for r in rows:
-            w.writerow({k: (f"{v:.6g}" if isinstance(v, float) else v) for k, v in r.items()})
-    return path
-
-
-def _per_motion(rows, key):
-    """Mean over seeds of ``key`` for each motion (skipping empty cells)."""
-    by = {}
-    for r in rows:
-        v = r[key]
-        if v == "" or v is None:
-            continue
-        by.setdefault(r["motion"], []).append(float(v))
-    return {m: float(np.mean(v)) for m, v in by.items()}
-
-
-def _seed_spread(rows, key):
-    """Mean over motions of the std over seeds of ``key`` (NaN with one seed)."""
-    by = {}
-    for r in rows:
-        if r[key] != "":
-            by.setdefault(r["motion"], []).append(float(r[key]))
-    stds = [np.std(v) for v in by.values() if len(v) > 1]
-    return float(np.mean(stds)) if stds else float("nan")
-
-
-def _fmt(mean, std, digits=3):
-    if not np.isfinite(mean):
-        return "n/a"
-    def f(x):
-        return f"{x:.{digits}g}" if abs(x) < 10 ** digits else f"{x:.3e}"
-    return f"{f(mean)} ± {f(std)}"
-
-
-def _mean_std(values):
-    v = np.asarray(list(values), dtype=float)
-    return (float(np.mean(v)), float(np.std(v, ddof=1)) if len(v) > 1 else 0.0) if len(v) else (
-        float("nan"), float("nan"))
-
-
-SUMMARY_METRICS = (
-    ("rmse", "velocity RMSE [mm/s]"),
-    ("edot", "direction error [-]"),
-    ("dtw", "DTW [mm]"),
-    ("sea", "swept area [mm²]"),
-    ("endpoint", "end-point error [mm]"),
-)
-
-
-def summary_markdown(rows, meta) -> str:
-    """The Markdown summary of the rows (see :func:`run_lasa_benchmark`)."""
-    lines = ["# LASA handwriting benchmark", ""]
-    lines += [
-        f"Motions: {meta['n_motions']} ({meta['n_single']} single shapes); seeds {meta['seeds']}; "
-        f"fixed K = {meta['fixed_k']}; BIC over K = 1..{meta['protocol']['max_components']}. "
-        f"Wall time {meta['wall_time_s']:.0f} s with {meta['jobs']} worker(s).",
-        "",
-        "Protocol of the LPV-DS evaluation (nbfigueroa/ds-opt): every 2nd sample; fit on "
-        "demonstrations 1-4, test on 5-7; rollouts (Euler, 0.01 s, at most 3000 steps, stopped "
-        f"when the speed falls below {meta['protocol']['stop_speed_fraction']:g} of the mean "
-        "demonstration speed) from each "
-        "demonstration's 20th kept sample. Numbers are mean ± std over motions of the per-motion "
-        "mean over seeds; 'seed spread' is the mean over motions of the std over seeds.",
-        "Far field: commanded speed on the points of a 101 x 101 grid over a box twice the "
-        "training data's extent that are more than 5 Mahalanobis units from every component, "
-        "relative to the mean demonstration speed (max and median over those points).",
-        "",
-    ]
-    groups = [("26 single shapes (comparable to SEDS)", True)]
-    if meta["n_motions"] > meta["n_single"]:
-        groups.append(("all motions (26 single shapes + 4 Multi_Models)", None))
-    for title, single in groups:
-        sel = [r for r in rows if r["split"] == "4/3" and (single is None or r["single_shape"])]
-        if not sel:
-            continue
-        n_m = len({r["motion"] for r in sel})
-        lines += [f"## Split 4/3, {title}: {n_m} motion(s)", ""]
-        head = ["method", "K mode", "K"]
-        for key, label in SUMMARY_METRICS:
-            head += [f"{label} train", f"{label} test"]
-        head += ["far max / mean speed", "far median / mean speed", "fit time [s]"]
-        lines.append("| " + " | ".join(head) + " |")
-        lines.append("|" + "---|" * len(head))
-        for k_mode in K_MODES:
-            for method in METHODS:
-                rs = [r for r in sel if r["method"] == method and r["k_mode"] == k_mode]
-                if not rs:
-                    continue
-                cells = [method, k_mode, _fmt(*_mean_std(_per_motion(rs, "K").values()), digits=3)]
-                for key, _ in SUMMARY_METRICS:
-                    for part in ("train", "test"):
-                        cells.append(_fmt(*_mean_std(_per_motion(rs, f"{key}_{part}").values())))
-                cells.append(_fmt(*_mean_std(_per_motion(rs, "far_max_rel").values())))
-                cells.append(_fmt(*_mean_std(_per_motion(rs, "far_median_rel").values())))
-                cells.append(_fmt(*_mean_std(_per_motion(rs, "fit_time_s").values()), digits=2))
-                lines.append("| " + " | ".join(cells) + " |")
-        if single:
-            ref = ["SEDS (reference)", "-", "-"]
-            for key, _ in SUMMARY_METRICS:
-                for part in ("train", "test"):
-                    m = SEDS_REFERENCE.get(f"{key}_{part}")
-                    ref.append(_fmt(*m) if m else "-")
-            ref += ["-", "-", "-"]
-            lines.append("| " + " | ".join(ref) + " |")
-            lines += ["", "SEDS: velocity RMSE and direction error on the 26 single shapes, from "
-                      "the LPV-DS authors' stored results (nbfigueroa/ds-opt, "
-                      "results/seds_stats_all.mat).", ""]
-        else:
-            lines.append("")
-        # Medians: one diverging rollout dominates a mean.
-        lines += ["Median over motions of the rollout metrics (a diverging rollout dominates the "
-                  "means above):", ""]
-        head = ["method", "K mode"] + [f"{label} {part}" for key, label in SUMMARY_METRICS[2:]
-                                       for part in ("train", "test")]
-        lines.append("| " + " | ".join(head) + " |")
-        lines.append("|" + "---|" * len(head))
-        for k_mode in K_MODES:
-            for method in METHODS:
-                rs = [r for r in sel if r["method"] == method and r["k_mode"] == k_mode]
-                if rs:
-                    cells = [method, k_mode]
-                    for key, _ in SUMMARY_METRICS[2:]:
-                        for part in ("train", "test"):
-                            v = list(_per_motion(rs, f"{key}_{part}").values())
-                            cells.append(f"{np.median(v):.4g}" if v else "n/a")
-                    lines.append("| " + " | ".join(cells) + " |")
-        lines.append("")
-        # Seed spread, test velocity RMSE and far-field maximum.
-        lines += ["Seed spread (std over seeds, mean over motions):", ""]
-        lines.append("| method | K mode | velocity RMSE test | DTW test | far max / mean speed |")
-        lines.append("|---|---|---|---|---|")
-        for k_mode in K_MODES:
-            for method in METHODS:
-                rs = [r for r in sel if r["method"] == method and r["k_mode"] == k_mode]
-                if rs:
-                    cells = [_seed_spread(rs, key) for key in ("rmse_test", "dtw_test", "far_max_rel")]
-                    cells = ["n/a (1 seed)" if not np.isfinite(v) else f"{v:.3g}" for v in cells]
-                    lines.append(f"| {method} | {k_mode} | " + " | ".join(cells) + " |")
-        lines.append("")
-    sel = [r for r in rows if r["split"] == "7/0"]
-    if sel:
-        lines += [f"## Split 7/0 (fit on all 7 demonstrations), all {len({r['motion'] for r in sel})} "
-                  "motion(s), train metrics", ""]
-        head = ["method", "K mode", "K"] + [label for _, label in SUMMARY_METRICS] + [
-            "far max / mean speed", "fit time [s]"]
-        lines.append("| " + " | ".join(head) + " |")
-        lines.append("|" + "---|" * len(head))
-        for k_mode in K_MODES:
-            for method in METHODS:
-                rs = [r for r in sel if r["method"] == method and r["k_mode"] == k_mode]
-                if not rs:
-                    continue
-                cells = [method, k_mode, _fmt(*_mean_std(_per_motion(rs, "K").values()))]
-                for key, _ in SUMMARY_METRICS:
-                    cells.append(_fmt(*_mean_std(_per_motion(rs, f"{key}_train").values())))
-                cells.append(_fmt(*_mean_std(_per_motion(rs, "far_max_rel").values())))
-                cells.append(_fmt(*_mean_std(_per_motion(rs, "fit_time_s").values()), digits=2))
-                lines.append("| " + " | ".join(cells) + " |")
-        lines.append("")
-    return "\n".join(lines)
-
-
-def plot_rollouts(plots, path, blocks_per_row: int = 3) -> Path:
-    """Grid of rollouts over the demonstrations, the field's speed behind.
-
-    One block of four panels (the methods) per motion; the background is
-    the commanded speed over the box twice the data's extent (the box of
-    the far-field metric), white where the field is still; the dashed line
-    is the 5-standard-deviation boundary of the mixture.
-    """
-    import matplotlib  # noqa: PLC0415
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt  # noqa: PLC0415
-    from matplotlib.colors import LinearSegmentedColormap, PowerNorm  # noqa: PLC0415
-
-    plots = [p for p in plots if p]
-    n = len(plots)
-    n_methods = max(len(p["fields"]) for p in plots)
-    bpr = max(1, min(blocks_per_row, 1 if n <= 3 else 2 if n <= 8 else 3, n))
-    n_rows = math.ceil(n / bpr)
-    height = 2.05 * n_rows + 1.2  # [in]: panels, title above, colour bar below
-    fig, axes = plt.subplots(n_rows, bpr * n_methods, figsize=(1.9 * bpr * n_methods, height),
-                             squeeze=False)
-    for ax in axes.ravel():
-        ax.set_axis_off()
-    # White where the field is still, darkening red with speed.
-    cmap = LinearSegmentedColormap.from_list(
-        "speed", ["#ffffff", "#fee8c8", "#fdbb84", "#e34a33", "#7f0000"])
-    image = None
-    for b, pl in enumerate(plots):
-        r, c0 = divmod(b, bpr)
-        for j, method in enumerate(METHODS):
-            if method not in pl["fields"]:
-                continue
-            fd = pl["fields"][method]
-            ax = axes[r, c0 * n_methods + j]
-            ax.set_axis_on()
-            rel = fd["speed"] / fd["mean_speed"]
-            image = ax.pcolormesh(fd["gx"], fd["gy"], rel, cmap=cmap,
-                                  norm=PowerNorm(0.5, vmin=0.0, vmax=3.0), shading="auto",
-                                  rasterized=True)
-            ax.contour(fd["gx"], fd["gy"], fd["rmin"], levels=[5.0], colors="tab:purple",
-                       linewidths=0.7, linestyles="--")
-            for i, demo in enumerate(pl["demos"]):
-                ax.plot(demo[:, 0], demo[:, 1], color="0.15" if i < pl["n_train"] else "tab:green",
-                        lw=0.6)
-            for p in fd["paths"]:
-                ax.plot(p[:, 0], p[:, 1], color="tab:blue", lw=0.9, alpha=0.85)
-                ax.plot(p[-1, 0], p[-1, 1], "o", color="tab:blue", ms=2.5)
-            ax.plot(0, 0, "k*", ms=5)
-            ax.set_xlim(fd["gx"][0], fd["gx"][-1])
-            ax.set_ylim(fd["gy"][0], fd["gy"][-1])
-            ax.set_aspect("equal", adjustable="box")
-            ax.set_xticks([])
-            ax.set_yticks([])
-            ax.set_title(f"{pl['motion']}\n{method}, K={fd['K']}" if j == 0 else f"\n{method}, K={fd['K']}",
-                         fontsize=7, loc="left")
-    fig.subplots_adjust(left=0.01, right=0.99, top=1 - 0.5 / height, bottom=0.8 / height,
-                        wspace=0.05, hspace=0.35)
-    if image is not None:
-        cax = fig.add_axes([0.2, 0.5 / height, 0.6, 0.1 / height])
-        cb = fig.colorbar(image, cax=cax, orientation="horizontal")
-        cb.set_label("commanded speed / mean demonstration speed (white: still). Black: training "
-                     "demos; green: test demos; blue: rollouts (dot: end); purple dashed: 5σ boundary",
-                     fontsize=7)
-        cb.ax.tick_params(labelsize=6)
-    fig.suptitle("LASA rollouts (split 4/3, fixed K, first seed) over the fields' speed", fontsize=9)
-    path = Path(path)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
 
 
 # ----------------------------------------------------------------- runner
@@ -661,25 +286,25 @@ def run_lasa_benchmark(out_dir, motions=None, seeds=(0, 1, 2), quick: bool = Fal
     """
     names = list(motions) if motions is not None else (list(QUICK_MOTIONS) if quick else lasa_motion_names())
     if not names:
-        raise ValueError("motions: empty list")
+        raise InputError("motions: empty list")
     known = set(lasa_motion_names())
     for n in names:
         if n not in known:
-            load_lasa_motion(n)  # raises the loader's error with close matches
+            load_lasa_motion(n)  # raises the loader's error, with close matches
     seeds = tuple(int(s) for s in seeds)
     if not seeds:
-        raise ValueError("seeds: need at least one seed")
+        raise InputError("seeds: need at least one seed")
     if quick:
         seeds = seeds[:1]
-    if not isinstance(jobs, int) or jobs < 1:
-        raise ValueError(f"jobs: expected an int >= 1, got {jobs!r}")
-    if not isinstance(fixed_k, int) or isinstance(fixed_k, bool) or fixed_k < 1:
-        raise ValueError(f"fixed_k: expected an int >= 1, got {fixed_k!r}")
+    jobs = integer(jobs, "jobs", 1)
+    fixed_k = integer(fixed_k, "fixed_k", 1)
     for arg, vals, allowed in (("methods", methods, METHODS), ("k_modes", k_modes, K_MODES),
                                ("splits", splits, tuple(SPLITS))):
         bad = [v for v in vals if v not in allowed]
         if bad or not vals:
-            raise ValueError(f"{arg}: expected a non-empty subset of {allowed}, got {tuple(vals)}")
+            raise InputError(f"{arg}: expected a non-empty subset of {allowed}, got {tuple(vals)}")
+    if not lasa_available():
+        raise ImportError(LASA_EXTRA_HINT)
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     kwargs = dict(fixed_k=fixed_k, methods=tuple(methods), k_modes=tuple(k_modes),
@@ -738,27 +363,32 @@ def main(argv: list[str] | None = None) -> int:
     Returns
     -------
     status : int
-        0 on success, 2 on bad arguments or a missing data extra.
+        0 on success, 2 on bad arguments or a missing data extra (one line
+        ``drake-flowfield: error: ...``). Any other error propagates.
     """
     args = _parse(argv)
     motions = None
     if args.motions:
         motions = [m for item in args.motions for m in item.split(",") if m]
-    if args.seeds < 1:
-        print("error: --seeds: need at least 1", file=sys.stderr)
-        return 2
     try:
+        if args.seeds < 1:
+            raise InputError("--seeds: need at least 1")
         res = run_lasa_benchmark(args.out, motions=motions, seeds=tuple(range(args.seeds)),
                                  quick=args.quick, jobs=args.jobs, fixed_k=args.fixed_k, verbose=True)
     except ImportError as err:
-        print(f"error: {err}", file=sys.stderr)
+        if lasa_available():
+            raise                         # not the missing extra: a bug
+        print(f"drake-flowfield: error: {err}", file=sys.stderr)
         return 2
-    except ValueError as err:
-        print(f"error: {err}", file=sys.stderr)
+    except InputError as err:
+        print(f"drake-flowfield: error: {err}", file=sys.stderr)
         return 2
     print(f"wrote {', '.join(str(p) for p in res['paths'].values())} in {res['wall_time_s']:.0f} s")
     return 0
 
 
 if __name__ == "__main__":  # pragma: no cover
+    import matplotlib
+
+    matplotlib.use("Agg")  # the command draws to files only
     sys.exit(main())

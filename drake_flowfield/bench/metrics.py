@@ -3,31 +3,28 @@
 Definitions followed, and where they come from
 ----------------------------------------------
 The LASA evaluation of the LPV-DS authors (repository nbfigueroa/ds-opt,
-``evaluation-scripts/evaluate_LPVDS.m``; the ``evaluate_SEDS.m`` that the
-issue names is not in the stored copy of the repository, and
-``evaluate_LPVDS.m`` is its sibling with the same data protocol) calls:
+``evaluation-scripts/evaluate_LPVDS.m``, with the data protocol of their
+SEDS evaluation) calls:
 
 * :func:`velocity_rmse` -- ``rmse_error.m``:
   ``trajectory_RMSE = sqrt(mean((xi_dot' - xi_dot_ref').^2, 2))'``, i.e. per
   demonstration point the root of the mean over the d dimensions of the
   squared velocity error; the script then reports ``mean(...)`` over the
-  points. Same here. (Found by content in the code index; the ds-opt path
-  of that file was not recoverable.)
+  points. Same here.
 * :func:`direction_error` -- ``utils/edot_error.m`` of ds-opt:
   ``abs(1 - xi_dot(:,i)' * xi_dot_ref(:,i) / (norm(xi_dot(:,i)) *
   norm(xi_dot_ref(:,i))))`` per point, then the mean. The MATLAB code
-  divides by zero where a velocity vanishes (NaN); a Python port of that
-  code (``compute_e_dot``, found by content in the code index) adds 0 there
-  instead. We do neither silently: points whose *reference* velocity is (near) zero
-  have no direction and are left out of the mean; where the *field* is
-  zero but the reference is not, the cosine is taken as 0 (error 1), so a
-  stalled field is penalised rather than rewarded.
+  divides by zero where a velocity vanishes (NaN); Python ports of it
+  (``compute_e_dot``) add 0 there instead. We do neither silently: points
+  whose *reference* velocity is (near) zero have no direction and are left
+  out of the mean; where the *field* is zero but the reference is not, the
+  cosine is taken as 0 (error 1), so a stalled field is penalised rather
+  than rewarded.
 
 Not in that code; sources used instead:
 
 * :func:`dtw_distance` -- ``Compute_DTWD.m``, called by the LASA
-  evaluation script ``lfd_evaluation.m`` (both found by content in the code
-  index; their repository was not recorded):
+  evaluation script ``lfd_evaluation.m``:
   classic unconstrained dynamic time warping with the Euclidean distance
   between samples as the cost and steps (1,0), (0,1), (1,1); the
   distance is the accumulated cost ``DTW(l1+1, l2+1)``, not normalised.
@@ -36,12 +33,11 @@ Not in that code; sources used instead:
 * :func:`swept_error_area` -- ``swept_area_error.m`` of M. Saveriano's
   LASA benchmark code: the two paths are brought to the same number of
   points N, and the area is the sum over i of the convex hull of the four
-  points ``x_rep(i), x_rep(i+1), x_demo(i), x_demo(i+1)``. His resampling
-  helper was not found; we resample both paths uniformly in arc length to
-  N points (N = number of reference samples), which pairs points by
-  progress along the path, not by time (so a time-warped copy has zero
-  area, and a rollout that lingers at the goal is not penalised twice).
-  Units of x squared (mm^2).
+  points ``x_rep(i), x_rep(i+1), x_demo(i), x_demo(i+1)``. We resample both
+  paths uniformly in arc length to N points (N = number of reference
+  samples), which pairs points by progress along the path, not by time (so
+  a time-warped copy has zero area, and a rollout that lingers at the goal
+  is not penalised twice). Units of x squared (mm^2).
 * :func:`end_point_error` -- the distance between the last rollout sample
   and the last demonstration sample (the goal), as ``distance_to_goal`` in
   ``lfd_evaluation.m``, the evaluation script that calls ``Compute_DTWD``.
@@ -51,14 +47,24 @@ Not in that code; sources used instead:
   are more than ``threshold`` (5) Mahalanobis units from every component
   of the model; its maximum and median.
 
-Every function validates its arrays and raises ValueError naming the
-argument. No Drake import.
+Every function validates its arrays and raises
+:class:`~drake_flowfield._validate.InputError` naming the argument. No Drake
+import.
 """
 
 from __future__ import annotations
 
 import numpy as np
 from scipy.spatial.distance import cdist
+
+from drake_flowfield._validate import (
+    InputError,
+    integer,
+    nonnegative_finite,
+    points,
+    positive_finite,
+    same_shape,
+)
 
 __all__ = [
     "direction_error",
@@ -74,27 +80,10 @@ __all__ = [
 ]
 
 
-def _points(X, name: str, d: int | None = None, min_rows: int = 1) -> np.ndarray:
-    try:
-        X = np.asarray(X, dtype=float)
-    except (TypeError, ValueError) as err:
-        raise ValueError(f"{name}: expected a numeric array, got {type(X).__name__}") from err
-    if X.ndim != 2 or X.shape[1] == 0:
-        raise ValueError(f"{name}: expected shape (n_samples, n_dims), got shape {X.shape}")
-    if X.shape[0] < min_rows:
-        raise ValueError(f"{name}: expected at least {min_rows} samples, got {X.shape[0]}")
-    if d is not None and X.shape[1] != d:
-        raise ValueError(f"{name}: expected {d} columns, got {X.shape[1]}")
-    if not np.all(np.isfinite(X)):
-        raise ValueError(f"{name}: contains NaN or infinite values")
-    return X
-
-
 def _pair(pred, ref, pred_name: str, ref_name: str):
-    ref = _points(ref, ref_name)
-    pred = _points(pred, pred_name, ref.shape[1])
-    if pred.shape != ref.shape:
-        raise ValueError(f"{pred_name}: expected the shape of {ref_name} {ref.shape}, got {pred.shape}")
+    ref = points(ref, ref_name)
+    pred = points(pred, pred_name, ref.shape[1], dim_note=f"those of {ref_name}")
+    same_shape(pred, ref, pred_name, ref_name)
     return pred, ref
 
 
@@ -104,10 +93,8 @@ def velocity_rmse_per_point(Xdot_pred, Xdot_ref) -> np.ndarray:
 
     Parameters
     ----------
-    Xdot_pred : array, shape (N, d)
-        Field velocities at the demonstration points.
-    Xdot_ref : array, shape (N, d)
-        Demonstrated velocities.
+    Xdot_pred, Xdot_ref : array, shape (N, d)
+        Field velocities at the demonstration points; demonstrated velocities.
 
     Returns
     -------
@@ -128,10 +115,8 @@ def direction_errors(Xdot_pred, Xdot_ref, min_speed: float = 1e-9) -> np.ndarray
 
     Parameters
     ----------
-    Xdot_pred : array, shape (N, d)
-        Field velocities at the demonstration points.
-    Xdot_ref : array, shape (N, d)
-        Demonstrated velocities.
+    Xdot_pred, Xdot_ref : array, shape (N, d)
+        As for :func:`velocity_rmse_per_point`.
     min_speed : float, default 1e-9
         A velocity slower than this (units of velocity) counts as zero.
 
@@ -142,8 +127,7 @@ def direction_errors(Xdot_pred, Xdot_ref, min_speed: float = 1e-9) -> np.ndarray
         1 where only the field's velocity is zero.
     """
     pred, ref = _pair(Xdot_pred, Xdot_ref, "Xdot_pred", "Xdot_ref")
-    if not (np.isfinite(min_speed) and min_speed >= 0):
-        raise ValueError(f"min_speed: expected a finite float >= 0, got {min_speed!r}")
+    nonnegative_finite(min_speed, "min_speed")
     n_pred = np.linalg.norm(pred, axis=1)
     n_ref = np.linalg.norm(ref, axis=1)
     cos = np.zeros(len(ref))
@@ -193,8 +177,8 @@ def dtw_distance(path_a, path_b) -> float:
     ``D[i, :] = S + cummin(a - S)``, ``S`` the cumulative sum of the row's
     costs ``c``.
     """
-    a = _points(path_a, "path_a")
-    b = _points(path_b, "path_b", a.shape[1])
+    a = points(path_a, "path_a")
+    b = points(path_b, "path_b", a.shape[1], dim_note="those of path_a")
     if len(a) > len(b):  # loop over the shorter path (DTW is symmetric)
         a, b = b, a
     C = cdist(a, b)  # (n, m) Euclidean costs
@@ -228,9 +212,8 @@ def resample_by_arc_length(path, n_points: int) -> np.ndarray:
         interpolation between samples. A path of zero length gives
         ``n_points`` copies of its first sample.
     """
-    p = _points(path, "path")
-    if not isinstance(n_points, (int, np.integer)) or isinstance(n_points, bool) or n_points < 2:
-        raise ValueError(f"n_points: expected an int >= 2, got {n_points!r}")
+    p = points(path, "path")
+    integer(n_points, "n_points", 2)
     s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(p, axis=0), axis=1))])
     if s[-1] <= 0.0:
         return np.repeat(p[:1], n_points, axis=0)
@@ -286,10 +269,10 @@ def swept_error_area(path, reference) -> float:
         the sum over i of the convex-hull area of ``path_i, path_i+1,
         ref_i, ref_i+1`` (units of x squared).
     """
-    ref = _points(reference, "reference", min_rows=2)
-    p = _points(path, "path", ref.shape[1])
+    ref = points(reference, "reference", min_rows=2)
+    p = points(path, "path", ref.shape[1], dim_note="those of reference")
     if ref.shape[1] != 2:
-        raise ValueError(f"reference: the swept area is defined for planar paths, got {ref.shape[1]} columns")
+        raise InputError(f"reference: the swept area is defined for planar paths, got {ref.shape[1]} columns")
     n = len(ref)
     r = resample_by_arc_length(ref, n)
     q = resample_by_arc_length(p, n)
@@ -310,8 +293,9 @@ def end_point_error(path, target) -> float:
     err : float
         Euclidean distance (units of x).
     """
-    p = _points(path, "path")
-    t = _points(np.reshape(np.asarray(target, dtype=float), (1, -1)), "target", p.shape[1])
+    p = points(path, "path")
+    t = points(np.reshape(np.asarray(target, dtype=float), (1, -1)), "target", p.shape[1],
+               dim_note="those of path")
     return float(np.linalg.norm(p[-1] - t[0]))
 
 
@@ -332,11 +316,9 @@ def far_field_grid(X_data, n_per_axis: int = 101, scale: float = 2.0) -> np.ndar
     -------
     grid : array, shape (n_per_axis ** d, d)
     """
-    X = _points(X_data, "X_data")
-    if not isinstance(n_per_axis, (int, np.integer)) or n_per_axis < 2:
-        raise ValueError(f"n_per_axis: expected an int >= 2, got {n_per_axis!r}")
-    if not (np.isfinite(scale) and scale > 0):
-        raise ValueError(f"scale: expected a finite float > 0, got {scale!r}")
+    X = points(X_data, "X_data")
+    n_per_axis = integer(n_per_axis, "n_per_axis", 2)
+    scale = positive_finite(scale, "scale")
     lo, hi = X.min(axis=0), X.max(axis=0)
     centre, half = 0.5 * (lo + hi), 0.5 * scale * (hi - lo)
     axes = [np.linspace(c - h, c + h, n_per_axis) for c, h in zip(centre, half)]
@@ -370,12 +352,11 @@ def far_field_speed(model, X_data, threshold: float = 5.0, n_per_axis: int = 101
         points (units of velocity; NaN when no grid point is far),
         ``n_far`` (number of far points) and ``n_grid``.
     """
-    if not (np.isfinite(threshold) and threshold > 0):
-        raise ValueError(f"threshold: expected a finite float > 0, got {threshold!r}")
+    positive_finite(threshold, "threshold")
     grid = far_field_grid(X_data, n_per_axis, scale)
     dist = np.asarray(model.mahalanobis(grid), dtype=float)
     if dist.ndim != 2 or dist.shape[0] != len(grid):
-        raise ValueError(f"model: mahalanobis returned shape {dist.shape}, expected ({len(grid)}, K)")
+        raise InputError(f"model: mahalanobis returned shape {dist.shape}, expected ({len(grid)}, K)")
     far = np.all(dist > threshold, axis=1)
     out = {"n_far": int(far.sum()), "n_grid": int(len(grid)),
            "max": float("nan"), "median": float("nan")}

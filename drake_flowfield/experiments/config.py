@@ -4,10 +4,12 @@ A scenario names its skills (built-in letters taught in simulation, or learned
 skill files), the weighting scheme, the duration, the start (a posture or a
 tip position), the human's grasps, the controller gains and the periods. See
 ``examples/*.yaml`` for the demo's scenarios. Unknown keys and values of the
-wrong type are refused with a message naming them.
+wrong type are refused with a message naming them
+(:class:`~drake_flowfield._validate.InputError`).
 """
 
-
+# No ``from __future__ import annotations``: Drake's YAML loader reads the
+# dataclasses' field types, which must stay types, not strings.
 import dataclasses as dc
 import math
 import typing
@@ -15,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
+from drake_flowfield._validate import InputError
 from drake_flowfield.learning.flowfield import WEIGHTINGS
 
 __all__ = ["SkillConfig", "GraspConfig", "GainsConfig", "TeachingConfig", "ScenarioConfig",
@@ -112,65 +115,65 @@ class ScenarioConfig:
     away_direction: typing.List[float] = dc.field(default_factory=lambda: [-1.0, 0.0, 1.2])
 
     def validate(self, source: str = "scenario") -> "ScenarioConfig":
-        """Check values and cross-references; raise ValueError naming the field."""
+        """Check values and cross-references; raise InputError naming the field."""
         def positive(name, value):
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
-                raise ValueError(f"{source}: {name} must be a number > 0, got {value!r}")
+                raise InputError(f"{source}: {name} must be a number > 0, got {value!r}")
 
         if self.weighting not in WEIGHTINGS:
-            raise ValueError(f"{source}: weighting: unknown scheme {self.weighting!r}; "
+            raise InputError(f"{source}: weighting: unknown scheme {self.weighting!r}; "
                              f"choose one of {', '.join(WEIGHTINGS)}")
         for name in ("duration", "field_period", "time_step", "torque_period", "away_distance"):
             positive(name, getattr(self, name))
         for name in ("max_speed", "max_acceleration"):
             v = getattr(self, name)
             if not (math.isfinite(v) and v >= 0):
-                raise ValueError(f"{source}: {name} must be >= 0 (0: no bound), got {v!r}")
+                raise InputError(f"{source}: {name} must be >= 0 (0: no bound), got {v!r}")
         if not self.skills:
-            raise ValueError(f"{source}: skills: at least one skill is needed")
+            raise InputError(f"{source}: skills: at least one skill is needed")
         names = [s.name for s in self.skills]
         if len(set(names)) != len(names):
-            raise ValueError(f"{source}: skills: duplicate skill names {names}")
+            raise InputError(f"{source}: skills: duplicate skill names {names}")
         for s in self.skills:
             if s.file:
                 if not Path(s.file).is_file():
-                    raise ValueError(f"{source}: skills: skill file {s.file!r} does not exist")
+                    raise InputError(f"{source}: skills: skill file {s.file!r} does not exist")
             elif s.name not in BUILTIN_SKILLS:
-                raise ValueError(f"{source}: skills: unknown skill {s.name!r} (built-in: "
+                raise InputError(f"{source}: skills: unknown skill {s.name!r} (built-in: "
                                  f"{', '.join(BUILTIN_SKILLS)}; otherwise give file:)")
         if self.start_skill and self.start_skill not in names:
-            raise ValueError(f"{source}: start_skill {self.start_skill!r} is not among the skills")
+            raise InputError(f"{source}: start_skill {self.start_skill!r} is not among the skills")
         for vec, n, label in ((self.q0, None, "q0"), (self.p0, 3, "p0")):
             arr = np.asarray(vec, dtype=float).reshape(-1)
             if arr.size and (not np.all(np.isfinite(arr)) or (n is not None and arr.size != n)):
-                raise ValueError(f"{source}: {label} must be empty or {n or 'nq'} finite numbers")
+                raise InputError(f"{source}: {label} must be empty or {n or 'nq'} finite numbers")
         for i, g in enumerate(self.grasps):
             where = f"{source}: grasps[{i}]"
             if not (math.isfinite(g.t_start) and math.isfinite(g.t_end) and g.t_end > g.t_start >= 0):
-                raise ValueError(f"{where}: needs 0 <= t_start < t_end, got {g.t_start}, {g.t_end}")
+                raise InputError(f"{where}: needs 0 <= t_start < t_end, got {g.t_start}, {g.t_end}")
             wp = np.asarray(g.waypoints, dtype=float)
             if wp.size and (wp.ndim != 2 or wp.shape[1] != 3 or not np.all(np.isfinite(wp))):
-                raise ValueError(f"{where}: waypoints must be a list of finite [x, y, z] [m]")
+                raise InputError(f"{where}: waypoints must be a list of finite [x, y, z] [m]")
             if g.to and g.to != "away" and g.to not in names:
-                raise ValueError(f"{where}: to: {g.to!r} is neither 'away' nor a skill name")
+                raise InputError(f"{where}: to: {g.to!r} is neither 'away' nor a skill name")
             if not wp.size and not g.to:
-                raise ValueError(f"{where}: give waypoints or to:")
+                raise InputError(f"{where}: give waypoints or to:")
             for name in ("stiffness", "damping", "max_force"):
                 v = getattr(g, name)
                 if not (math.isfinite(v) and v >= 0):
-                    raise ValueError(f"{where}: {name} must be >= 0, got {v}")
+                    raise InputError(f"{where}: {name} must be >= 0, got {v}")
         for name, v in dc.asdict(self.gains).items():
             vals = np.asarray(v, dtype=float).reshape(-1)
             if name in ("K_rot", "D_rot") and vals.size != 3:
-                raise ValueError(f"{source}: gains.{name} must have 3 values (tip frame x, y, z)")
+                raise InputError(f"{source}: gains.{name} must have 3 values (tip frame x, y, z)")
             if not (np.all(np.isfinite(vals)) and np.all(vals >= 0)):
-                raise ValueError(f"{source}: gains.{name} must be >= 0, got {v}")
+                raise InputError(f"{source}: gains.{name} must be >= 0, got {v}")
         if self.gains.from_covariances and not (0 < self.gains.k_min <= self.gains.k_max):
-            raise ValueError(f"{source}: gains.k_min must be > 0 and <= gains.k_max, got "
+            raise InputError(f"{source}: gains.k_min must be > 0 and <= gains.k_max, got "
                              f"{self.gains.k_min} and {self.gains.k_max}")
         t = self.teaching
         if t.demonstrations < 1 or t.n_components < 1:
-            raise ValueError(f"{source}: teaching.demonstrations and n_components must be >= 1")
+            raise InputError(f"{source}: teaching.demonstrations and n_components must be >= 1")
         positive("teaching.letter_height", t.letter_height)
         positive("teaching.time_scale", t.time_scale)
         return self
@@ -183,7 +186,7 @@ def load_scenario(path) -> ScenarioConfig:
     ------
     FileNotFoundError
         If the file does not exist.
-    ValueError
+    InputError
         For YAML syntax errors, unknown keys, values of the wrong type and
         invalid values, naming the file and the problem.
     """
@@ -195,12 +198,12 @@ def load_scenario(path) -> ScenarioConfig:
     try:
         text = path.read_text(encoding="utf-8")
     except UnicodeDecodeError:
-        raise ValueError(f"{path}: not a text YAML file") from None
+        raise InputError(f"{path}: not a text YAML file") from None
     try:
         scenario = yaml_load_typed(schema=ScenarioConfig, data=text)
     except Exception as err:  # Drake's loader raises RuntimeError, TypeError, ValueError, yaml errors
         message = " ".join(str(err).split())
-        raise ValueError(f"{path}: invalid scenario ({type(err).__name__}: {message[:300]})") from None
+        raise InputError(f"{path}: invalid scenario ({type(err).__name__}: {message[:300]})") from None
     # Relative skill files are relative to the scenario file.
     for s in scenario.skills:
         if s.file and not Path(s.file).is_absolute():

@@ -5,18 +5,18 @@ Every function takes plain arrays (the logs of a run, as written to the run
 Positions in the world frame are shown in centimetres: the front view looks
 at the board from the robot's side (horizontal axis = world -y, the letter's
 right; vertical = world z), the top view shows depth (world x) against -y.
+
+The matplotlib backend is the caller's: this module selects none (the command
+line draws with a non-interactive one).
 """
 
 from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-from matplotlib.patches import Ellipse  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
+from matplotlib.patches import Ellipse
 
 __all__ = ["plot_fields_2d", "plot_skills", "plot_tip_paths", "plot_tracking"]
 
@@ -128,8 +128,8 @@ def plot_skills(field, demos_by_skill: dict, path, *, t=None, weights=None, phas
     ax_f, ax_t = fig.add_subplot(gs[0, 0]), fig.add_subplot(gs[1, 0])
     cmap = plt.get_cmap("tab20")
     colors = [cmap(k % 20) for k in range(field.n_components_)]
-    for skill, demos in demos_by_skill.items():
-        for i, d in enumerate(demos):
+    for demos in demos_by_skill.values():
+        for d in demos:
             ax_f.plot(*_front(d).T, color="0.5", lw=0.6)
             ax_t.plot(*_top(d).T, color="0.5", lw=0.6)
             ax_f.plot(*_front(d[0]), "o", color="0.3", ms=3)
@@ -220,7 +220,7 @@ def plot_tracking(t, v_desired, v_actual, a_desired, a_actual, path, *, phases=N
             ax = axes[i, j]
             ax.plot(t, act[:, i], color="0.35", lw=1.0, label="actual")
             ax.plot(t, des[:, i], color="tab:red", lw=1.0, ls="--", label="desired")
-            for (t0, t1, label) in phases or ():
+            for t0, t1, _ in phases or ():
                 ax.axvspan(t0, t1, color="tab:blue", alpha=0.12)
             ax.set_ylabel(f"{'v' if j == 0 else 'a'}_{names[i]} [{unit}]")
             if i == 0:

@@ -149,21 +149,37 @@ def ratios(summary: dict) -> dict:
             "mean_force_ratio_gmm_vs_independent": ratio("pull_force_mean")}
 
 
-ROWS = [
-    ("pull_force_mean", "pull: mean hand force [N]", 1.0, "{:.1f}"),
-    ("pull_force_peak", "pull: peak hand force [N]", 1.0, "{:.1f}"),
-    ("pull_work", "pull: hand work [J]", 1.0, "{:.2f}"),
-    ("release_displacement", "after release: displacement in 3 s [mm]", 1e3, "{:.1f}"),
-    ("release_speed_max", "after release: peak tip speed [mm/s]", 1e3, "{:.1f}"),
-    ("release_settle_time", "commanded speed < 1 mm/s after [s]", 1.0, "{:.2f}"),
-    ("drawn_mean_distance", "drawn B: mean distance to demos [mm]", 1e3, "{:.1f}"),
-    ("drawn_arc_ratio", "drawn B: arc length / demos'", 1.0, "{:.2f}"),
-    ("drawn_arc_ratio_remaining", "drawn B: arc / demos' after release", 1.0, "{:.2f}"),
-    ("drawn_end_error", "drawn B: end to demos' ends [mm]", 1e3, "{:.1f}"),
-    ("rms_velocity_error", "RMS velocity error [mm/s]", 1e3, "{:.1f}"),
-    ("rms_acceleration_error", "RMS acceleration error [mm/s^2]", 1e3, "{:.0f}"),
-    ("peak_tip_speed", "peak tip speed [mm/s]", 1e3, "{:.0f}"),
-]
+#: The rows of :func:`format_table`: metric key | label | digits after the point.
+#: Metrics in metres (per second, per second squared) are shown in millimetres.
+_ROWS_TABLE = """
+pull_force_mean           | pull: mean hand force [N]                | 1
+pull_force_peak           | pull: peak hand force [N]                | 1
+pull_work                 | pull: hand work [J]                      | 2
+release_displacement      | after release: displacement in 3 s [mm]  | 1
+release_speed_max         | after release: peak tip speed [mm/s]     | 1
+release_settle_time       | commanded speed < 1 mm/s after [s]       | 2
+drawn_mean_distance       | drawn B: mean distance to demos [mm]     | 1
+drawn_arc_ratio           | drawn B: arc length / demos'             | 2
+drawn_arc_ratio_remaining | drawn B: arc / demos' after release      | 2
+drawn_end_error           | drawn B: end to demos' ends [mm]         | 1
+rms_velocity_error        | RMS velocity error [mm/s]                | 1
+rms_acceleration_error    | RMS acceleration error [mm/s^2]          | 0
+peak_tip_speed            | peak tip speed [mm/s]                    | 0
+"""
+
+
+def _parse_rows(table: str):
+    """(key, label, scale, format) per line of ``table``; scale 1e3 for millimetres."""
+    rows = []
+    for line in table.strip().splitlines():
+        key, label, digits = (cell.strip() for cell in line.split("|"))
+        scale = 1e3 if "[mm" in label else 1.0
+        rows.append((key, label, scale, f"{{:.{int(digits)}f}}"))
+    return rows
+
+
+#: (metric key, label, scale from the metric's SI unit to the label's, format).
+ROWS = _parse_rows(_ROWS_TABLE)
 
 
 def format_table(summary: dict) -> str:

@@ -1,0 +1,146 @@
+"""The ``demo`` command: the paper's experiments end to end, under every weighting scheme.
+
+1. Kinesthetic teaching of A and B in simulation, and one field per letter
+   and scheme (:mod:`drake_flowfield.experiments.teaching`).
+2. The stop-and-switch script of ``examples/stop_and_switch.yaml`` under each
+   scheme, in parallel (:mod:`drake_flowfield.experiments.runs`).
+3. The metrics of each run (:mod:`drake_flowfield.experiments.metrics`) in
+   ``summary.json``, the figures (:mod:`drake_flowfield.experiments.figures`),
+   the diagram as Graphviz and, on request, Meshcat replays.
+"""
+
+from __future__ import annotations
+
+import copy
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+
+from drake_flowfield._files import atomic_write_text
+from drake_flowfield.data.demos import demonstrations_to_xy
+from drake_flowfield.data.letters import load_letter
+from drake_flowfield.experiments import metrics as M
+from drake_flowfield.experiments._jobs import Progress, process_pool
+from drake_flowfield.experiments.config import ScenarioConfig, load_scenario
+from drake_flowfield.experiments.runs import RUN_KEYS, run_scenario, write_replay, write_run
+from drake_flowfield.experiments.teaching import teach_and_learn
+from drake_flowfield.learning.flowfield import WEIGHTINGS, FlowField
+
+__all__ = ["demo_scenario", "main_demo"]
+
+
+def demo_scenario(weighting: str, quick: bool = False) -> ScenarioConfig:
+    """The demo's stop-and-switch scenario (``examples/stop_and_switch.yaml``)."""
+    from drake_flowfield.resources import examples_dir
+
+    cfg = load_scenario(examples_dir() / "stop_and_switch.yaml")
+    cfg.weighting = weighting
+    if quick:
+        cfg.teaching.demonstrations = 3
+    return cfg
+
+
+def _run_job(args):
+    cfg, skills, demos_by_skill = args
+    t0 = time.perf_counter()
+    logs, field, _ = run_scenario(cfg, skills, demos_by_skill)
+    wall = time.perf_counter() - t0
+    out = {k: logs[k] for k in set(RUN_KEYS) | {"grasping"}}
+    return cfg.weighting, out, field, wall
+
+
+def _simulate_all(cfgs, per_scheme, demos_by_skill, out, progress, jobs):
+    """Run one scenario per scheme in parallel and write each run file as it ends."""
+    results, fields, walls = {}, {}, {}
+    with process_pool(jobs) as pool:
+        for w, logs, field, wall in pool.map(_run_job, [(c, per_scheme[c.weighting], demos_by_skill)
+                                                         for c in cfgs]):
+            results[w], fields[w], walls[w] = logs, field, wall
+            cfg = next(c for c in cfgs if c.weighting == w)
+            write_run(out, cfg, logs)
+            progress(f"  {w}: simulated in {wall:.1f} s wall ({cfg.duration / wall:.2f}x real time)")
+    return results, fields, walls
+
+
+def main_demo(out: Path, jobs: int = 2, quick: bool = False, html: bool = False) -> int:
+    """``drake-flowfield demo --out DIR [--html]``: everything, for every scheme."""
+    from drake_flowfield.robot.diagram import MakeArmDiagram, write_graphviz
+    from drake_flowfield.robot.systems import GraspSegment
+
+    progress = Progress()
+    base = demo_scenario("independent", quick)
+    demos_by_skill, per_scheme = teach_and_learn(base, out, progress, jobs)
+    for w, skills in per_scheme.items():
+        for name, f in skills.items():
+            f.save(out / f"skill_{name}_{w}.json")
+    progress("learned A and B: K = " + ", ".join(
+        f"{n} {f.n_components_}" for n, f in per_scheme["independent"].items()))
+    cfgs = []
+    for w in WEIGHTINGS:
+        c = copy.deepcopy(base)
+        c.weighting = w
+        cfgs.append(c)
+    progress(f"simulating the stop-and-switch script ({base.duration:.0f} s) under "
+             f"{', '.join(WEIGHTINGS)} weights")
+    results, fields, walls = _simulate_all(cfgs, per_scheme, demos_by_skill, out, progress, jobs)
+    summary = {c.weighting: M.scenario_metrics(c, results[c.weighting], demos_by_skill)
+               for c in cfgs}
+    summary["_ratios"] = M.ratios(summary)
+    summary["_info"] = {"wall_time_s": walls, "demonstrations": {k: len(v) for k, v in
+                                                                   demos_by_skill.items()}}
+    atomic_write_text(out / "summary.json", json.dumps(summary, indent=1))
+    progress("figures")
+    _demo_figures(out, base, fields, results, demos_by_skill)
+    # The diagram, for the docs.
+    built = MakeArmDiagram(fields["independent"], segments=[GraspSegment(0.0, 1.0, np.zeros(3))])
+    write_graphviz(built.diagram, out / "diagram.dot")
+    if html:
+        progress("Meshcat replays")
+        for c in cfgs:
+            path = write_replay(out, f"{c.name}_{c.weighting}", results[c.weighting],
+                                demos_by_skill, c.weighting)
+            progress(f"  wrote {path}")
+    print()
+    print(M.format_table({w: summary[w] for w in WEIGHTINGS}))
+    r = summary["_ratios"]
+    print(f"\npulling away with gmm weights costs {r['effort_ratio_gmm_vs_independent']:.1f}x the "
+          f"hand work of independent weights")
+    progress(f"done: outputs in {out}")
+    return 0
+
+
+def _phases(cfg):
+    """The human's grasps as (t0, t1, label) intervals to shade in the figures."""
+    return [(g.t_start, g.t_end, "hand") for g in cfg.grasps]
+
+
+def _fields_2d():
+    """Fig. 2's fields: A and B side by side in the handwriting's own plane, two schemes."""
+    a, b = load_letter("A"), load_letter("B")
+    db = [d + [20.0, 0.0] for d in b.demos]
+    fields = {}
+    for w in ("independent", "gmm"):
+        fa = FlowField(8, weighting=w).fit(*demonstrations_to_xy(a.demos, dt=a.dt))
+        fb = FlowField(8, weighting=w).fit(*demonstrations_to_xy(db, dt=b.dt))
+        fields[w] = FlowField.union([fa, fb], names=["A", "B"])
+    return fields, a.demos + db
+
+
+def _demo_figures(out, cfg, fields, results, demos_by_skill):
+    """Fig. 2 to 5 of the demo in ``out``."""
+    from drake_flowfield.experiments import figures
+
+    fields_2d, demos_2d = _fields_2d()
+    figures.plot_fields_2d(fields_2d, demos_2d, out / "fig2_fields_2d.png")
+    r = results["independent"]
+    figures.plot_skills(fields["independent"], demos_by_skill, out / "fig3_skills_weights.png",
+                        t=r["t"], weights=r["weights"], phases=_phases(cfg))
+    rel = {w: [results[w]["p_WT"][M.index_at(results[w]["t"], g.t_end)] for g in cfg.grasps]
+           for w in results}
+    figures.plot_tip_paths({w: results[w]["p_WT"] for w in ("gmm", "independent", "gated")},
+                           demos_by_skill, out / "fig4_tip_paths.png", release_points=rel)
+    a_act = M.actual_acceleration(r["t"], r["v_WT"])
+    figures.plot_tracking(r["t"], r["v_WT_desired"], r["v_WT"], r["a_WT_desired"], a_act,
+                          out / "fig5_tracking.png", phases=_phases(cfg))

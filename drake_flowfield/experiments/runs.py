@@ -1,0 +1,173 @@
+"""One scenario run: build the closed loop, simulate it, write the run file.
+
+:func:`run_scenario` pools the scenario's skills under its weighting scheme,
+turns its grasps into the scripted hand's segments and simulates the diagram
+of :func:`drake_flowfield.robot.diagram.MakeArmDiagram`; :func:`write_run`
+writes the README's run file. :func:`main_run` is the ``run`` command.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from drake_flowfield._files import atomic_savez, atomic_write_text
+from drake_flowfield._validate import InputError
+from drake_flowfield.experiments import metrics as M
+from drake_flowfield.experiments._jobs import Progress
+from drake_flowfield.experiments.config import ScenarioConfig
+from drake_flowfield.experiments.teaching import LOG_PERIOD, teach_and_learn
+from drake_flowfield.learning.flowfield import FlowField
+
+__all__ = ["RUN_KEYS", "away_point", "run_scenario", "write_run", "write_replay", "main_run"]
+
+#: The arrays of a run file (see the README's file formats).
+RUN_KEYS = ("t", "q", "p_WT", "v_WT", "p_WT_desired", "v_WT_desired", "a_WT_desired",
+            "weights", "tau", "f_human")
+
+
+def _start_point(demos):
+    """Mean first point (3,) [m] of a skill's demonstrations."""
+    return np.mean([d[0] for d in demos], axis=0)
+
+
+def away_point(demos_by_skill: dict, distance: float, direction=(-1.0, 0.0, 1.2)) -> np.ndarray:
+    """The first point along ``direction`` from the skills' centre that is ``distance`` [m]
+    from every demonstration point (default: up and back towards the robot, where the
+    WAM reaches it with the pen still level)."""
+    allp = np.vstack([np.vstack(d) for d in demos_by_skill.values()])
+    center = allp.mean(axis=0)
+    u = np.asarray(direction, dtype=float)
+    u = u / np.linalg.norm(u)
+    for s in np.arange(0.0, 3.0, 0.005):
+        p = center + s * u
+        if np.linalg.norm(allp - p, axis=1).min() >= distance:
+            return p
+    raise InputError(f"away_distance: no point {distance} m from every skill along {direction}")
+
+
+def _segments(cfg: ScenarioConfig, demos_by_skill):
+    """The scenario's grasps as the scripted hand's GraspSegments."""
+    from drake_flowfield.robot.systems import GraspSegment
+
+    segs = []
+    for g in cfg.grasps:
+        wp = np.asarray(g.waypoints, dtype=float).reshape(-1, 3)
+        if g.to == "away":
+            wp = np.vstack([wp, away_point(demos_by_skill, cfg.away_distance,
+                                           cfg.away_direction)])
+        elif g.to:
+            wp = np.vstack([wp, _start_point(demos_by_skill[g.to])])
+        # Move in the first 80 % of the grasp, hold in the rest.
+        t_move = g.t_start + 0.8 * (g.t_end - g.t_start)
+        times = np.linspace(g.t_start, t_move, len(wp) + 1)[1:] if g.from_tip else \
+            np.linspace(g.t_start, t_move, len(wp))
+        segs.append(GraspSegment(g.t_start, g.t_end, wp, times=times, K_h=g.stiffness,
+                                 D_h=g.damping, f_max=g.max_force or None,
+                                 from_tip=g.from_tip))
+    return segs
+
+
+def _initial_posture(cfg: ScenarioConfig, demos_by_skill) -> np.ndarray:
+    """``q0`` as given, else the pen-level posture at ``p0`` or at the start skill's start."""
+    if np.asarray(cfg.q0).size:
+        return np.asarray(cfg.q0, dtype=float)
+    from drake_flowfield.robot.arm import WamPenIK
+
+    p0 = np.asarray(cfg.p0, dtype=float) if np.asarray(cfg.p0).size else \
+        _start_point(demos_by_skill[cfg.start_skill or cfg.skills[0].name])
+    return WamPenIK(p0)
+
+
+def run_scenario(cfg: ScenarioConfig, skills: dict, demos_by_skill: dict):
+    """Simulate one scenario.
+
+    Parameters
+    ----------
+    cfg : ScenarioConfig
+    skills : dict of str -> FlowField
+        One fitted field per skill (pooled here under ``cfg.weighting``).
+    demos_by_skill : dict of str -> list of ndarray (T_i, 3)
+        The demonstrations [m] (for the start point, the away point and metrics).
+
+    Returns
+    -------
+    logs : dict of str -> ndarray
+        The run's arrays (see the README's run-file format).
+    field : FlowField
+        The pooled field.
+    built
+        What :func:`~drake_flowfield.robot.diagram.MakeArmDiagram` returned.
+    """
+    from drake_flowfield.robot.diagram import MakeArmDiagram, simulate
+
+    field = FlowField.union([skills[s.name] for s in cfg.skills],
+                            names=[s.name for s in cfg.skills], weighting=cfg.weighting)
+    q0 = _initial_posture(cfg, demos_by_skill)
+    g = cfg.gains
+    controller = dict(period=cfg.torque_period, K_trans=g.K_trans, D_trans=g.D_trans,
+                      K_rot=tuple(g.K_rot), D_rot=tuple(g.D_rot), null_damping=g.null_damping)
+    commanded = field
+    if cfg.max_speed > 0:
+        from drake_flowfield.learning.safety import BoundedField
+        commanded = BoundedField(field, max_speed=cfg.max_speed,
+                                 max_acceleration=cfg.max_acceleration or 2.0)
+    gains = None
+    if g.from_covariances:
+        from drake_flowfield.learning.stiffness import CovarianceGains
+        gains = CovarianceGains(field, g.k_min, g.k_max, K_default=g.K_trans,
+                                D_default=g.D_trans)
+    built = MakeArmDiagram(commanded, q0=q0, segments=_segments(cfg, demos_by_skill),
+                           time_step=cfg.time_step, field_period=cfg.field_period,
+                           controller=controller, log_period=LOG_PERIOD,
+                           covariance_gains=gains)
+    logs = simulate(built, cfg.duration)
+    if "grasping" not in logs:
+        logs["grasping"] = np.zeros((len(logs["t"]), 1))
+    return logs, field, built
+
+
+def write_run(out: Path, cfg: ScenarioConfig, logs) -> Path:
+    """Write ``<scenario>_<weighting>.npz`` with the README's arrays."""
+    path = out / f"{cfg.name}_{cfg.weighting}.npz"
+    arrays = {k: np.asarray(logs[k]) for k in RUN_KEYS}
+    arrays["t"] = arrays["t"].reshape(-1)
+    atomic_savez(path, **arrays)
+    return path
+
+
+def write_replay(out: Path, name: str, logs, demos_by_skill, weighting: str) -> Path:
+    """``out/replay_<name>.html``: the run in Meshcat, offline (demonstrations grey)."""
+    from matplotlib.colors import to_rgba
+
+    from drake_flowfield.experiments.figures import SCHEME_COLORS
+    from drake_flowfield.robot.replay import write_html_replay
+
+    lines = {f"demos/{skill}/{i}": (d, (0.6, 0.6, 0.6, 1.0))
+             for skill, demos in demos_by_skill.items() for i, d in enumerate(demos)}
+    lines["tip_path"] = (logs["p_WT"], to_rgba(SCHEME_COLORS.get(weighting, "k")))
+    return write_html_replay(out / f"replay_{name}.html", logs["t"], logs["q"], lines=lines)
+
+
+def main_run(cfg: ScenarioConfig, out: Path, html: bool = False) -> int:
+    """``drake-flowfield run SCENARIO.yaml --out DIR [--html]``."""
+    progress = Progress()
+    demos_by_skill, per_scheme = teach_and_learn(cfg, out, progress, jobs=2)
+    for name, f in per_scheme[cfg.weighting].items():
+        if name in {s.name for s in cfg.skills if not s.file}:
+            f.save(out / f"skill_{name}_{cfg.weighting}.json")
+    progress(f"simulating {cfg.name} with {cfg.weighting} weights for {cfg.duration:.1f} s")
+    logs, _, _ = run_scenario(cfg, per_scheme[cfg.weighting], demos_by_skill)
+    path = write_run(out, cfg, logs)
+    summary = M.scenario_metrics(cfg, logs, demos_by_skill)
+    atomic_write_text(out / f"summary_{cfg.name}_{cfg.weighting}.json",
+                      json.dumps(summary, indent=1))
+    progress(f"wrote {path}")
+    if html:
+        replay = write_replay(out, f"{cfg.name}_{cfg.weighting}", logs, demos_by_skill,
+                              cfg.weighting)
+        progress(f"wrote {replay}")
+    print(M.format_table({cfg.weighting: summary}))
+    return 0

@@ -1,0 +1,151 @@
+"""Kinesthetic teaching of the built-in letters in simulation, and learning from it.
+
+The WAM runs in gravity compensation only; a scripted hand
+(:class:`~drake_flowfield.robot.systems.HumanForceScript`) drags the pen tip
+along the human letters of the package data, mapped onto the board with pen
+lifts (:func:`~drake_flowfield.experiments.letters.letter_paths`). The logged
+tip positions are the demonstrations; nothing else is used to learn. One
+field is then fitted per letter (:func:`learn_skill`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from drake_flowfield.data.demos import demonstrations_to_xy, save_demonstrations
+from drake_flowfield.experiments._jobs import process_pool
+from drake_flowfield.experiments.letters import letter_paths
+from drake_flowfield.learning.flowfield import WEIGHTINGS, FlowField
+
+__all__ = ["LOG_PERIOD", "TEACH_LEAD", "teach_letter", "learn_skill", "teach_and_learn"]
+
+#: Period of the logs and of the demonstrations [s].
+LOG_PERIOD = 0.01
+#: Settling time before the hand starts a demonstration [s].
+TEACH_LEAD = 0.3
+
+
+def _teach_one(path, dt_path, hand_K, hand_D):
+    """Simulate one demonstration; return the logged tip positions (T, 3) [m] and the peak
+    hand force [N]."""
+    from drake_flowfield.robot.arm import WamPenIK
+    from drake_flowfield.robot.diagram import MakeArmDiagram, simulate
+    from drake_flowfield.robot.systems import GraspSegment
+
+    T = dt_path * (len(path) - 1)
+    times = TEACH_LEAD + dt_path * np.arange(len(path))
+    seg = GraspSegment(0.0, TEACH_LEAD + T + 0.2, np.vstack([path[:1], path]),
+                       times=np.concatenate([[0.0], times]), K_h=hand_K, D_h=hand_D,
+                       interpolation="spline")
+    built = MakeArmDiagram(None, q0=WamPenIK(path[0]), segments=[seg], log_period=LOG_PERIOD)
+    logs = simulate(built, TEACH_LEAD + T + 0.2)
+    keep = (logs["t"] >= TEACH_LEAD - 1e-9) & (logs["t"] <= TEACH_LEAD + T + 1e-9)
+    return logs["p_WT"][keep], float(np.max(np.linalg.norm(logs["f_human"], axis=1)))
+
+
+def teach_letter(name: str, n: int = 5, height: float = 0.19, time_scale: float = 4.0,
+                 hand_K: float = 2000.0, hand_D: float = 60.0):
+    """Kinesthetic teaching of a built-in letter in simulation.
+
+    Parameters
+    ----------
+    name : {"A", "B"}
+    n : int
+        Number of demonstrations (the first ``n`` human handwritings).
+    height : float
+        Letter height on the board [m].
+    time_scale : float
+        The hand is this many times slower than the handwriting.
+    hand_K, hand_D : float
+        The hand's stiffness [N/m] and damping [N s/m].
+
+    Returns
+    -------
+    demos : list of ndarray, each shape (T_i, 3)
+        Logged pen-tip positions p_WT [m], sampled every ``LOG_PERIOD``.
+    info : dict
+        The hand's paths and the peak hand force [N].
+    """
+    paths, dt = letter_paths(name, n, height)
+    dt_path = dt * time_scale
+    demos, peaks = [], []
+    for path in paths:
+        demo, peak = _teach_one(path, dt_path, hand_K, hand_D)
+        demos.append(demo)
+        peaks.append(peak)
+    return demos, {"hand_paths": paths, "peak_hand_force": peaks, "dt": LOG_PERIOD}
+
+
+def learn_skill(demos, weighting: str, n_components=9, *, name="skill", random_state=0,
+                min_std=0.006) -> FlowField:
+    """Fit one skill from tip-position demonstrations (T_i, 3) [m] sampled at ``LOG_PERIOD``."""
+    X, Xdot, groups = demonstrations_to_xy(demos, dt=LOG_PERIOD, smoothing_window=9,
+                                           return_groups=True)
+    field = FlowField(n_components=n_components, weighting=weighting, random_state=random_state,
+                      min_std=min_std).fit(X, Xdot, groups)
+    field.skill_names_ = [name]
+    return field
+
+
+def _teach_job(args):
+    name, teaching = args
+    return name, teach_letter(name, teaching.demonstrations, teaching.letter_height,
+                              teaching.time_scale)
+
+
+def _stand_in_demos(field: FlowField):
+    """What stands for the demonstrations of a skill given as a file: one path from its
+    first skill's start point through the component means to its end point [m] (the
+    file's start and end points; only the means for a file that has none)."""
+    start, end = field.start_points_[0], field.end_points_[0]
+    if np.all(np.isfinite(start)) and np.all(np.isfinite(end)):
+        return [np.vstack([start, field.means_, end])]
+    return [field.means_]
+
+
+def teach_and_learn(cfg, out, progress, jobs=2):
+    """Teach a scenario's built-in skills (in parallel), learn them under every scheme, load
+    its file skills; write ``out/demos_<skill>.npz``.
+
+    Parameters
+    ----------
+    cfg : ScenarioConfig
+    out : Path
+        Output folder.
+    progress : callable
+        Called with one line of text per stage.
+    jobs : int
+        Worker processes for the teaching.
+
+    Returns
+    -------
+    demos_by_skill : dict of str -> list of ndarray (T_i, 3)
+        Tip positions [m] (a file skill's stand-in: see :func:`_stand_in_demos`).
+    per_scheme : dict of str -> dict of str -> FlowField
+        The skills fitted under each weighting scheme.
+    """
+    builtin = [s.name for s in cfg.skills if not s.file]
+    demos_by_skill = {}
+    if builtin:
+        progress(f"kinesthetic teaching in gravity compensation: {', '.join(builtin)} "
+                 f"({cfg.teaching.demonstrations} demonstrations each)")
+        with process_pool(min(jobs, len(builtin))) as pool:
+            for name, (demos, info) in pool.map(_teach_job, [(n, cfg.teaching) for n in builtin]):
+                demos_by_skill[name] = demos
+                save_demonstrations(out / f"demos_{name}.npz", demos, dt=LOG_PERIOD)
+                progress(f"  taught {name}: {len(demos)} demonstrations, peak hand force "
+                         f"{max(info['peak_hand_force']):.1f} N")
+    per_scheme = {}
+    for weighting in WEIGHTINGS:
+        skills = {}
+        for s in cfg.skills:
+            if s.file:
+                skills[s.name] = FlowField.load(s.file)
+            else:
+                skills[s.name] = learn_skill(demos_by_skill[s.name], weighting,
+                                             cfg.teaching.n_components, name=s.name)
+        per_scheme[weighting] = skills
+    for s in cfg.skills:
+        if s.file and s.name not in demos_by_skill:
+            demos_by_skill[s.name] = _stand_in_demos(per_scheme[cfg.weighting][s.name])
+    return demos_by_skill, per_scheme
