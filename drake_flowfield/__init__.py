@@ -13,7 +13,7 @@ raises in every layer.
 """
 
 #: The package's version (pyproject.toml reads it from here).
-__version__ = "0.1.0"
+__version__ = "0.2.0"
 
 from drake_flowfield._validate import InputError  # noqa: E402
 from drake_flowfield.data.demos import demonstrations_to_xy, differentiate  # noqa: E402

@@ -6,10 +6,14 @@ written once, in plain Python loops that numba compiles. This module decides
 whether the compiled versions run: numba imports and the environment does not
 set ``DRAKE_FLOWFIELD_NUMBA=0``; :data:`ENABLED` says which (tests switch it).
 The first call in a process compiles every registered kernel (slow the first time,
-then cached on disk). Any failure of numba (import, compile, call) only warns
-(one RuntimeWarning): from then on :func:`call` runs each kernel's plain-Python
-version, the same function uncompiled (``kernel.py_func``): the same formulas,
-much slower. No Drake import.
+then cached on disk); a kernel module imported later has its warmup run at the
+next call. A failure of numba itself (it does not import, a kernel does not
+compile, or a compiled call raises one of numba's own errors,
+``numba.core.errors.NumbaError``) only warns (one RuntimeWarning): from then on
+:func:`call` runs each kernel's plain-Python version, the same function
+uncompiled (``kernel.py_func``): the same formulas, much slower. Any other
+exception of a compiled call (a bug, or a wrong argument that reached the
+kernel) is the caller's and propagates; numba stays on. No Drake import.
 """
 
 from __future__ import annotations
@@ -26,15 +30,21 @@ except Exception as err:  # pragma: no cover - a broken install must not break t
                   RuntimeWarning, stacklevel=2)
     numba = None
 
-__all__ = ["AVAILABLE", "ENABLED", "call", "disable", "jit", "python_version", "ready",
-           "register_warmup"]
+__all__ = ["AVAILABLE", "ENABLED", "NUMBA_ERRORS", "call", "disable", "jit",
+           "python_version", "ready", "register_warmup"]
 
 #: numba is importable.
 AVAILABLE = numba is not None
 #: The kernels are used (numba importable and not switched off).
 ENABLED = AVAILABLE and os.environ.get("DRAKE_FLOWFIELD_NUMBA", "1") != "0"
-_READY = None   # None: not tried yet; then True, or False if compiling failed
-_WARMUPS = []
+#: The exceptions of a compiled call that are numba's failures (typing, lowering,
+#: internal errors), not the caller's: empty without numba.
+NUMBA_ERRORS = (numba.core.errors.NumbaError,) if AVAILABLE else ()
+# None: warmups are pending (none run yet, or one registered since); True: all
+# registered warmups have run; False: compiling failed (the kernels stay off).
+_READY = None
+_WARMUPS = []       # every registered warmup, in order
+_WARMED = set()     # the warmups that have run
 
 
 def jit(fn):
@@ -48,8 +58,15 @@ def jit(fn):
 
 
 def register_warmup(fn):
-    """Register ``fn()``, which calls a kernel with its callers' argument layouts."""
+    """Register ``fn()``, which calls a kernel with its callers' argument layouts.
+
+    It runs at the next :func:`ready` (or :func:`call`), also when the kernels
+    registered before it have been compiled already.
+    """
+    global _READY
     _WARMUPS.append(fn)
+    if _READY:
+        _READY = None
     return fn
 
 
@@ -61,14 +78,16 @@ def python_version(kernel):
 def call(kernel, *args):
     """``kernel(*args)``, compiled while the kernels are enabled, else uncompiled.
 
-    A failure of the compiled call switches the kernels off (:func:`disable`,
-    one RuntimeWarning) and the call is made again uncompiled, so a control
-    loop never stops on numba.
+    A failure of numba in the compiled call (one of :data:`NUMBA_ERRORS`, e.g.
+    a typing error while compiling for new argument types) switches the kernels
+    off (:func:`disable`, one RuntimeWarning) and the call is made again
+    uncompiled, so a control loop never stops on numba. Any other exception
+    propagates, and the kernels stay on.
     """
     if ENABLED and (_READY or ready()):
         try:
             return kernel(*args)
-        except Exception as err:
+        except NUMBA_ERRORS as err:
             disable(err)
     return python_version(kernel)(*args)
 
@@ -82,19 +101,23 @@ def disable(err) -> None:
 
 
 def ready() -> bool:
-    """True once the kernels have compiled (the first call compiles them).
+    """True once the registered kernels have compiled (the first call compiles them).
 
-    If compiling fails (an unsupported numba), :data:`ENABLED` is switched
-    off with a RuntimeWarning and the kernels run uncompiled, so a control
-    loop never stops on it.
+    Runs each registered warmup that has not run yet (those of a kernel module
+    imported after the first call too). If compiling fails (an unsupported
+    numba: any exception of a warmup, whose arguments are the kernels' own),
+    :data:`ENABLED` is switched off with a RuntimeWarning and the kernels run
+    uncompiled, so a control loop never stops on it.
     """
     global _READY, ENABLED
     if _READY is None:
         try:
-            for warmup in _WARMUPS:
-                warmup()
+            for warmup in list(_WARMUPS):
+                if warmup not in _WARMED:
+                    warmup()
+                    _WARMED.add(warmup)
             _READY = True
-        except Exception as err:  # pragma: no cover - depends on the installed numba
+        except Exception as err:  # errors of compiling: any, depending on the installed numba
             _READY = False
             ENABLED = False
             warnings.warn(f"numba kernels failed to compile ({type(err).__name__}: {err}); "

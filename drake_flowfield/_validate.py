@@ -18,6 +18,12 @@ class InputError(ValueError):
     """Bad input from the caller: a wrong argument, file, shape or value, named in the message."""
 
 
+#: How far from orthonormal a rotation matrix may be: the largest entry of
+#: ``|R R^T - I|`` that :func:`rotation_matrix` accepts (a matrix typed with
+#: six decimals passes; a scaled or sheared one does not).
+ROTATION_TOLERANCE = 1e-6
+
+
 def _number(value, name: str, expected: str) -> float:
     """``value`` as a float (anything ``float()`` takes but a bool), else InputError."""
     if isinstance(value, (bool, np.bool_)):
@@ -28,11 +34,23 @@ def _number(value, name: str, expected: str) -> float:
         raise InputError(f"{name}: expected {expected}, got {value!r}") from None
 
 
-def positive_finite(value, name: str) -> float:
-    """``value`` as a float; InputError naming ``name`` unless it is a finite number > 0."""
-    val = _number(value, name, "a positive finite number")
+def positive_finite(value, name: str, what: str | None = None) -> float:
+    """``value`` as a float; InputError naming ``name`` unless it is a finite number > 0.
+
+    ``what`` (e.g. ``"the sample period"``) says what the number is in the message.
+    """
+    if what is None:
+        val = _number(value, name, "a positive finite number")
+        if not (math.isfinite(val) and val > 0.0):
+            raise InputError(f"{name}: must be finite and > 0, got {value!r}")
+        return val
+    message = f"{name}: {what} must be a finite number > 0, got {value!r}"
+    try:
+        val = _number(value, name, "")
+    except InputError:
+        raise InputError(message) from None
     if not (math.isfinite(val) and val > 0.0):
-        raise InputError(f"{name}: must be finite and > 0, got {value!r}")
+        raise InputError(message)
     return val
 
 
@@ -74,6 +92,45 @@ def n_components(value, name: str = "n_components", words=("bic",)):
     raise InputError(f"{name}: expected an int >= 1 or {choices}, got {value!r}")
 
 
+def time_interval(t_start, t_end, name: str) -> tuple[float, float]:
+    """``(t_start, t_end)`` [s] as floats; InputError naming ``name`` unless both are finite
+    numbers with ``t_end > t_start``."""
+    try:
+        t0, t1 = float(t_start), float(t_end)
+    except (TypeError, ValueError):
+        raise InputError(f"{name}: t_start and t_end must be numbers, got {t_start!r}, "
+                         f"{t_end!r}") from None
+    if not (math.isfinite(t0) and math.isfinite(t1)):
+        raise InputError(f"{name}: t_start and t_end must be finite, got {t0}, {t1}")
+    if not t1 > t0:
+        raise InputError(f"{name}: needs t_end > t_start (a positive duration), got "
+                         f"t_start={t0}, t_end={t1}")
+    return t0, t1
+
+
+def increasing(values, name: str, n: int, *, what: str = "values",
+               count_note: str = "") -> np.ndarray:
+    """``values`` as a new float array (n,) of finite, strictly increasing numbers.
+
+    ``what`` names them in the message (``"sample times"``); ``count_note``
+    says why there must be ``n`` (``"one per sample"``).
+    """
+    arr = _numeric(values, name, copy=True).reshape(-1)
+    if arr.shape != (n,):
+        note = f" ({count_note})" if count_note else ""
+        raise InputError(f"{name}: expected {n} {what}{note}, got {arr.shape[0]}")
+    not_finite = np.flatnonzero(~np.isfinite(arr))
+    if not_finite.size:
+        raise InputError(f"{name}: {what} must be finite and strictly increasing (not finite "
+                         f"at index {not_finite[0]})")
+    steps = np.flatnonzero(np.diff(arr) <= 0)
+    if steps.size:
+        i = steps[0]
+        raise InputError(f"{name}: {what} must be finite and strictly increasing "
+                         f"({float(arr[i + 1])!r} follows {float(arr[i])!r} at index {i + 1})")
+    return arr
+
+
 def ordered_pair(value, name: str, labels=("low", "high")) -> tuple[float, float]:
     """``value`` as two floats ``(lo, hi)`` with ``0 < lo < hi``; ``labels`` name them
     in the message."""
@@ -95,9 +152,11 @@ def choice(value, name: str, options, what: str = "value") -> str:
     return value
 
 
-def _numeric(X, name: str) -> np.ndarray:
+def _numeric(X, name: str, copy: bool = False) -> np.ndarray:
+    """``X`` as a float array: a new one with ``copy`` (never the caller's array), else
+    possibly ``X`` itself."""
     try:
-        return np.asarray(X, dtype=float)
+        return np.array(X, dtype=float) if copy else np.asarray(X, dtype=float)
     except (TypeError, ValueError) as err:
         raise InputError(f"{name}: expected an array of numbers, got non-numeric data "
                          f"({err})") from None
@@ -110,7 +169,10 @@ def _beyond(arr: np.ndarray, name: str, max_abs) -> None:
 
 def points(X, name: str, d: int | None = None, *, min_rows: int = 1, max_abs=None,
            dim_note: str = "the fitted dimension") -> np.ndarray:
-    """``X`` as a float array of shape (N, d): N >= ``min_rows`` finite rows.
+    """``X`` as a new float array of shape (N, d): N >= ``min_rows`` finite rows.
+
+    The array returned is never the caller's (a later edit of ``X`` does not
+    reach it), so it may be stored.
 
     Parameters
     ----------
@@ -130,7 +192,12 @@ def points(X, name: str, d: int | None = None, *, min_rows: int = 1, max_abs=Non
         Not numbers, not 2-D, empty, too few rows, the wrong number of
         columns, a NaN or an infinity, or a coordinate beyond ``max_abs``.
     """
-    arr = _numeric(X, name)
+    return _checked_points(_numeric(X, name, copy=True), name, d, min_rows, max_abs, dim_note)
+
+
+def _checked_points(arr: np.ndarray, name: str, d, min_rows: int, max_abs,
+                    dim_note: str) -> np.ndarray:
+    """:func:`points`' checks of the float array ``arr``; returns it."""
     if arr.ndim != 2:
         raise InputError(f"{name}: expected a 2-D array of shape (N, d), got shape {arr.shape}")
     n, m = arr.shape
@@ -150,7 +217,7 @@ def points(X, name: str, d: int | None = None, *, min_rows: int = 1, max_abs=Non
 
 def points_or_point(X, name: str, d: int, *, max_abs=None,
                     dim_note: str = "the fitted dimension") -> tuple[np.ndarray, bool]:
-    """Points (N, d) or one point (d,), as :func:`points` checks them.
+    """Points (N, d) or one point (d,), as :func:`points` checks them (a new array).
 
     Returns
     -------
@@ -159,18 +226,21 @@ def points_or_point(X, name: str, d: int, *, max_abs=None,
     single : bool
         Whether ``X`` was a single point (d,).
     """
-    arr = _numeric(X, name)
+    arr = _numeric(X, name, copy=True)
     if arr.ndim != 1:
-        return points(arr, name, d, max_abs=max_abs, dim_note=dim_note), False
+        return _checked_points(arr, name, d, 1, max_abs, dim_note), False
     if arr.shape[0] != d:
         raise InputError(f"{name}: a single point must have shape ({d},), got shape "
                          f"{arr.shape}; pass several points as an array of shape (N, {d})")
-    return points(arr[np.newaxis, :], name, d, max_abs=max_abs), True
+    return _checked_points(arr[np.newaxis, :], name, d, 1, max_abs, dim_note), True
 
 
 def vector(x, name: str, d: int, *, max_abs=None) -> np.ndarray:
-    """``x`` as a float array of shape (d,) of finite numbers, checked cheaply (the
+    """``x`` as a new float array of shape (d,) of finite numbers, checked cheaply (the
     control loop calls this at every step).
+
+    The array returned is never the caller's (a later edit of ``x`` does not
+    reach it), so it may be stored.
 
     Raises
     ------
@@ -178,7 +248,7 @@ def vector(x, name: str, d: int, *, max_abs=None) -> np.ndarray:
         Not numbers, another shape, a NaN or an infinity, or a coordinate
         beyond ``max_abs``.
     """
-    arr = _numeric(x, name)
+    arr = _numeric(x, name, copy=True)
     if arr.shape != (d,):
         raise InputError(f"{name}: expected shape ({d},), got shape {arr.shape}")
     vals = arr.tolist()
@@ -242,10 +312,46 @@ def spd_matrix(value, name: str, n: int = 3) -> np.ndarray:
 
 
 def rotation_matrix(value, name: str) -> np.ndarray:
-    """``value`` as a (3, 3) rotation matrix (orthonormal to 1e-6, determinant +1), else
-    InputError naming ``name``."""
-    R = _numeric(value, name)
-    if R.shape != (3, 3) or not np.all(np.isfinite(R)) or \
-            not np.allclose(R @ R.T, np.eye(3), atol=1e-6) or np.linalg.det(R) < 0:
-        raise InputError(f"{name}: expected a (3, 3) rotation matrix")
+    """``value`` as a new (3, 3) rotation matrix, else InputError naming ``name``.
+
+    Accepted: finite, orthonormal to :data:`ROTATION_TOLERANCE` (every entry
+    of ``R R^T - I`` within 1e-6) and of determinant +1 (no reflection). The
+    matrix is returned as given, not re-orthonormalised.
+    """
+    R = _numeric(value, name, copy=True)
+    if R.shape != (3, 3):
+        raise InputError(f"{name}: expected a (3, 3) rotation matrix, got shape {R.shape}")
+    if not np.all(np.isfinite(R)):
+        raise InputError(f"{name}: expected a (3, 3) rotation matrix, got NaN or inf entries")
+    if np.max(np.abs(R @ R.T - np.eye(3))) > ROTATION_TOLERANCE or np.linalg.det(R) < 0:
+        raise InputError(f"{name}: expected a (3, 3) rotation matrix (orthonormal to "
+                         f"{ROTATION_TOLERANCE:g}, determinant +1)")
     return R
+
+
+def square_matrix(value, name: str, m: int | None = None) -> np.ndarray:
+    """``value`` as a new C-contiguous float array (m, m) of finite numbers (any m >= 1 if
+    ``m`` is None), else InputError naming ``name``."""
+    arr = _numeric(value, name, copy=True)
+    if arr.ndim != 2 or arr.shape[0] != arr.shape[1] or arr.shape[0] == 0 or \
+            (m is not None and arr.shape[0] != m):
+        size = "(m, m)" if m is None else f"({m}, {m})"
+        raise InputError(f"{name}: expected a square {size} matrix, got shape {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise InputError(f"{name}: contains NaN or inf")
+    return np.ascontiguousarray(arr)
+
+
+def box(lo, hi, d: int, name: str = "lo, hi") -> tuple[np.ndarray, np.ndarray]:
+    """Opposite corners ``lo``, ``hi`` of a box as new float arrays (d,) with ``hi > lo`` in
+    every coordinate, else InputError naming ``name``."""
+    lo = _numeric(lo, name, copy=True).reshape(-1)
+    hi = _numeric(hi, name, copy=True).reshape(-1)
+    if lo.shape != (d,) or hi.shape != (d,):
+        raise InputError(f"{name}: expected shape ({d},) (the field's dimension), "
+                         f"got {lo.shape} and {hi.shape}")
+    if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi))):
+        raise InputError(f"{name}: the box corners must be finite")
+    if not np.all(hi > lo):
+        raise InputError(f"{name}: need hi > lo in every coordinate, got lo={lo}, hi={hi}")
+    return lo, hi

@@ -221,6 +221,21 @@ def test_ik_position_only_and_failures(wam):
     np.testing.assert_array_equal(plant.GetPositions(context, wam.instance), q)
     with pytest.raises(arm.TipIKError, match="did not reach"):
         arm.SolveTipIK(plant, context, tip, [2.0, 0.0, 0.4], q_guess=np.zeros(7), max_iters=50)
+    # An unreachable target is the caller's input: an InputError, one line on the CLI.
+    from drake_flowfield import InputError
+    assert issubclass(arm.TipIKError, InputError) and not issubclass(arm.TipIKError, RuntimeError)
+    for bad, match in (({"tol": 0.0}, "tol"), ({"tol": np.nan}, "tol"),
+                       ({"max_iters": 0}, "max_iters"), ({"max_iters": 2.5}, "max_iters")):
+        with pytest.raises(InputError, match=f"^{match}:"):
+            arm.SolveTipIK(plant, context, tip, p_WT, **bad)
+    # One rotation tolerance (_validate.ROTATION_TOLERANCE): a matrix off by 1e-7 is taken.
+    from drake_flowfield._validate import ROTATION_TOLERANCE
+    assert ROTATION_TOLERANCE == 1e-6
+    R = arm.R_WT_PEN_FORWARD.matrix() + 1e-7
+    arm.SolveTipIK(plant, context, tip, np.array([arm.WAM_BOARD.drawing_x, 0.0, 0.45]), R,
+                   arm.WAM_DRAWING_POSTURE, tol=1e-5)
+    with pytest.raises(InputError, match="R_WT: expected a .3, 3. rotation matrix .orthonormal"):
+        arm.SolveTipIK(plant, context, tip, p_WT, R_WT=arm.R_WT_PEN_FORWARD.matrix() + 1e-5)
     limits = arm.arm_limits(plant, wam.instance)
     q_last = plant.GetPositions(context, wam.instance)
     assert np.all(q_last >= limits.q_lower) and np.all(q_last <= limits.q_upper)

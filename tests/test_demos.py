@@ -44,6 +44,24 @@ def test_bad_demonstrations(kwargs, match):
         demonstrations_to_xy(**kwargs)
 
 
+def test_only_input_errors_of_differentiation_are_relabelled(monkeypatch):
+    """A demonstration's InputError is named after it; any other ValueError is a bug and
+    propagates as it is."""
+    from drake_flowfield import InputError
+    from drake_flowfield.data import demos as demos_module
+
+    with pytest.raises(InputError, match=r"^demos\[1\]: t: sample times must be finite"):
+        demonstrations_to_xy([np.zeros((5, 2)), np.zeros((5, 2))],
+                             times=[np.arange(5.0), np.array([0.0, 1.0, 1.0, 2.0, 3.0])])
+
+    def buggy(*args, **kwargs):
+        raise ValueError("a bug in differentiation")
+    monkeypatch.setattr(demos_module, "differentiate", buggy)
+    with pytest.raises(ValueError, match="^a bug in differentiation$") as info:
+        demonstrations_to_xy([np.zeros((5, 2))], dt=0.01)
+    assert not isinstance(info.value, InputError)
+
+
 def test_npz_and_csv_round_trip(tmp_path):
     t, x = _circle(50)
     save_demonstrations(tmp_path / "d.npz", [x, x[:30]], dt=0.01)

@@ -56,13 +56,18 @@ def test_keywords_and_config_build_the_same_loop(both_forms):
 
 def test_exported_outputs_are_named_system_dot_port(both_forms):
     built = both_forms[1]
-    assert set(built.exported) == {"plant.state", "tip.p_WT", "tip.v_WT", "controller.actuation",
+    assert set(built.exported) == {"plant.state", "tip.p_WT", "tip.v_WT", "tip_true.p_WT",
+                                   "tip_true.v_WT", "controller.actuation",
                                    "controller.fault", "source.weights", "source.fault",
                                    "source.desired_WT", "human.f_human_W", "human.p_WH"}
     context = initial_context(built)
     p_WT = built.diagram.GetOutputPort("tip.p_WT").Eval(context)
     np.testing.assert_allclose(p_WT, built.tip_frame.CalcPoseInWorld(
         built.plant.GetMyContextFromRoot(context)).translation(), atol=1e-15)
+    # Without a measurement model the measured tip is the plant's own.
+    for name in ("p_WT", "v_WT"):
+        np.testing.assert_array_equal(built.diagram.GetOutputPort(f"tip_true.{name}").Eval(context),
+                                      built.diagram.GetOutputPort(f"tip.{name}").Eval(context))
     x = built.diagram.GetOutputPort("plant.state").Eval(context)
     np.testing.assert_array_equal(x[:7], built.q0)
 

@@ -103,13 +103,15 @@ def test_a_kernel_failing_at_run_time_runs_uncompiled(kernels, monkeypatch):
     ref = field.velocity_acceleration_weights(x)
     kernels(True)
 
+    from numba.core.errors import TypingError
+
     class Broken:
-        """A compiled kernel whose call fails; its Python version works."""
+        """A compiled kernel whose call fails in numba; its Python version works."""
 
         py_func = staticmethod(field_point.py_func)
 
         def __call__(self, *args):
-            raise RuntimeError("typing failed")
+            raise TypingError("typing failed")
 
     monkeypatch.setattr(_evaluation_module, "field_point", Broken())
     with pytest.warns(RuntimeWarning, match="kernel failed.*typing failed"):
@@ -117,6 +119,23 @@ def test_a_kernel_failing_at_run_time_runs_uncompiled(kernels, monkeypatch):
     assert _kernels.ENABLED is False
     for a, b in zip(out, ref):
         np.testing.assert_array_equal(a, b)
+
+
+def test_a_bug_in_a_compiled_call_is_not_blamed_on_numba(kernels, monkeypatch):
+    """Only numba's own errors switch the kernels off; any other exception propagates."""
+    field = _field("gmm")
+    kernels(True)
+
+    class Buggy:
+        py_func = staticmethod(field_point.py_func)
+
+        def __call__(self, *args):
+            raise ZeroDivisionError("a bug, not numba")
+
+    monkeypatch.setattr(_evaluation_module, "field_point", Buggy())
+    with pytest.raises(ZeroDivisionError, match="a bug"):
+        field.velocity_acceleration_weights(field.means_[0])
+    assert _kernels.ENABLED is True
 
 
 def test_a_scheme_changed_after_the_fit_is_refused_until_refitted(kernels):
@@ -141,6 +160,34 @@ def test_a_scheme_changed_after_the_fit_is_refused_until_refitted(kernels):
     field.set_params(weighting="bogus")
     with pytest.raises(ValueError, match="weighting"):
         field.velocity_acceleration_weights(x)
+
+
+def test_gate_radii_changed_after_the_fit_are_noticed_and_refused_until_refitted(kernels):
+    field = _field("gated")
+    field.set_params(gate_radii=[3.0, 5.0])              # a list: editable in place
+    x = field.means_[3] + 0.02
+    before = field.velocity_acceleration_weights(x)
+    assert field.gate_radii_ == (3.0, 5.0)
+    field.gate_radii[1] = 100.0                          # in place: the same list object
+    for on in (True, False):
+        kernels(on)
+        for evaluate in (field.velocity_acceleration_weights, field.velocity, field.weights):
+            with pytest.raises(InputError, match=r"gate_radii: the local systems were fitted "
+                                                 r"under gated weights with gate radii "
+                                                 r"\(3.0, 5.0\).*\(3.0, 100.0\)"):
+                evaluate(x)
+    field.gate_radii[1] = 5.0                            # back to the fitted radii
+    for got, want in zip(field.velocity_acceleration_weights(x), before):
+        np.testing.assert_array_equal(got, want)
+    field.set_params(gate_radii=(3.0, 8.0)).fit(*_data())  # refitted under the new radii
+    assert field.gate_radii_ == (3.0, 8.0)
+    np.testing.assert_array_equal(field.velocity(x), FlowField(
+        6, "gated", random_state=0, gate_radii=(3.0, 8.0)).fit(*_data()).velocity(x))
+    # The gate does not enter the other schemes' fit: their radii may change freely.
+    gmm = _field("gmm")
+    v = gmm.velocity(x)
+    gmm.set_params(gate_radii=(2.0, 3.0))
+    np.testing.assert_array_equal(gmm.velocity(x), v)
 
 
 def test_call_runs_the_python_version_when_the_kernels_are_off(kernels):

@@ -131,11 +131,13 @@ def test_law_kernel_nan_when_mass_matrix_is_not_positive_definite():
 
 
 def test_a_numba_failure_warns_once_and_the_python_version_answers(monkeypatch):
+    from numba.core.errors import TypingError
+
     monkeypatch.setattr(_numba, "ENABLED", True)       # restored after the test
     assert _numba.ready()                              # compiled before the failure below
 
     def broken(*args):
-        raise RuntimeError("simulated numba failure")
+        raise TypingError("simulated numba failure")    # numba's own error
     monkeypatch.setattr(_law_kernel, "impedance_law", broken)
     A = RNG.normal(size=(7, 7))
     J = RNG.normal(size=(6, 7))
@@ -149,6 +151,66 @@ def test_a_numba_failure_warns_once_and_the_python_version_answers(monkeypatch):
     with warnings.catch_warnings():
         warnings.simplefilter("error")                 # no second warning
         np.testing.assert_array_equal(_law_kernel.call("impedance_law", *args), tau)
+
+
+def test_another_error_of_a_compiled_call_propagates_and_numba_stays_on(monkeypatch):
+    """Only numba's own errors switch the kernels off; a bug or a bad argument is the caller's."""
+    monkeypatch.setattr(_numba, "ENABLED", True)
+    assert _numba.ready()
+
+    def buggy(*args):
+        raise IndexError("index 3 is out of bounds")
+    monkeypatch.setattr(_law_kernel, "rotation_vector", buggy)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")                 # no warning either
+        with pytest.raises(IndexError, match="out of bounds"):
+            _law_kernel.call("rotation_vector", np.eye(3))
+    assert _numba.ENABLED is True
+
+
+def test_public_helpers_validate_their_arguments(kernels):
+    """The compiled kernels have no bounds checks (a 2 x 2 'rotation' gave zeros): the
+    public helpers refuse wrong shapes and values with an InputError, numba left on."""
+    from drake_flowfield import InputError
+    from drake_flowfield.robot.systems.impedance import (critical_damping,
+                                                         damped_task_inertia, rotation_error)
+
+    kernels(True)
+    assert _numba.ready()
+    bad_calls = [
+        (lambda: rotation_error(np.eye(2), np.eye(2)), "R_WT"),
+        (lambda: rotation_error(np.eye(3), 2.0 * np.eye(3)), "R_WD"),
+        (lambda: rotation_error(np.eye(3), np.full((3, 3), np.nan)), "R_WD"),
+        (lambda: damped_task_inertia(np.ones((3, 2)), 1e-3), "Lambda_inv"),
+        (lambda: damped_task_inertia(np.eye(3), -1.0), "damping"),
+        (lambda: damped_task_inertia(np.diag([1.0, np.inf, 1.0]), 1e-3), "Lambda_inv"),
+        (lambda: critical_damping(np.eye(3), np.eye(2), 1.0), "K"),
+        (lambda: critical_damping(np.eye(3)[:2], np.eye(3), 1.0), "Lambda"),
+        (lambda: critical_damping(np.eye(3), np.eye(3), np.nan), "zeta"),
+    ]
+    for call, name in bad_calls:
+        with pytest.raises(InputError, match=f"^{name}:"):
+            call()
+        assert _numba.ENABLED is True
+    R = _random_rotation()
+    np.testing.assert_allclose(rotation_error(R, R), np.zeros(3), atol=1e-12)
+    np.testing.assert_array_equal(critical_damping([[2.0]], [[800.0]], 1.0),
+                                  PYTHON["critical_damping"](np.array([[2.0]]),
+                                                             np.array([[800.0]]), 1.0))
+
+
+def test_a_warmup_registered_after_the_first_ready_runs_at_the_next(monkeypatch):
+    """A kernel module imported after the kernels were compiled gets its warmup run."""
+    monkeypatch.setattr(_numba, "ENABLED", True)
+    monkeypatch.setattr(_numba, "_WARMUPS", list(_numba._WARMUPS))
+    monkeypatch.setattr(_numba, "_WARMED", set(_numba._WARMED))
+    assert _numba.ready()
+    ran = []
+    late = _numba.register_warmup(lambda: ran.append("late"))
+    assert ran == []
+    assert _numba.call(lambda a: a + 1, 1) == 2          # the next call runs it first
+    assert ran == ["late"] and late in _numba._WARMED
+    assert _numba.ready() and ran == ["late"]           # once
 
 
 @pytest.fixture(scope="module")

@@ -90,6 +90,27 @@ def test_bad_version_2_fields_are_refused(skill, edit, match):
         FlowField.from_dict(data)
 
 
+def test_the_fitted_gate_radii_are_stored_and_older_files_take_the_params(skill, tmp_path):
+    data = json.loads(skill.save(tmp_path / "m.json").read_text())
+    assert data["fitted"]["gate_radii"] == [3.0, 5.0]
+    assert _round_trip(skill, tmp_path).gate_radii_ == (3.0, 5.0)
+    older = skill.to_dict()
+    del older["fitted"]["gate_radii"]                 # a version-2 file written before
+    older["params"]["gate_radii"] = [2.5, 6.0]
+    back = FlowField.from_dict(older)
+    assert back.gate_radii_ == (2.5, 6.0)             # the params' radii
+    assert FlowField.from_dict(_version_1(skill)).gate_radii_ == (3.0, 5.0)
+    edited = skill.to_dict()
+    edited["params"]["gate_radii"] = [3.0, 9.0]       # a gated file edited by hand
+    with pytest.raises(InputError, match=r"gate_radii: the gated local systems were fitted "
+                                         r"under gate radii \(3.0, 5.0\)"):
+        FlowField.from_dict(edited)
+    edited = skill.to_dict()
+    edited["fitted"]["gate_radii"] = [5.0, 3.0]
+    with pytest.raises(InputError, match="fitted.gate_radii: need 0 < inner < outer"):
+        FlowField.from_dict(edited)
+
+
 def test_a_file_whose_scheme_is_not_the_fitted_one_is_refused(skill):
     data = skill.to_dict()
     data["params"]["weighting"] = "independent"      # a file edited by hand

@@ -11,7 +11,7 @@ Two diagrams only (Python LeafSystems are not freed in Drake 1.51).
 
 import numpy as np
 import pytest
-from pydrake.systems.analysis import InitializeParams, Simulator
+from pydrake.systems.analysis import Simulator
 
 from drake_flowfield.robot.arm import WamPenIK
 from drake_flowfield.robot.diagram import (
@@ -67,6 +67,17 @@ def test_faulty_loop_with_variable_gains_is_what_it_claims(faulty_loop):
     assert np.all(np.isfinite(logs["tau"]))
 
 
+def test_exported_tip_is_the_measured_one_and_tip_true_the_plants(faulty_loop):
+    built = faulty_loop
+    context = initial_context(built)
+    context.SetTime(0.5 * sum(NAN_WINDOW))              # the measured state is NaN here
+    measured = built.diagram.GetOutputPort("tip.p_WT").Eval(context)
+    true = built.diagram.GetOutputPort("tip_true.p_WT").Eval(context)
+    assert np.all(np.isnan(measured))
+    np.testing.assert_allclose(true, built.tip_frame.CalcPoseInWorld(
+        built.plant.GetMyContextFromRoot(context)).translation(), atol=1e-15)
+
+
 def test_reset_context_gives_identical_logs(faulty_loop):
     built = faulty_loop
     initial = initial_context(built)
@@ -97,7 +108,11 @@ def test_context_cloned_midway_runs_on_identically(faulty_loop):
     simulator.AdvanceTo(DURATION)
     first = read_logs(built, simulator.get_context())
     _assert_same(straight, first)
-    other = Simulator(built.diagram, midway)
-    other.Initialize(InitializeParams(suppress_initialization_events=True))
-    other.AdvanceTo(DURATION)
-    _assert_same(first, read_logs(built, other.get_context()))
+    # simulate() does not re-run the initialisation events on a context that has been
+    # initialised already (its time is past 0): the held orientation and the anchor stay.
+    t_mid = midway.get_time()
+    rest = simulate(built, DURATION - t_mid, context=midway)
+    assert midway.get_time() == DURATION
+    after = first["t"] > t_mid
+    np.testing.assert_array_equal(rest["t"], first["t"][after])
+    _assert_same({key: value[after] for key, value in first.items()}, rest)

@@ -5,6 +5,7 @@ import pytest
 from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.analysis import Simulator
 
+from drake_flowfield import InputError
 from drake_flowfield.robot.arm import WAM_DRAWING_POSTURE
 from drake_flowfield.learning.fields import CircleField, ConstantField, ZeroField
 from drake_flowfield.robot.systems import (
@@ -169,6 +170,49 @@ def test_flow_source_nan_gives_finite_outputs_and_fault():
     np.testing.assert_array_equal(broken.GetOutputPort("p_WT_desired").Eval(ctx), p)
     np.testing.assert_array_equal(broken.GetOutputPort("weights").Eval(ctx), np.zeros(2))
     assert broken.GetOutputPort("fault").Eval(ctx)[0] == 1.0
+
+
+class _RefusingField(ZeroField):
+    """A field that refuses to evaluate once ``refuse`` is set, as a FlowField does whose
+    weighting or gate radii were changed after its fit; or that overflows with ``overflow``."""
+
+    refuse = False
+    overflow = False
+
+    def velocity(self, x):
+        if self.refuse:
+            raise InputError("weighting: fitted under another scheme")
+        if self.overflow:
+            raise FloatingPointError("overflow")
+        return super().velocity(x)
+
+
+def test_flow_source_refusal_of_the_field_raises_and_is_no_silent_fault():
+    from drake_flowfield import FlowField
+
+    t = np.linspace(0.0, 2.0 * np.pi, 200)
+    X = np.column_stack([0.8 + 0.0 * t, 0.1 * np.cos(t), 0.4 + 0.1 * np.sin(t)])
+    V = np.column_stack([0.0 * t, -0.1 * np.sin(t), 0.1 * np.cos(t)])
+    field = FlowField(4, "gmm").fit(X, V)
+    field.set_params(weighting="independent")             # changed after the fit
+    with pytest.raises(InputError, match="fitted under 'gmm' weights"):
+        FlowFieldSource(field, 0.01)                     # the field's own message, at once
+    field.set_params(weighting="gmm")
+    source = FlowFieldSource(field, 0.01)
+    field.set_params(weighting="independent")             # after the source was built
+    with pytest.raises(InputError, match="fitted under 'gmm' weights"):
+        _source_context(source, X[0], np.zeros(3))       # propagates out of the update
+
+    refusing = _RefusingField()
+    source = FlowFieldSource(refusing, 0.01)
+    refusing.refuse = True
+    with pytest.raises(InputError, match="fitted under another scheme"):
+        _source_context(source, X[0], np.zeros(3))
+    # An arithmetic error at run time stays the fail-safe: zero command, fault raised.
+    refusing.refuse, refusing.overflow = False, True
+    ctx = _source_context(source, X[0], np.zeros(3))
+    assert source.GetOutputPort("fault").Eval(ctx)[0] == 1.0
+    np.testing.assert_array_equal(source.GetOutputPort("v_WT_desired").Eval(ctx), np.zeros(3))
 
 
 def test_flow_source_validation():
@@ -566,6 +610,79 @@ def test_human_validation(wam):
         HumanForceScript([(0.0, 1.0)], plant, frame)
     with pytest.raises(ValueError, match="frame"):
         HumanForceScript([], plant, "no_such_frame")
+
+
+def test_arrays_given_are_copied_so_later_edits_of_the_callers_do_not_reach_the_system(wam):
+    """No state outside the Context: the caller's arrays are copied (and stored read-only)."""
+    import dataclasses
+
+    plant, _, frame = wam
+    f_W = np.array([0.0, 20.0, 0.0])
+    push = PushSegment(0.0, 1.0, f_W)
+    waypoints = np.array([[0.5, 0.0, 0.4], [0.5, 0.1, 0.4]])
+    grasp = GraspSegment(0.0, 1.0, waypoints, interpolation="spline")
+    hand_before = grasp.hand(0.5)
+    v_W = np.array([0.1, 0.0, 0.0])
+    constant = ConstantField(v_W)
+    p_FT = np.array([0.0, 0.0, 0.05])
+    tip = TipStateSource(plant, frame, p_FT)
+    ctx = tip.CreateDefaultContext()
+    tip.get_input_port(0).FixValue(ctx, np.concatenate([WAM_DRAWING_POSTURE, np.zeros(7)]))
+    p_before = tip.GetOutputPort("p_WT").Eval(ctx).copy()
+    for arr in (f_W, waypoints, v_W, p_FT):
+        arr[...] = 7.0                                  # the caller edits its own arrays
+    np.testing.assert_array_equal(push.force(0.5, np.zeros(3), np.zeros(3)), [0.0, 20.0, 0.0])
+    for got, want in zip(grasp.hand(0.5), hand_before):
+        np.testing.assert_array_equal(got, want)
+    np.testing.assert_array_equal(constant.velocity(np.zeros(3)), [0.1, 0.0, 0.0])
+    tip.get_input_port(0).FixValue(ctx, np.concatenate([WAM_DRAWING_POSTURE, np.zeros(7)]))
+    np.testing.assert_array_equal(tip.GetOutputPort("p_WT").Eval(ctx), p_before)
+    for stored in (push.f_W, grasp.p_W_hand, grasp.times, constant.v_W):
+        assert not stored.flags.writeable
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        grasp.K_h = 1.0                                 # segments are immutable
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        push.f_W = np.zeros(3)
+    # A changed copy is a new segment, with its own spline.
+    moved = dataclasses.replace(grasp, p_W_hand=grasp.p_W_hand + [0.0, 0.0, 0.1])
+    np.testing.assert_allclose(moved.hand(0.5)[0], hand_before[0] + [0.0, 0.0, 0.1], atol=1e-12)
+
+
+def test_grasp_spline_from_the_tip_follows_each_start_point():
+    """The spline of a from_tip grasp depends on where the grasp began: one per start."""
+    seg = GraspSegment(0.0, 1.0, [[0.5, 0.1, 0.4], [0.5, 0.2, 0.5]], interpolation="spline",
+                       from_tip=True)
+    starts = (np.array([0.5, 0.0, 0.4]), np.array([0.45, -0.05, 0.35]))
+    for p_start in starts + starts:                    # alternating: the memo is re-keyed
+        fresh = GraspSegment(0.0, 1.0, [[0.5, 0.1, 0.4], [0.5, 0.2, 0.5]],
+                             interpolation="spline", from_tip=True)
+        for t in (0.2, 0.6):
+            for got, want in zip(seg.hand(t, p_start), fresh.hand(t, p_start)):
+                np.testing.assert_array_equal(got, want)
+    assert not np.allclose(seg.hand(0.2, starts[0])[0], seg.hand(0.2, starts[1])[0])
+
+
+def test_add_human_force_script_takes_the_old_keyword_p_FT_with_a_warning():
+    from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
+    from pydrake.systems.framework import DiagramBuilder
+
+    from drake_flowfield.robot.arm import WAM_TIP_FRAME, AddArm
+    from drake_flowfield.robot.builders import AddHumanForceScript
+
+    builder = DiagramBuilder()
+    plant, _ = AddMultibodyPlantSceneGraph(builder, 1e-3)
+    instance = AddArm(plant)
+    plant.Finalize()
+    frame = plant.GetFrameByName(WAM_TIP_FRAME, instance)
+    push = [PushSegment(0.0, 1.0, [0.0, 1.0, 0.0])]
+    with pytest.warns(DeprecationWarning, match="p_FT is deprecated; it is named p_FH"):
+        human = AddHumanForceScript(builder, plant, push, frame, p_FT=[0.0, 0.0, 0.01])
+    np.testing.assert_allclose(human._p_BH, frame.GetFixedPoseInBodyFrame().multiply(
+        [0.0, 0.0, 0.01]))
+    with pytest.warns(DeprecationWarning, match="HumanForceScript: the keyword p_FT"):
+        HumanForceScript(push, plant, frame, p_FT=[0.0, 0.0, 0.01])
+    with pytest.raises(InputError, match="give only p_FH"):
+        HumanForceScript(push, plant, frame, p_FH=[0.0, 0.0, 0.0], p_FT=[0.0, 0.0, 0.01])
 
 
 def test_tip_state_with_nan_state_outputs_nan_instead_of_aborting():

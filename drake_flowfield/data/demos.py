@@ -18,13 +18,13 @@ Differentiation (documented choice):
 
 from __future__ import annotations
 
-import math
 import zipfile
 from pathlib import Path
 
 import numpy as np
 from scipy.signal import savgol_filter
 
+from drake_flowfield import _validate
 from drake_flowfield._files import atomic_savez
 from drake_flowfield._validate import InputError, points
 
@@ -63,10 +63,10 @@ def differentiate(positions, dt=None, t=None, *, smoothing_window=None, polyorde
     if (dt is None) == (t is None):
         raise InputError("dt, t: give exactly one of the sample period dt and the sample times t")
     if dt is not None:
-        if not (isinstance(dt, (int, float, np.floating)) and math.isfinite(dt) and dt > 0):
-            raise InputError(f"dt: the sample period must be a finite number > 0, got {dt!r}")
+        dt = _validate.positive_finite(dt, "dt", "the sample period")
         if smoothing_window is None:
-            return x.copy(), np.gradient(x, float(dt), axis=0, edge_order=2)
+            return x.copy(), np.gradient(x, dt, axis=0, edge_order=2)
+        polyorder = _validate.integer(polyorder, "polyorder", 0)
         w = smoothing_window
         if isinstance(w, bool) or not isinstance(w, (int, np.integer)) or w < polyorder + 2 or w % 2 == 0:
             raise InputError(f"smoothing_window: must be an odd int >= polyorder + 2 = {polyorder + 2}, "
@@ -75,13 +75,10 @@ def differentiate(positions, dt=None, t=None, *, smoothing_window=None, polyorde
             raise InputError(f"smoothing_window: {w} samples is longer than the demonstration "
                              f"({x.shape[0]} samples)")
         xs = savgol_filter(x, w, polyorder, deriv=0, axis=0, mode="interp")
-        v = savgol_filter(x, w, polyorder, deriv=1, delta=float(dt), axis=0, mode="interp")
+        v = savgol_filter(x, w, polyorder, deriv=1, delta=dt, axis=0, mode="interp")
         return xs, v
-    tt = np.asarray(t, dtype=float).reshape(-1)
-    if tt.shape[0] != x.shape[0]:
-        raise InputError(f"t: has {tt.shape[0]} times for {x.shape[0]} samples")
-    if not np.all(np.isfinite(tt)) or np.any(np.diff(tt) <= 0):
-        raise InputError("t: sample times must be finite and strictly increasing")
+    tt = _validate.increasing(t, "t", x.shape[0], what="sample times",
+                              count_note="one per sample")
     if smoothing_window is not None:
         raise InputError("smoothing_window: smoothing needs a constant sample period dt")
     return x.copy(), np.gradient(x, tt, axis=0, edge_order=2)
@@ -133,7 +130,7 @@ def demonstrations_to_xy(demos, dt=None, times=None, *, smoothing_window=None, p
         try:
             x, v = differentiate(a, dt=dt, t=None if times is None else times[i],
                                  smoothing_window=smoothing_window, polyorder=polyorder)
-        except ValueError as err:
+        except InputError as err:       # (named after the demonstration; a bug propagates)
             raise InputError(f"demos[{i}]: {err}") from None
         Xs.append(x)
         Vs.append(v)

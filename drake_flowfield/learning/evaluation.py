@@ -168,14 +168,23 @@ def evaluate(arrays: FieldArrays, weighting: str, X, Xdot=None, *, along_own=Fal
     return H, V, Acc
 
 
+def _gate_key(gate_radii):
+    """The gate radii as a tuple of floats (their values, not the object that holds them:
+    an in-place edit of a list is noticed), or None if they are not numbers."""
+    try:
+        return tuple(float(r) for r in gate_radii)
+    except (TypeError, ValueError):
+        return None
+
+
 class FieldEvaluationMixin:
     """The evaluation API of a fitted flow field, mixed into :class:`~drake_flowfield.FlowField`.
 
     It reads the learned arrays ``means_``, ``covariances_``, ``A_``, ``b_``,
     ``component_c_``, ``dim_``, the parameters ``weighting`` and
-    ``gate_radii``, the fitted scheme ``weighting_``, and the estimator's
-    ``_check_params()``; :meth:`_prepare` computes the caches
-    (:class:`FieldArrays`) from them.
+    ``gate_radii``, the fitted scheme ``weighting_`` and gate radii
+    ``gate_radii_``, and the estimator's ``_check_params()``; :meth:`_prepare`
+    computes the caches (:class:`FieldArrays`) from them.
     """
 
     # ------------------------------------------------------------- caches
@@ -190,8 +199,9 @@ class FieldEvaluationMixin:
         Raises
         ------
         InputError
-            If a parameter set after the fit is invalid, or ``weighting`` is
-            not the scheme the local systems were fitted under.
+            If a parameter set after the fit is invalid, ``weighting`` is not
+            the scheme the local systems were fitted under, or (gated scheme)
+            ``gate_radii`` are not the radii they were fitted under.
         """
         self._check_params()          # (they may have been set after the fit)
         if self.weighting != self.weighting_:
@@ -200,14 +210,21 @@ class FieldEvaluationMixin:
                 f"and do not carry over to {self.weighting!r} weights: fit the field again "
                 f"with weighting={self.weighting!r}, or set weighting back to "
                 f"{self.weighting_!r}")
+        gate = _gate_key(self.gate_radii)
+        fitted_gate = tuple(self.__dict__.get("gate_radii_", gate))
+        if self.weighting_ == "gated" and gate != fitted_gate:
+            raise InputError(
+                f"gate_radii: the local systems were fitted under gated weights with gate "
+                f"radii {fitted_gate} and do not carry over to {gate}: fit the field again "
+                f"with gate_radii={gate}, or set gate_radii back to {fitted_gate}")
         self._freeze()
         self._arrays = FieldArrays.from_learned(
             self.means_, self.covariances_, self.A_, self.b_, self.component_c_,
             _validate.ordered_pair(self.gate_radii, "gate_radii"))
         self._kernel_arguments = self._arrays.kernel_arguments(self.weighting)
         self._prepared_for = self._current_arrays()
-        # The caches also depend on these parameters (the gate, the scheme).
-        self._prepared_params = (self.weighting, self.gate_radii)
+        # The caches also depend on these parameters (the scheme, the gate radii's values).
+        self._prepared_params = (self.weighting, gate)
 
     def _is_prepared(self) -> bool:
         attrs = self.__dict__
@@ -218,7 +235,8 @@ class FieldEvaluationMixin:
         return (held[0] is get("means_") and held[1] is get("covariances_")
                 and held[2] is get("component_c_") and held[3] is get("A_")
                 and held[4] is get("b_")
-                and attrs.get("_prepared_params") == (self.weighting, self.gate_radii))
+                and attrs.get("_prepared_params") == (self.weighting,
+                                                      _gate_key(self.gate_radii)))
 
     def _current_arrays(self) -> tuple:
         """The arrays the caches were computed from, as they are now (None if unset)."""
@@ -232,6 +250,8 @@ class FieldEvaluationMixin:
         would still pass, so an in-place edit of a copy would go unnoticed.)
         """
         super().__setstate__(state)
+        if "gate_radii_" not in self.__dict__ and "means_" in self.__dict__:
+            self.gate_radii_ = _gate_key(self.gate_radii)     # pickled before gate_radii_
         self._freeze()
         self.__dict__.pop("_prepared_for", None)
 

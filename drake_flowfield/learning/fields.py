@@ -22,6 +22,12 @@ from drake_flowfield._validate import InputError, positive_finite, vector
 __all__ = ["CircleField", "ConstantField", "ZeroField"]
 
 
+def _read_only(arr: np.ndarray) -> np.ndarray:
+    """``arr`` (the field's own copy) made read-only: a field's parameters do not change."""
+    arr.setflags(write=False)
+    return arr
+
+
 class _AnalyticField:
     """Shared protocol plumbing: d = 3, K = 0."""
 
@@ -78,7 +84,7 @@ class ConstantField(_AnalyticField):
     """
 
     def __init__(self, v_W):
-        self.v_W = vector(v_W, "v_W", 3)
+        self.v_W = _read_only(vector(v_W, "v_W", 3))
 
     def velocity(self, x) -> np.ndarray:
         """The constant velocity, (3,) [m/s]."""
@@ -122,12 +128,12 @@ class CircleField(_AnalyticField):
     """
 
     def __init__(self, center, normal, radius, speed, gain=5.0):
-        self.center = vector(center, "center", 3)
+        self.center = _read_only(vector(center, "center", 3))
         normal = vector(normal, "normal", 3)
         norm = np.linalg.norm(normal)
         if norm < 1e-12:
             raise InputError("normal: must be a nonzero vector")
-        self.normal = normal / norm
+        self.normal = _read_only(normal / norm)
         self.radius = positive_finite(radius, "radius")
         self.speed = positive_finite(speed, "speed")
         self.gain = positive_finite(gain, "gain")

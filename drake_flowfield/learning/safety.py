@@ -37,7 +37,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.optimize import minimize
 
-from drake_flowfield._validate import InputError, fraction, integer, positive_finite
+from drake_flowfield._validate import InputError, box, fraction, integer, positive_finite
 
 __all__ = ["BoundedField", "max_commanded_speed", "saturate", "speed_report"]
 
@@ -281,19 +281,6 @@ def _speeds(field, P):
     return np.array([np.linalg.norm(np.asarray(field.velocity(p), dtype=float)) for p in P])
 
 
-def _box(lo, hi, d):
-    lo = np.asarray(lo, dtype=float).reshape(-1)
-    hi = np.asarray(hi, dtype=float).reshape(-1)
-    if lo.shape != (d,) or hi.shape != (d,):
-        raise InputError(f"lo, hi: expected shape ({d},) (the field's dimension), "
-                         f"got {lo.shape} and {hi.shape}")
-    if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi))):
-        raise InputError("lo, hi: the box corners must be finite")
-    if not np.all(hi > lo):
-        raise InputError(f"lo, hi: need hi > lo in every coordinate, got lo={lo}, hi={hi}")
-    return lo, hi
-
-
 def max_commanded_speed(field, lo, hi, n=21, n_starts=5) -> dict:
     """The largest commanded speed of a field over a box, computed.
 
@@ -324,7 +311,7 @@ def max_commanded_speed(field, lo, hi, n=21, n_starts=5) -> dict:
         ``n_evaluations`` (int, velocity evaluations used).
     """
     d = int(getattr(field, "dim_", 3))
-    lo, hi = _box(lo, hi, d)
+    lo, hi = box(lo, hi, d)
     n, n_starts = integer(n, "n", 2), integer(n_starts, "n_starts", 1)
     if n ** d > 5_000_000:
         raise InputError(f"n: {n}**{d} grid points is too many (at most 5e6)")

@@ -7,7 +7,7 @@ constant or critical damping, the null-space damping. The functions are plain
 Python loops that numba compiles (:mod:`drake_flowfield._numba`);
 :func:`call` runs the compiled version, or, where numba is switched off or
 fails, the same functions' pure-Python ``py_func`` (one RuntimeWarning on a
-failure). No Drake import.
+failure of numba itself). No Drake import.
 """
 
 from __future__ import annotations
@@ -333,14 +333,17 @@ PURE_PYTHON = {name: fn for name, fn in _pure_python_twins().items()
 def call(name: str, *args):
     """Run this module's function ``name`` compiled, or as plain Python where numba cannot.
 
-    A failure of numba (to compile, or at run time) switches the kernels off
+    A failure of numba (to compile, or one of numba's own errors at run time,
+    :data:`drake_flowfield._numba.NUMBA_ERRORS`) switches the kernels off
     with one RuntimeWarning (:func:`drake_flowfield._numba.disable`); the call
-    is then answered by the same function's pure-Python version.
+    is then answered by the same function's pure-Python version. Any other
+    exception propagates (the kernels stay on): the compiled functions do no
+    bounds checks, so their callers validate the arguments first.
     """
     if _numba.ENABLED and _numba.ready():
         try:
             return globals()[name](*args)
-        except Exception as err:         # a numba failure: plain Python from now on
+        except _numba.NUMBA_ERRORS as err:   # a numba failure: plain Python from now on
             _numba.disable(err)
     return PURE_PYTHON[name](*args)
 

@@ -28,6 +28,7 @@ from pydrake.multibody.parsing import PackageMap, Parser
 from pydrake.multibody.plant import CoulombFriction, MultibodyPlant
 from pydrake.multibody.tree import JacobianWrtVariable, SpatialInertia
 
+from drake_flowfield import _validate
 from drake_flowfield._validate import InputError
 from drake_flowfield.resources import models_dir
 
@@ -167,8 +168,13 @@ class ArmLimits:
     effort: np.ndarray
 
 
-class TipIKError(RuntimeError):
-    """SolveTipIK did not reach its target within tolerance."""
+class TipIKError(InputError):
+    """SolveTipIK did not reach its target within tolerance.
+
+    An :class:`~drake_flowfield._validate.InputError` (hence a ValueError): the
+    target the caller gave is out of reach (or needs another start), so the
+    command line reports it in one line (exit 2), not as a bug.
+    """
 
 
 def ConfigureParser(parser: Parser) -> None:
@@ -394,15 +400,6 @@ def arm_limits(plant: MultibodyPlant, instance) -> ArmLimits:
     )
 
 
-def _as_rotation(R_WT):
-    R = R_WT.matrix() if isinstance(R_WT, RotationMatrix) else np.asarray(R_WT, dtype=float)
-    if R.shape != (3, 3) or not np.all(np.isfinite(R)):
-        raise InputError(f"R_WT must be a finite (3, 3) rotation matrix, got shape {R.shape}")
-    if np.max(np.abs(R @ R.T - np.eye(3))) > 1e-9 or np.linalg.det(R) < 0:
-        raise InputError("R_WT is not a proper rotation matrix (orthonormal, det +1)")
-    return R
-
-
 def SolveTipIK(plant: MultibodyPlant, plant_context, tip_frame, p_WT, R_WT=None,
                q_guess=None, *, tol: float = 1e-6, max_iters: int = 200,
                damping: float = 1e-4, max_step: float = 0.3) -> np.ndarray:
@@ -427,14 +424,16 @@ def SolveTipIK(plant: MultibodyPlant, plant_context, tip_frame, p_WT, R_WT=None,
     p_WT : array_like, shape (3,)
         Target position of T's origin in W [m].
     R_WT : RotationMatrix or array_like, shape (3, 3), optional
-        Target orientation of T in W; position only when omitted.
+        Target orientation of T in W (orthonormal to
+        :data:`drake_flowfield._validate.ROTATION_TOLERANCE`, determinant +1);
+        position only when omitted.
     q_guess : array_like, shape (n,), optional
         Start [rad] for the instance's joints; the context's by default.
     tol : float
         Convergence threshold on |p error| [m] and on the rotation error
-        angle [rad].
+        angle [rad], > 0.
     max_iters : int
-        Maximum number of Newton steps.
+        Maximum number of Newton steps, >= 1.
 
     Returns
     -------
@@ -446,37 +445,31 @@ def SolveTipIK(plant: MultibodyPlant, plant_context, tip_frame, p_WT, R_WT=None,
     InputError
         For malformed arguments.
     TipIKError
-        If the target is not reached within ``max_iters`` steps.
+        If the target is not reached within ``max_iters`` steps (an
+        InputError too).
     """
     if not plant.is_finalized():
         raise InputError("plant must be finalized")
-    p_WT = np.asarray(p_WT, dtype=float)
-    if p_WT.shape != (3,) or not np.all(np.isfinite(p_WT)):
-        raise InputError(f"p_WT must be a finite (3,) position [m], got {p_WT!r}")
-    R_target = None if R_WT is None else _as_rotation(R_WT)
-    if not (tol > 0 and np.isfinite(tol)):
-        raise InputError(f"tol must be positive, got {tol!r}")
-    if int(max_iters) < 1:
-        raise InputError(f"max_iters must be >= 1, got {max_iters!r}")
+    p_WT = _validate.vector(p_WT, "p_WT", 3)
+    R_target = None if R_WT is None else _validate.rotation_matrix(
+        R_WT.matrix() if isinstance(R_WT, RotationMatrix) else R_WT, "R_WT")
+    tol = _validate.positive_finite(tol, "tol")
+    max_iters = _validate.integer(max_iters, "max_iters", 1)
     instance = tip_frame.model_instance()
     n = plant.num_positions(instance)
     if n != plant.num_velocities(instance) or n == 0:
         raise InputError("tip_frame's model instance must have 1-dof joints only")
     limits = arm_limits(plant, instance)
     lower, upper = np.asarray(limits.q_lower), np.asarray(limits.q_upper)
-    if q_guess is None:
-        q = plant.GetPositions(plant_context, instance).copy()
-    else:
-        q = np.asarray(q_guess, dtype=float).copy()
-        if q.shape != (n,) or not np.all(np.isfinite(q)):
-            raise InputError(f"q_guess must be a finite ({n},) array [rad], got {q_guess!r}")
+    q = plant.GetPositions(plant_context, instance).copy() if q_guess is None else \
+        _validate.vector(q_guess, "q_guess", n)
     q = np.clip(q, lower, upper)
     columns = _instance_velocity_indices(plant, instance)
     world = plant.world_frame()
     rows = slice(0, 6) if R_target is not None else slice(3, 6)
 
     err_p = err_r = np.inf
-    for _ in range(int(max_iters) + 1):
+    for _ in range(max_iters + 1):
         plant.SetPositions(plant_context, instance, q)
         X_WT = plant.CalcRelativeTransform(plant_context, world, tip_frame)
         e_p = p_WT - X_WT.translation()

@@ -17,6 +17,7 @@ from drake_flowfield.robot.systems import (
     ImpedanceController,
     TipStateSource,
 )
+from drake_flowfield.robot.systems.human import deprecated_point_keyword
 
 __all__ = [
     "AddTipStateSource",
@@ -116,10 +117,11 @@ def _AddHeldPosition(builder, p_WT_hold, controller):
     They are named ``p_WT_desired_source``, ``v_WT_desired_source``,
     ``a_WT_desired_source`` (and ``desired_WT_source`` for a stacked input).
     """
-    p = np.zeros(3) if p_WT_hold is None else np.asarray(p_WT_hold, dtype=float)
-    if p.shape != (3,) or not np.all(np.isfinite(p)):
+    try:
+        p = np.zeros(3) if p_WT_hold is None else _validate.vector(p_WT_hold, "desired", 3)
+    except _validate.InputError:
         raise _validate.InputError(f"desired: expected a system, a finite (3,) position or "
-                                   f"None, got {p_WT_hold!r}")
+                                   f"None, got {p_WT_hold!r}") from None
     if controller.HasInputPort("K_trans"):
         raise _validate.InputError("variable_gains: needs a FlowFieldSource built with gains")
     stacked = controller.HasInputPort("desired_WT")
@@ -134,12 +136,19 @@ def _AddHeldPosition(builder, p_WT_hold, controller):
         builder.Connect(src.get_output_port(), controller.GetInputPort("desired_WT"))
 
 
-def AddHumanForceScript(builder, plant, segments, frame, p_FH=(0.0, 0.0, 0.0), *, name=None):
+def AddHumanForceScript(builder, plant, segments, frame, p_FH=None, *, name=None, p_FT=None):
     """Add a :class:`HumanForceScript` on a point H of ``frame`` and its own point source.
 
     The point source (a :class:`TipStateSource` with ``point="H"``, named
     ``<name>_point``) reads the plant's true state: the hand feels the arm
     itself, not a measurement of it.
+
+    Parameters
+    ----------
+    p_FH : array, shape (3,), default zeros
+        The point H in ``frame`` [m].
+    p_FT : array, shape (3,), optional
+        Deprecated: the former name of ``p_FH`` (a DeprecationWarning).
 
     Returns
     -------
@@ -147,6 +156,7 @@ def AddHumanForceScript(builder, plant, segments, frame, p_FH=(0.0, 0.0, 0.0), *
         Its ``spatial_force`` output is connected to the plant's applied
         spatial force input.
     """
+    p_FH = deprecated_point_keyword(p_FH, p_FT, "AddHumanForceScript")
     name = name or "human"
     point = AddTipStateSource(builder, plant, frame, p_FH, name=name + "_point", point="H")
     human = builder.AddSystem(HumanForceScript(segments, plant, frame, p_FH))

@@ -33,7 +33,7 @@ from pathlib import Path
 
 import numpy as np
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
-from pydrake.systems.analysis import Simulator
+from pydrake.systems.analysis import InitializeParams, Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput
 
@@ -196,22 +196,26 @@ class ArmDiagram:
     q0 : ndarray, shape (nq,)
         The initial posture (also the plant's default positions) [rad].
     systems : dict of str -> System
-        ``tip`` (the tip state the source and the logs read), ``controller``
-        and, where present, ``source``, ``human``, ``estimator``; with a
-        measurement model, ``tip`` reads the measured state and ``tip_true``
-        the plant's.
+        ``tip`` (the tip state the source reads: the measured tip),
+        ``controller`` and, where present, ``source``, ``human``,
+        ``estimator``; with a measurement model, ``tip`` reads the measured
+        state and ``tip_true`` the plant's (without one, the plant's state is
+        the measurement and ``tip`` is both).
     loggers : dict of str -> VectorLogSink
         By log key: ``x``, ``p_WT``, ``v_WT``, ``p_WT_desired``,
         ``v_WT_desired``, ``a_WT_desired``, ``weights``, ``source_fault``,
         ``tau``, ``fault``, ``f_human``, ``grasping``, ``p_WH`` (the grasped
-        point), ``v_WT_estimated`` (where present). ``p_WT`` and ``v_WT``
-        are the true tip's.
+        point), ``v_WT_estimated`` (where present). The logs ``x``, ``p_WT``
+        and ``v_WT`` are the plant's (the true tip's), not the measured ones.
     exported : tuple of str
-        The diagram's output ports, named ``<system>.<port>``:
-        ``plant.state``, ``tip.p_WT``, ``tip.v_WT``, ``controller.actuation``,
-        ``controller.fault`` and, where present, ``source.desired_WT``,
-        ``source.weights``, ``source.fault``, ``human.f_human_W``,
-        ``human.p_WH``.
+        The diagram's output ports, named ``<system>.<port>`` after the keys
+        of ``systems``: ``plant.state``; ``tip.p_WT``, ``tip.v_WT`` (the
+        measured tip, what the source and the controller see);
+        ``tip_true.p_WT``, ``tip_true.v_WT`` (the plant's own tip, what the
+        logs hold: the same signal as ``tip.*`` without a measurement model);
+        ``controller.actuation``, ``controller.fault`` and, where present,
+        ``source.desired_WT``, ``source.weights``, ``source.fault``,
+        ``human.f_human_W``, ``human.p_WH``.
     """
 
     diagram: object
@@ -317,8 +321,8 @@ def _AddLogsAndExports(builder, built: ArmDiagram, log_period):
     true_tip = systems.get("tip_true", systems["tip"])
     source, ctrl, human = systems.get("source"), systems["controller"], systems.get("human")
     ports = {"x": ("plant.state", plant.get_state_output_port(built.instance)),
-             "p_WT": ("tip.p_WT", true_tip.GetOutputPort("p_WT")),
-             "v_WT": ("tip.v_WT", true_tip.GetOutputPort("v_WT"))}
+             "p_WT": ("tip_true.p_WT", true_tip.GetOutputPort("p_WT")),
+             "v_WT": ("tip_true.v_WT", true_tip.GetOutputPort("v_WT"))}
     for name in DESIRED_PORTS:
         ports[name] = (None, source.GetOutputPort(name) if source is not None else
                        builder.GetSubsystemByName(name + "_source").get_output_port())
@@ -343,9 +347,13 @@ def _AddLogsAndExports(builder, built: ArmDiagram, log_period):
         if export:
             builder.ExportOutput(port, export)
             exported.append(export)
+    unlogged = [("tip.p_WT", systems["tip"].GetOutputPort("p_WT")),     # the measured tip
+                ("tip.v_WT", systems["tip"].GetOutputPort("v_WT"))]
     if source is not None:
-        builder.ExportOutput(source.GetOutputPort("desired_WT"), "source.desired_WT")
-        exported.append("source.desired_WT")
+        unlogged.append(("source.desired_WT", source.GetOutputPort("desired_WT")))
+    for export, port in unlogged:
+        builder.ExportOutput(port, export)
+        exported.append(export)
     built.exported = tuple(exported)
 
 
@@ -475,7 +483,7 @@ def read_logs(built: ArmDiagram, context) -> dict:
     return out
 
 
-def simulate(built: ArmDiagram, duration, q0=None, v0=None, *, context=None):
+def simulate(built: ArmDiagram, duration, q0=None, v0=None, *, context=None, initialize=None):
     """Simulate a built diagram from rest (or ``v0``) and return the logs.
 
     Parameters
@@ -489,8 +497,20 @@ def simulate(built: ArmDiagram, duration, q0=None, v0=None, *, context=None):
         Initial joint velocities [rad/s]; default zeros.
     context : Context, optional
         Start from this context of ``built.diagram`` instead (e.g. a clone
-        of an :func:`initial_context`); it is advanced in place by
-        ``duration`` and its logs are cleared first. Not with ``q0``, ``v0``.
+        of an :func:`initial_context`, or of a context taken midway through
+        a simulation); it is advanced in place by ``duration`` and its logs
+        are cleared first. Not with ``q0``, ``v0``.
+    initialize : bool, optional
+        Whether the systems' initialisation events run before the
+        simulation (the FlowFieldSource anchors on the measured tip, the
+        controller latches the tip orientation to hold, the velocity
+        estimator takes its first sample). Default: they run on a new
+        context and on a given context whose time is 0 (not yet simulated),
+        and not on a given context whose time is later, which has been
+        initialised already: a context cloned midway runs on as the
+        original would, its held orientation and anchor kept. Pass
+        ``initialize=True`` for a fresh context whose time was set later
+        than 0, ``False`` to keep a context at time 0 as it is.
 
     Returns
     -------
@@ -507,10 +527,14 @@ def simulate(built: ArmDiagram, duration, q0=None, v0=None, *, context=None):
         context = initial_context(built, q0, v0)
     elif q0 is not None or v0 is not None:
         raise _validate.InputError("context: q0 and v0 are set in the context, not given")
+    if initialize is None:
+        initialize = context.get_time() == 0.0
+    elif not isinstance(initialize, (bool, np.bool_)):
+        raise _validate.InputError(f"initialize: expected True, False or None, got {initialize!r}")
     for logger in built.loggers.values():
         logger.FindMutableLog(context).Clear()
     simulator = Simulator(built.diagram, context)
-    simulator.Initialize()
+    simulator.Initialize(InitializeParams(suppress_initialization_events=not initialize))
     simulator.AdvanceTo(context.get_time() + duration)
     return read_logs(built, simulator.get_context())
 

@@ -88,10 +88,16 @@ class FlowFieldSource(LeafSystem):
     The acceleration is held over the period in both presentations.
 
     Fail-safe: if the measurement or a field output is not finite (or the field
-    raises ValueError/ArithmeticError), the update holds zero velocity and
-    acceleration, anchors on the measured position if it is finite (else on
-    the last finite anchor), sets the weights to zero and raises ``fault`` to 1
-    until the next good update. Outputs are never non-finite.
+    raises ArithmeticError, or a ValueError other than InputError), the update
+    holds zero velocity and acceleration, anchors on the measured position if
+    it is finite (else on the last finite anchor), sets the weights to zero and
+    raises ``fault`` to 1 until the next good update. Outputs are never
+    non-finite. A field that refuses to evaluate (an
+    :class:`~drake_flowfield._validate.InputError`, e.g. a FlowField whose
+    weighting or gate radii were changed after its fit) is not a fault of the
+    moment but of the set-up: the constructor evaluates the field once at
+    ``p_WT_initial`` and raises that error, and should it arise later it
+    propagates out of the simulation instead of holding the tip still.
 
     Input ports
     -----------
@@ -124,8 +130,8 @@ class FlowFieldSource(LeafSystem):
     presentation : {"polynomial", "hold"}, default="polynomial"
     acceleration_along : {"desired", "measured"}, default="desired"
     p_WT_initial : array, shape (3,), optional
-        Anchor used before the first update if the measurement is not finite;
-        default the origin.
+        Anchor used before the first update if the measurement is not finite,
+        and where the constructor probes the field; default the origin.
     gains : CovarianceGains, optional
         Adds the outputs ``K_trans`` and ``D_trans`` (9 each: 3 x 3 row-major,
         world frame [N/m], [N s/m]): the translational stiffness and damping
@@ -156,6 +162,8 @@ class FlowFieldSource(LeafSystem):
         p_WT_initial = np.zeros(3) if p_WT_initial is None else \
             _validate.vector(p_WT_initial, "p_WT_initial", 3)
         K = self._K
+        # A field that refuses to evaluate says so here, with its own message.
+        self._FieldAt(p_WT_initial, np.zeros(3))
 
         # Discrete state: [anchor p (3), v_d (3), a_d (3), weights (K), fault, t_k]
         # (+ [K_trans (9), D_trans (9)] with gains).
@@ -218,6 +226,11 @@ class FlowFieldSource(LeafSystem):
         A field with ``velocity_acceleration_weights(x, xdot=None)`` (e.g. a
         :class:`~drake_flowfield.FlowField`) is evaluated in one pass (the
         fast path); any other field through its three protocol calls.
+
+        Raises
+        ------
+        InputError
+            The field's refusal to evaluate (not a fault of the moment).
         """
         try:
             if self._fast is not None:
@@ -231,6 +244,8 @@ class FlowFieldSource(LeafSystem):
                 along = v_d if self._along == "desired" else v_meas
                 a_d = np.asarray(self._field.acceleration(p, along), dtype=float).reshape(3)
                 w = np.asarray(self._field.weights(p), dtype=float).reshape(self._K)
+        except _validate.InputError:
+            raise
         except (ValueError, ArithmeticError):
             return None
         if not all_finite(v_d, a_d, w):

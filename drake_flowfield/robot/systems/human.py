@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -34,21 +35,31 @@ def min_jerk(s):
             30.0 * s * s * (1.0 - 2.0 * s + s * s))
 
 
-def _check_times(t_start, t_end, name):
-    """(t_start, t_end) as floats; InputError naming ``name`` unless finite with t_end > t_start."""
-    try:
-        t0, t1 = float(t_start), float(t_end)
-    except (TypeError, ValueError) as err:
-        raise _validate.InputError(f"{name}: t_start and t_end must be numbers") from err
-    if not (np.isfinite(t0) and np.isfinite(t1)):
-        raise _validate.InputError(f"{name}: t_start and t_end must be finite, got {t0}, {t1}")
-    if not t1 > t0:
-        raise _validate.InputError(f"{name}: needs t_end > t_start (a positive duration), got "
-                                   f"t_start={t0}, t_end={t1}")
-    return t0, t1
+def deprecated_point_keyword(p_FH, p_FT, owner: str):
+    """The hand's point ``p_FH`` (default zeros), or ``p_FT``, its former name, with a
+    DeprecationWarning."""
+    if p_FT is not None:
+        if p_FH is not None:
+            raise _validate.InputError("p_FT: the former name of p_FH; give only p_FH")
+        warnings.warn(f"{owner}: the keyword p_FT is deprecated; it is named p_FH (the "
+                      "grasped point H in the frame F)", DeprecationWarning, stacklevel=3)
+        return p_FT
+    return (0.0, 0.0, 0.0) if p_FH is None else p_FH
 
 
-@dataclass
+def _read_only(arr: np.ndarray) -> np.ndarray:
+    """``arr`` (the segment's own copy) made read-only."""
+    arr.setflags(write=False)
+    return arr
+
+
+def _set(segment, **values):
+    """Set checked fields of a frozen segment (in ``__post_init__``)."""
+    for name, value in values.items():
+        object.__setattr__(segment, name, value)
+
+
+@dataclass(frozen=True, eq=False)
 class GraspSegment:
     """The hand holds the point and moves along waypoints: a spring-damper to the hand.
 
@@ -66,6 +77,10 @@ class GraspSegment:
     ``t_start`` (the :class:`HumanForceScript` records it then) and moves from
     there through the waypoints; the waypoint times must then be after
     ``t_start`` (default: evenly spaced, the last at ``t_end``).
+
+    A segment is immutable (a frozen dataclass; its arrays are its own
+    read-only copies): a script's forces depend only on its segments and the
+    Context. Use :func:`dataclasses.replace` for a changed copy.
 
     Parameters
     ----------
@@ -99,37 +114,34 @@ class GraspSegment:
     from_tip: bool = False
 
     def __post_init__(self):
-        self.t_start, self.t_end = _check_times(self.t_start, self.t_end, "GraspSegment")
+        t_start, t_end = _validate.time_interval(self.t_start, self.t_end, "GraspSegment")
         P, _ = _validate.points_or_point(self.p_W_hand, "GraspSegment.p_W_hand", 3,
                                          dim_note="x, y, z")
-        self.p_W_hand = P
         M = P.shape[0]
         _validate.choice(self.interpolation, "GraspSegment.interpolation", INTERPOLATIONS)
-        self.from_tip = bool(self.from_tip)
+        _set(self, t_start=t_start, t_end=t_end, p_W_hand=_read_only(P),
+             from_tip=bool(self.from_tip))
         if self.times is None and self.from_tip:
             T = np.linspace(self.t_start, self.t_end, M + 1)[1:]
         elif self.times is None:
             T = np.linspace(self.t_start, self.t_end, M) if M > 1 else np.array([self.t_start])
         else:
             T = self._checked_times(M)
-        self.times = T
-        self._spline_cache = None
-        self.K_h = _validate.nonnegative_finite(self.K_h, "GraspSegment.K_h")
-        self.D_h = _validate.nonnegative_finite(self.D_h, "GraspSegment.D_h")
-        if self.f_max is not None:
-            self.f_max = _validate.nonnegative_finite(self.f_max, "GraspSegment.f_max")
+        _set(self, times=_read_only(T),
+             K_h=_validate.nonnegative_finite(self.K_h, "GraspSegment.K_h"),
+             D_h=_validate.nonnegative_finite(self.D_h, "GraspSegment.D_h"),
+             f_max=None if self.f_max is None else
+             _validate.nonnegative_finite(self.f_max, "GraspSegment.f_max"))
+        # The last spline through the path and the start point it was made for: a memo
+        # of values that never change (the segment is immutable), keyed on the only
+        # input that varies, p_start.
+        _set(self, _spline_cache=None)
 
     def _checked_times(self, M) -> np.ndarray:
         """The given waypoint times (M,) [s], checked against the waypoints and the interval."""
         name = "GraspSegment.times"
-        T = np.asarray(self.times, dtype=float).reshape(-1)
-        if T.shape != (M,):
-            raise _validate.InputError(f"{name}: expected shape ({M},) to match p_W_hand, "
-                                       f"got {T.shape}")
-        if not np.all(np.isfinite(T)):
-            raise _validate.InputError(f"{name}: must be finite")
-        if M > 1 and not np.all(np.diff(T) > 0):
-            raise _validate.InputError(f"{name}: must be strictly increasing, got {T}")
+        T = _validate.increasing(self.times, name, M, what="waypoint times",
+                                 count_note="one per waypoint of p_W_hand")
         if self.from_tip and T[0] <= self.t_start:
             raise _validate.InputError(f"{name}: with from_tip the first waypoint time must "
                                        "be after t_start (the hand starts at the tip then)")
@@ -154,9 +166,9 @@ class GraspSegment:
             raise _validate.InputError("GraspSegment.hand: from_tip needs the start point p_start")
         P, T = self._path(p_start)
         if self.interpolation == "spline" and len(T) > 1 and T[0] < t < T[-1]:
-            key = None if not self.from_tip else tuple(np.asarray(p_start, dtype=float))
+            key = None if not self.from_tip else tuple(np.asarray(p_start, dtype=float).tolist())
             if self._spline_cache is None or self._spline_cache[0] != key:
-                self._spline_cache = (key, CubicSpline(T, P, axis=0, bc_type="clamped"))
+                _set(self, _spline_cache=(key, CubicSpline(T, P, axis=0, bc_type="clamped")))
             spline = self._spline_cache[1]
             return spline(t), spline(t, 1)
         if len(T) == 1 or t <= T[0]:
@@ -180,12 +192,13 @@ class GraspSegment:
         return F
 
 
-@dataclass
+@dataclass(frozen=True, eq=False)
 class PushSegment:
     """A push of given force on the point, independent of its motion.
 
     The force is ``f_W`` during ``[t_start, t_end)``, ramped linearly from and
     to zero over ``ramp`` seconds at both ends (``ramp = 0``: a step).
+    Immutable, like :class:`GraspSegment` (``f_W`` is its own read-only copy).
 
     Parameters
     ----------
@@ -203,9 +216,10 @@ class PushSegment:
     ramp: float = 0.0
 
     def __post_init__(self):
-        self.t_start, self.t_end = _check_times(self.t_start, self.t_end, "PushSegment")
-        self.f_W = _validate.vector(self.f_W, "PushSegment.f_W", 3)
-        self.ramp = _validate.nonnegative_finite(self.ramp, "PushSegment.ramp")
+        t_start, t_end = _validate.time_interval(self.t_start, self.t_end, "PushSegment")
+        _set(self, t_start=t_start, t_end=t_end,
+             f_W=_read_only(_validate.vector(self.f_W, "PushSegment.f_W", 3)),
+             ramp=_validate.nonnegative_finite(self.ramp, "PushSegment.ramp"))
         if self.ramp > 0.5 * (self.t_end - self.t_start):
             raise _validate.InputError(f"PushSegment.ramp: {self.ramp} s exceeds half the duration "
                              f"{self.t_end - self.t_start} s")
@@ -260,10 +274,13 @@ class HumanForceScript(LeafSystem):
         Frame F of the grasped point (the tip frame, or e.g. an elbow link's).
     p_FH : array, shape (3,), default zeros
         The grasped point in frame F [m].
+    p_FT : array, shape (3,), optional
+        Deprecated: the former name of ``p_FH`` (a DeprecationWarning).
     """
 
-    def __init__(self, segments, plant, frame, p_FH=(0.0, 0.0, 0.0)):
+    def __init__(self, segments, plant, frame, p_FH=None, *, p_FT=None):
         super().__init__()
+        p_FH = deprecated_point_keyword(p_FH, p_FT, "HumanForceScript")
         segments = list(segments)
         for i, seg in enumerate(segments):
             if not isinstance(seg, (GraspSegment, PushSegment)):

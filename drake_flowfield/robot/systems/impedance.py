@@ -29,7 +29,8 @@ def rotation_error(R_WT, R_WD) -> np.ndarray:
     Parameters
     ----------
     R_WT, R_WD : array, shape (3, 3)
-        Actual and desired orientations in the world frame.
+        Actual and desired orientations in the world frame (rotation
+        matrices, :func:`drake_flowfield._validate.rotation_matrix`).
 
     Returns
     -------
@@ -37,9 +38,14 @@ def rotation_error(R_WT, R_WD) -> np.ndarray:
         Axis times angle [rad] in the world frame, angle in [0, pi]
         (:func:`drake_flowfield.robot._law_kernel.rotation_vector`, the
         control law's own).
+
+    Raises
+    ------
+    InputError
+        If either is not a (3, 3) rotation matrix.
     """
-    R = np.ascontiguousarray(np.asarray(R_WT, dtype=float) @ np.asarray(R_WD, dtype=float).T)
-    return _law_kernel.call("rotation_vector", R)
+    R = _validate.rotation_matrix(R_WT, "R_WT") @ _validate.rotation_matrix(R_WD, "R_WD").T
+    return _law_kernel.call("rotation_vector", np.ascontiguousarray(R))
 
 
 def damped_task_inertia(Lambda_inv, damping: float) -> np.ndarray:
@@ -47,9 +53,16 @@ def damped_task_inertia(Lambda_inv, damping: float) -> np.ndarray:
 
     The control law's own formula: see
     :func:`drake_flowfield.robot._law_kernel.damped_task_inertia`.
+
+    Raises
+    ------
+    InputError
+        If ``Lambda_inv`` is not a finite square matrix, or ``damping`` not a
+        finite number >= 0.
     """
     return _law_kernel.call("damped_task_inertia",
-                            np.ascontiguousarray(Lambda_inv, dtype=float), float(damping))
+                            _validate.square_matrix(Lambda_inv, "Lambda_inv"),
+                            _validate.nonnegative_finite(damping, "damping"))
 
 
 def critical_damping(Lambda, K, zeta: float) -> np.ndarray:
@@ -57,9 +70,17 @@ def critical_damping(Lambda, K, zeta: float) -> np.ndarray:
 
     ``Lambda`` and ``K`` are (m, m); the control law's own formula: see
     :func:`drake_flowfield.robot._law_kernel.critical_damping`.
+
+    Raises
+    ------
+    InputError
+        If ``Lambda`` or ``K`` is not a finite square matrix, their sizes
+        differ, or ``zeta`` is not a finite number >= 0.
     """
-    return _law_kernel.call("critical_damping", np.ascontiguousarray(Lambda, dtype=float),
-                            np.ascontiguousarray(K, dtype=float), float(zeta))
+    Lambda = _validate.square_matrix(Lambda, "Lambda")
+    K = _validate.square_matrix(K, "K", Lambda.shape[0])
+    return _law_kernel.call("critical_damping", Lambda, K,
+                            _validate.nonnegative_finite(zeta, "zeta"))
 
 
 @dataclass(frozen=True)

@@ -61,7 +61,8 @@ class TipStateSource(LeafSystem):
             raise _validate.InputError(f"point: expected a monogram letter, got {point!r}")
         self._plant = plant
         self._frame = resolve_frame(plant, frame)
-        self._p_FT = _validate.vector(p_FT, "p_FT", 3)
+        self._p_FT = _validate.vector(p_FT, "p_FT", 3)     # (a copy: not the caller's array)
+        self._p_FT.setflags(write=False)
         self._at_origin = not np.any(self._p_FT)
         self._world = plant.world_frame()
         nx = plant.num_positions() + plant.num_velocities()
