@@ -62,7 +62,7 @@ def test_independent_weight_unchanged_when_another_component_removed(fields_a):
     field = fields_a["independent"]
     data = field.to_dict()
     drop = 3
-    for key in ("means", "covariances", "A", "b", "component_c", "component_skill"):
+    for key in ("means", "covariances", "A", "b", "component_c", "component_skill", "attractors"):
         data["fitted"][key] = [v for i, v in enumerate(data["fitted"][key]) if i != drop]
     reduced = FlowField.from_dict(data)
     X = _points_near_and_between(field, np.random.default_rng(1), 100)

@@ -20,7 +20,11 @@ import math
 import numpy as np
 from scipy.optimize import minimize_scalar
 
-__all__ = ["c_criterion", "demonstration_ends", "fit_c", "fit_local_systems"]
+__all__ = ["REFERENCE_POINTS", "c_criterion", "demonstration_ends", "demonstration_summary", "fit_c",
+           "fit_local_systems"]
+
+#: Points of a skill's reference path (the demonstrations' mean path).
+REFERENCE_POINTS = 100
 
 #: Points of the geometric grid of the c search.
 _C_GRID = 41
@@ -121,3 +125,54 @@ def demonstration_ends(X, groups=None):
     _, last_reversed = np.unique(groups[::-1], return_index=True)
     last = len(groups) - 1 - last_reversed
     return X[first].mean(axis=0), X[last].mean(axis=0)
+
+
+def demonstration_summary(X, Xdot, groups=None):
+    """What a skill keeps of its demonstrations: ends, mean path and duration.
+
+    Parameters
+    ----------
+    X : ndarray, shape (N, d)
+        Positions, in time order within each demonstration.
+    Xdot : ndarray, shape (N, d)
+        Their velocities [units per second].
+    groups : ndarray of int, shape (N,), optional
+        The demonstration of each sample; without it, X is one demonstration.
+
+    Returns
+    -------
+    start, end : ndarray, shape (d,) each
+        Mean first and last positions.
+    path : ndarray, shape (REFERENCE_POINTS, d)
+        The mean path: each demonstration resampled at the same fractions of
+        its arc length, averaged.
+    paths : ndarray, shape (n_demonstrations, REFERENCE_POINTS, d)
+        The demonstrations so resampled.
+    duration : float
+        Mean duration of the demonstrations [s]: the number of sample periods
+        times the period, estimated as the median of ``|x_{i+1} - x_i| /
+        |xdot_i|`` over the samples that move (faster than 10 % of the
+        demonstration's peak speed); NaN if none moves.
+    """
+    start, end = demonstration_ends(X, groups)
+    if groups is None:
+        bounds = [(0, len(X))]
+    else:
+        change = np.flatnonzero(np.diff(groups) != 0) + 1
+        edges = np.concatenate([[0], change, [len(X)]])
+        bounds = list(zip(edges[:-1], edges[1:]))
+    u = np.linspace(0.0, 1.0, REFERENCE_POINTS)
+    paths, durations = [], []
+    for a, b in bounds:
+        x, v = X[a:b], Xdot[a:b]
+        step = np.linalg.norm(np.diff(x, axis=0), axis=1)
+        s = np.concatenate([[0.0], np.cumsum(step)])
+        frac = s / s[-1] if s[-1] > 0 else np.linspace(0.0, 1.0, len(s))
+        paths.append(np.column_stack([np.interp(u, frac, x[:, j]) for j in range(x.shape[1])]))
+        speed = np.linalg.norm(v[:-1], axis=1)
+        moving = speed > 0.1 * max(float(speed.max(initial=0.0)), 1e-300)
+        if np.any(moving) and b - a > 1:
+            durations.append(float(np.median(step[moving] / speed[moving])) * (b - a - 1))
+    duration = float(np.mean(durations)) if durations else math.nan
+    paths = np.array(paths)
+    return start, end, paths.mean(axis=0), paths, duration

@@ -54,7 +54,7 @@ from threadpoolctl import threadpool_limits
 
 from drake_flowfield import _validate
 from drake_flowfield._validate import InputError
-from drake_flowfield.learning import fitting, model_file
+from drake_flowfield.learning import chain, fitting, model_file
 from drake_flowfield.learning import union as _union
 from drake_flowfield.learning.evaluation import MAX_ABS_COORD, FieldEvaluationMixin
 from drake_flowfield.learning.mixture import (check_mixture_params, component_candidates,
@@ -64,8 +64,10 @@ from drake_flowfield.learning.weighting import (WEIGHTINGS, gate_constants,
                                                 precisions_and_half_log_det,
                                                 squared_mahalanobis, weights)
 
-__all__ = ["FlowField", "WEIGHTINGS", "FORMAT_NAME", "FORMAT_VERSION"]
+__all__ = ["DYNAMICS", "FlowField", "WEIGHTINGS", "FORMAT_NAME", "FORMAT_VERSION"]
 
+#: How the local systems are fitted (:class:`FlowField`'s ``dynamics``).
+DYNAMICS = ("free", "chained")
 
 
 class FlowField(FieldEvaluationMixin, BaseEstimator):
@@ -73,10 +75,13 @@ class FlowField(FieldEvaluationMixin, BaseEstimator):
 
     Parameters
     ----------
-    n_components : int or "bic", default=8
+    n_components : int, "bic" or "auto", default=8
         Number of Gaussian components K, or ``"bic"`` to choose K in
         ``1 .. max_components`` by the Bayesian information criterion of the
-        position mixture. The mixtures are fitted by scikit-learn's
+        position mixture (of the positions and the arc coordinate for
+        ``"chained"`` dynamics), or, for ``"chained"`` dynamics, ``"auto"``:
+        one component per 0.4 lookahead distances of the demonstrations' mean
+        arc length (at most 60). The mixtures are fitted by scikit-learn's
         ``GaussianMixture`` EM (full covariances, k-means start), batched over
         the components (:func:`drake_flowfield.learning.mixture.fit_gaussian_mixture`,
         the same fit to rounding).
@@ -101,6 +106,8 @@ class FlowField(FieldEvaluationMixin, BaseEstimator):
         Search interval of the scale factor c of the independent weights.
     gate_radii : tuple of float, default=(3.0, 5.0)
         Inner and outer Mahalanobis radius of the gate of the gated scheme.
+        The gated local systems are fitted under them: a gated field refuses
+        to evaluate under other radii until it is fitted again.
     min_std : float, default=0.0
         Absolute floor on every component's standard deviation, in data
         units: ``min_std**2`` is added to the diagonal of each learned
@@ -111,6 +118,29 @@ class FlowField(FieldEvaluationMixin, BaseEstimator):
         EM restarts.
     max_iter : int, default=200
         EM iterations.
+    dynamics : {"free", "chained"}, default="free"
+        How the local systems are fitted. ``"free"``: the paper's weighted
+        least squares of each ``A_k, b_k`` on its own (docs/method.md,
+        section 3). ``"chained"``: every local system contracts towards an
+        attractor ahead along the demonstrations, the last ones towards the
+        demonstrations' end (:mod:`~drake_flowfield.learning.chain`,
+        docs/method.md, section 10), so a tip released anywhere in the region
+        completes the skill and comes to rest at its end. It needs the
+        demonstrations' order: pass ``groups`` to :meth:`fit`.
+    lookahead_time : float, default=0.3
+        ``"chained"`` only: the attractors lie this long ahead [s] at the
+        demonstrations' mean speed (the lookahead distance).
+    contraction : float, default=0.5
+        ``"chained"`` only: each local system contracts at least at this
+        fraction, in [0, 1], of the rate at which the demonstrations approach
+        its attractor.
+    min_width : float or "auto", default=0.0
+        ``"chained"`` only: the region's smallest standard deviation across
+        the direction of motion [units of X]: ``min_width**2`` is added to each
+        covariance the weights use (``c S_k`` for independent weights, ``S_k``
+        otherwise) across its component's mean velocity, so that planar or
+        line-like demonstrations make a tube, not a sheet. ``"auto"``: 5 % of
+        the data's extent (their largest range over the coordinates).
 
     Attributes
     ----------
@@ -120,6 +150,9 @@ class FlowField(FieldEvaluationMixin, BaseEstimator):
         d, the dimension of the task space.
     weighting_ : str
         The scheme the local systems were fitted under.
+    gate_radii_ : tuple of float
+        The gate radii ``(inner, outer)`` at the fit: a gated field whose
+        ``gate_radii`` differ from them refuses to evaluate (fit it again).
     means_ : ndarray, shape (K, d)
     covariances_ : ndarray, shape (K, d, d)
         Full covariances of the position mixture.
@@ -147,11 +180,29 @@ class FlowField(FieldEvaluationMixin, BaseEstimator):
         row of NaN where not known (a version-1 file).
     end_points_ : ndarray, shape (n_skills, d)
         Each skill's mean last demonstration position, likewise.
+    reference_paths_ : ndarray, shape (n_skills, 100, d)
+        Each skill's mean demonstration path (the demonstrations resampled
+        at the same fractions of their arc length, averaged); NaN where not
+        known.
+    demonstration_paths_ : list of ndarray, each shape (n_demonstrations, 100, d)
+        Each skill's demonstrations, resampled at 100 fractions of their arc
+        length (none where not known).
+    durations_ : ndarray, shape (n_skills,)
+        Each skill's mean demonstration duration [s], estimated from the
+        samples' spacing and velocities; NaN where not known.
+    attractors_ : ndarray, shape (K, d)
+        ``"chained"`` dynamics: the point each local system contracts towards
+        (``b_k = -A_k x*_k``); NaN rows for ``"free"`` local systems.
+    lookahead_ : float
+        ``"chained"``: the lookahead distance used [units of X]; NaN otherwise.
+    min_width_ : float
+        ``"chained"``: the region's minimum width used [units of X]; NaN otherwise.
     """
 
     def __init__(self, n_components=8, weighting="independent", *, random_state=0,
                  max_components=15, reg_covar=1e-4, ridge=1e-3, c_bounds=(0.05, 20.0),
-                 gate_radii=(3.0, 5.0), min_std=0.0, n_init=1, max_iter=200):
+                 gate_radii=(3.0, 5.0), min_std=0.0, n_init=1, max_iter=200,
+                 dynamics="free", lookahead_time=0.3, contraction=0.5, min_width=0.0):
         self.n_components = n_components
         self.weighting = weighting
         self.random_state = random_state
@@ -163,12 +214,24 @@ class FlowField(FieldEvaluationMixin, BaseEstimator):
         self.min_std = min_std
         self.n_init = n_init
         self.max_iter = max_iter
+        self.dynamics = dynamics
+        self.lookahead_time = lookahead_time
+        self.contraction = contraction
+        self.min_width = min_width
 
     # ------------------------------------------------------------------ fit
     def _check_params(self):
         _validate.choice(self.weighting, "weighting", WEIGHTINGS, "scheme")
+        _validate.choice(self.dynamics, "dynamics", DYNAMICS, "kind of local systems")
+        chained = self.dynamics == "chained"
         check_mixture_params(self.n_components, self.max_components, self.reg_covar,
-                             self.n_init, self.max_iter)
+                             self.n_init, self.max_iter,
+                             words=("bic", "auto") if chained else ("bic",))
+        _validate.positive_finite(self.lookahead_time, "lookahead_time")
+        if _validate.nonnegative_finite(self.contraction, "contraction") > 1.0:
+            raise InputError(f"contraction: must lie in [0, 1], got {self.contraction!r}")
+        if not (isinstance(self.min_width, str) and self.min_width == "auto"):
+            _validate.nonnegative_finite(self.min_width, "min_width")
         for name in ("ridge", "min_std"):
             _validate.nonnegative_finite(getattr(self, name), name)
         _validate.ordered_pair(self.c_bounds, "c_bounds")
@@ -187,10 +250,10 @@ class FlowField(FieldEvaluationMixin, BaseEstimator):
         groups : array of int, shape (N,), optional
             The demonstration each sample belongs to (e.g. from
             ``demonstrations_to_xy(..., return_groups=True)``); without it
-            the samples are taken as one demonstration. Only the skill's
-            start and end points use it: ``start_points_`` and
-            ``end_points_`` are the mean first and last positions of the
-            demonstrations.
+            the samples are taken as one demonstration. ``start_points_``,
+            ``end_points_``, ``reference_paths_`` and ``durations_``
+            summarise the demonstrations; the ``"chained"`` dynamics need
+            their order.
 
         Returns
         -------
@@ -203,10 +266,12 @@ class FlowField(FieldEvaluationMixin, BaseEstimator):
         if groups is not None:
             groups = _validate.labels(groups, "groups", X.shape[0])
         n, d = X.shape
+        if not float(np.sqrt(np.mean(np.var(X, axis=0)))) > 1e-12 * max(1.0, float(np.max(np.abs(X)))):
+            raise InputError("X: all positions are equal; a flow field needs positions that vary")
+        if self.dynamics == "chained":
+            return self._fit_chained(X, Xdot, groups)
         center = X.mean(axis=0)
         scale = float(np.sqrt(np.mean(np.var(X, axis=0))))
-        if not scale > 1e-12 * max(1.0, float(np.max(np.abs(X)))):
-            raise InputError("X: all positions are equal; a flow field needs positions that vary")
         Z = (X - center) / scale
         candidates = component_candidates(self.n_components, self.max_components, n,
                                           per_component=2)
@@ -225,21 +290,82 @@ class FlowField(FieldEvaluationMixin, BaseEstimator):
         H = weights(r2, self.weighting, 1.0 / component_c, half_log_det,
                     gate_constants(_validate.ordered_pair(self.gate_radii, "gate_radii")))
         A, b = fitting.fit_local_systems(X, Xdot, H, covariances, float(self.ridge))
-        start, end = fitting.demonstration_ends(X, groups)
+        start, end, path, paths, duration = fitting.demonstration_summary(X, Xdot, groups)
         self._set_fitted(means=means, covariances=covariances, A=A, b=b, component_c=component_c,
                          component_skill=np.zeros(gm.n_components, dtype=int),
                          skill_names=["skill"], start_points=start[None], end_points=end[None],
+                         reference_paths=path[None], durations=[duration],
+                         demonstration_paths=[paths],
                          weighting=self.weighting, bic=bic_scores[gm.n_components],
                          bic_scores=bic_scores)
         return self
 
+    def _fit_chained(self, X, Xdot, groups):
+        """The ``"chained"`` fit (:mod:`~drake_flowfield.learning.chain`): the mixture on the
+        positions and the arc coordinate, the region widened across the motion, c, then the
+        contracting local systems."""
+        n, d = X.shape
+        speed = float(np.mean(np.linalg.norm(Xdot, axis=1)))
+        if not speed > 0.0:
+            raise InputError("Xdot: all velocities are zero; a skill needs motion")
+        lookahead = float(self.lookahead_time) * speed
+        Zx, mean_arc = chain.phase_features(X, groups)
+        k_auto = chain.auto_component_count(mean_arc, lookahead)
+        candidates = component_candidates(k_auto if self.n_components == "auto" else
+                                          self.n_components, self.max_components, n,
+                                          per_component=2)
+        center = Zx.mean(axis=0)
+        scale = float(np.sqrt(np.mean(np.var(Zx, axis=0))))
+        Z = (Zx - center) / scale
+        with threadpool_limits(limits=1):
+            gm, bic_scores = search_components(
+                Z, candidates, quiet=True, reg_covar=self.reg_covar + 1e-9,
+                random_state=self.random_state, n_init=self.n_init, max_iter=self.max_iter)
+        order = np.argsort(gm.means_[:, d], kind="stable")           # along the path
+        resp = gm.predict_proba(Z)[:, order]
+        means = center[:d] + scale * gm.means_[order, :d]
+        covariances = scale ** 2 * gm.covariances_[order][:, :d, :d] \
+            + float(self.min_std) ** 2 * np.eye(d)
+        min_width = chain.auto_min_width(X) if self.min_width == "auto" else float(self.min_width)
+        raw, directions = covariances, resp.T @ Xdot
+        covariances = chain.transverse_floor(raw, directions, min_width)
+        precisions, half_log_det = precisions_and_half_log_det(covariances)
+        r2 = squared_mahalanobis(X, means, precisions)
+        K = len(order)
+        c = fitting.fit_c(r2, *_validate.ordered_pair(self.c_bounds, "c_bounds"))
+        component_c = np.full(K, c)
+        if self.weighting == "independent":
+            # The independent weights use c S_k: the floor goes on that, so that their
+            # region is min_width wide across the motion whatever c is.
+            covariances = chain.transverse_floor(raw, directions, min_width / math.sqrt(c))
+            precisions, half_log_det = precisions_and_half_log_det(covariances)
+            r2 = squared_mahalanobis(X, means, precisions)
+        H = weights(r2, self.weighting, 1.0 / component_c, half_log_det,
+                    gate_constants(_validate.ordered_pair(self.gate_radii, "gate_radii")))
+        targets, target_phase = chain.lookahead_targets(X, groups, lookahead)
+        attractors = chain.chained_attractors(H, targets, target_phase,
+                                              center[d] + scale * gm.means_[order, d], means)
+        A, b, attractors, _ = chain.fit_contracting_systems(
+            X, Xdot, targets, H, float(self.contraction), attractors=attractors)
+        start, end, path, paths, duration = fitting.demonstration_summary(X, Xdot, groups)
+        self._set_fitted(means=means, covariances=covariances, A=A, b=b, component_c=component_c,
+                         component_skill=np.zeros(K, dtype=int), skill_names=["skill"],
+                         start_points=start[None], end_points=end[None],
+                         reference_paths=path[None], durations=[duration],
+                         demonstration_paths=[paths], weighting=self.weighting,
+                         bic=bic_scores[K], bic_scores=bic_scores, attractors=attractors,
+                         lookahead=lookahead, min_width=min_width)
+        return self
+
     def _set_fitted(self, *, means, covariances, A, b, component_c, component_skill, skill_names,
                     start_points=None, end_points=None, weighting=None, bic=math.nan,
-                    bic_scores=None):
+                    bic_scores=None, attractors=None, lookahead=math.nan, min_width=math.nan,
+                    reference_paths=None, durations=None, gate_radii=None,
+                    demonstration_paths=None):
         """Set the learned attributes (copies) and compute the evaluation caches.
 
         Start and end points default to NaN rows (not known), the fitted
-        scheme to ``weighting``.
+        scheme to ``weighting``, the fitted gate radii to ``gate_radii``.
         """
         self.means_ = np.array(means, dtype=float)
         self.covariances_ = np.array(covariances, dtype=float)
@@ -253,9 +379,23 @@ class FlowField(FieldEvaluationMixin, BaseEstimator):
         self.start_points_ = unknown.copy() if start_points is None else \
             np.array(start_points, dtype=float)
         self.end_points_ = unknown if end_points is None else np.array(end_points, dtype=float)
+        n_skills = len(self.skill_names_)
+        self.reference_paths_ = np.full((n_skills, fitting.REFERENCE_POINTS, self.dim_), np.nan) \
+            if reference_paths is None else np.array(reference_paths, dtype=float)
+        self.durations_ = np.full(n_skills, np.nan) if durations is None else \
+            np.array(durations, dtype=float)
+        self.demonstration_paths_ = [np.full((0, fitting.REFERENCE_POINTS, self.dim_), np.nan)
+                                     for _ in range(n_skills)] if demonstration_paths is None \
+            else [np.array(p, dtype=float) for p in demonstration_paths]
         self.weighting_ = self.weighting if weighting is None else weighting
+        self.gate_radii_ = _validate.ordered_pair(
+            self.gate_radii if gate_radii is None else gate_radii, "gate_radii")
         self.bic_ = float(bic)
         self.bic_scores_ = {} if bic_scores is None else dict(bic_scores)
+        self.attractors_ = np.full(self.means_.shape, np.nan) if attractors is None else \
+            np.array(attractors, dtype=float)
+        self.lookahead_ = float(lookahead)
+        self.min_width_ = float(min_width)
         self._prepare()
 
     def c_criterion(self, c, X):

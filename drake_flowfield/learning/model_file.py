@@ -8,13 +8,26 @@ A model file is a JSON object::
                 "b": (K, d), "component_c": (K,), "component_skill": (K,),
                 "skill_names": [n_skills strings],
                 "weighting": the scheme the local systems were fitted under,
+                "gate_radii": [inner, outer], the gate radii they were fitted under,
                 "start_points": (n_skills, d), "end_points": (n_skills, d),
-                "bic": float or null, "bic_scores": {"K": float, ...}}}
+                "bic": float or null, "bic_scores": {"K": float, ...},
+                "attractors": (K, d), "lookahead": float or null,
+                "min_width": float or null,
+                "reference_paths": (n_skills, 100, d), "durations": (n_skills,),
+                "demonstration_paths": [(n_demonstrations, 100, d) per skill]}}
 
 Arrays are nested lists. A start or end point that is not known is written
 as ``null`` (a row of NaN in memory), as is a ``bic`` that is NaN. Floats are
 written with Python's shortest round-trip repr, so loading gives bit-identical
 arrays. Nothing in a file is ever executed or unpickled.
+
+``gate_radii`` is optional too: a file without it (written before it was
+stored) takes the radii of its ``params``. ``attractors`` (rows of null for
+``"free"`` local systems), ``lookahead``,
+``min_width``, ``reference_paths`` (null for a skill whose path is not
+known), ``durations`` (null likewise) and ``demonstration_paths`` (an empty
+list for a skill whose demonstrations are not known) are optional (absent:
+not known).
 
 Version 1 files (without ``weighting``, ``start_points``, ``end_points``,
 ``bic`` and ``bic_scores``) still load: the systems are taken as fitted under
@@ -31,7 +44,8 @@ from pathlib import Path
 import numpy as np
 
 from drake_flowfield._files import atomic_write_text
-from drake_flowfield._validate import InputError
+from drake_flowfield._validate import InputError, ordered_pair
+from drake_flowfield.learning.fitting import REFERENCE_POINTS
 from drake_flowfield.learning.weighting import WEIGHTINGS
 
 __all__ = ["FORMAT_NAME", "FORMAT_VERSION", "from_dict", "load", "save", "to_dict"]
@@ -72,10 +86,18 @@ def to_dict(field) -> dict:
             "component_skill": field.component_skill_.tolist(),
             "skill_names": list(field.skill_names_),
             "weighting": field.weighting_,
+            "gate_radii": [float(v) for v in field.gate_radii_],
             "start_points": _rows(field.start_points_),
             "end_points": _rows(field.end_points_),
             "bic": _finite_or_none(field.bic_),
             "bic_scores": {str(k): float(v) for k, v in field.bic_scores_.items()},
+            "attractors": _rows(field.attractors_),
+            "lookahead": _finite_or_none(field.lookahead_),
+            "min_width": _finite_or_none(field.min_width_),
+            "reference_paths": [None if np.any(np.isnan(path)) else path.tolist()
+                                for path in field.reference_paths_],
+            "durations": [_finite_or_none(v) for v in field.durations_],
+            "demonstration_paths": [p.tolist() for p in field.demonstration_paths_],
         },
     }
 
@@ -167,16 +189,68 @@ class _Fitted:
             self.fail(f"{key} contains NaN or inf")
         return a
 
-    def points(self, key, n, d):
+    def points(self, key, n, d, per="skill"):
         """(n, d) rows, each a list of d finite numbers or null (NaN)."""
         rows = self.fitted.get(key)
         if not isinstance(rows, list) or len(rows) != n:
-            self.fail(f"{key} must be a list of {n} points (one per skill)")
+            self.fail(f"{key} must be a list of {n} points (one per {per})")
         out = np.full((n, d), np.nan)
         for i, row in enumerate(rows):
             if row is not None:
                 out[i] = _Fitted({key: row}, self.source).array(key, (d,))
         return out
+
+    def paths(self, key, n, d):
+        """(n, P, d): one path per skill, each a (P, d) list of finite numbers or null (NaN)."""
+        rows = self.fitted.get(key)
+        if not isinstance(rows, list) or len(rows) != n:
+            self.fail(f"{key} must be a list of {n} paths (one per skill)")
+        out = np.full((n, REFERENCE_POINTS, d), np.nan)
+        for i, path in enumerate(rows):
+            if path is not None:
+                out[i] = _Fitted({key: path}, self.source).array(key, (REFERENCE_POINTS, d))
+        return out
+
+    def demonstration_paths(self, n, d):
+        """n lists of (REFERENCE_POINTS, d) paths of finite numbers (``demonstration_paths``)."""
+        key = "demonstration_paths"
+        skills = self.fitted.get(key)
+        if not isinstance(skills, list) or len(skills) != n:
+            self.fail(f"{key} must be a list of {n} lists of paths (one per skill)")
+        out = []
+        for paths in skills:
+            if not isinstance(paths, list):
+                self.fail(f"{key} must hold one list of paths per skill")
+            arr = _Fitted({key: paths}, self.source).array(key, ndim=3) if paths else \
+                np.zeros((0, REFERENCE_POINTS, d))
+            if arr.shape[1:] != (REFERENCE_POINTS, d):
+                self.fail(f"{key}: each path must have shape ({REFERENCE_POINTS}, {d})")
+            out.append(arr)
+        return out
+
+    def numbers(self, key, n):
+        """(n,): one finite number >= 0 or null (NaN) per skill."""
+        values = self.fitted.get(key)
+        if not isinstance(values, list) or len(values) != n:
+            self.fail(f"{key} must be a list of {n} numbers (one per skill)")
+        return np.array([_Fitted({key: v}, self.source).number(key) for v in values])
+
+    def number(self, key):
+        """An optional finite number >= 0 (absent or null: NaN)."""
+        value = self.fitted.get(key)
+        if value is None:
+            return math.nan
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or \
+                not math.isfinite(value) or value < 0:
+            self.fail(f"{key} must be a finite number >= 0 or null")
+        return float(value)
+
+    def gate_radii(self):
+        """The fitted gate radii (inner, outer), 0 < inner < outer."""
+        try:
+            return ordered_pair(self.fitted["gate_radii"], "gate_radii", ("inner", "outer"))
+        except InputError as err:
+            self.fail(str(err))
 
     def bic(self):
         bic = self.fitted.get("bic")
@@ -225,5 +299,21 @@ def from_dict(cls, data, *, source="data"):
                      start_points=read.points("start_points", len(names), d),
                      end_points=read.points("end_points", len(names), d))
         extra["bic"], extra["bic_scores"] = read.bic()
+        if "gate_radii" in fitted:
+            extra["gate_radii"] = read.gate_radii()
+            params_radii = tuple(float(v) for v in model.gate_radii)
+            if fitted["weighting"] == "gated" and extra["gate_radii"] != params_radii:
+                read.fail(f"gate_radii: the gated local systems were fitted under gate radii "
+                          f"{extra['gate_radii']}, not under params.gate_radii {params_radii}")
+        if "attractors" in fitted:
+            extra["attractors"] = read.points("attractors", K, d, per="component")
+        for key in ("lookahead", "min_width"):
+            extra[key] = read.number(key)
+        if "reference_paths" in fitted:
+            extra["reference_paths"] = read.paths("reference_paths", len(names), d)
+        if "durations" in fitted:
+            extra["durations"] = read.numbers("durations", len(names))
+        if "demonstration_paths" in fitted:
+            extra["demonstration_paths"] = read.demonstration_paths(len(names), d)
     model._set_fitted(means=means, component_skill=skill, skill_names=names, **values, **extra)
     return model

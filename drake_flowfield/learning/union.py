@@ -110,5 +110,7 @@ def union(cls, fields, *, names=None, weighting=None):
                     A=stacked("A_"), b=stacked("b_"), component_c=stacked("component_c_"),
                     component_skill=component_skill, skill_names=skill_names,
                     start_points=stacked("start_points_"), end_points=stacked("end_points_"),
-                    weighting=fitted)
+                    weighting=fitted, attractors=stacked("attractors_"),
+                    reference_paths=stacked("reference_paths_"), durations=stacked("durations_"),
+                    demonstration_paths=[p for f in fields for p in f.demonstration_paths_])
     return out
