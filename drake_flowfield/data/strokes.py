@@ -110,9 +110,41 @@ def pen_lift_profile(path_uv: np.ndarray, *, clearance: float, height: float,
     return height * gaussian_filter1d(wide, smoothing, mode="nearest")
 
 
+def _bridge_short_touch_downs(lift, max_phase, height):
+    """The lift profile (P,) with every dip narrower than ``max_phase`` filled to its plateau.
+
+    The profile's levels are its values rounded to multiples of ``height``; a
+    run of lower level shorter than ``max_phase`` (a fraction of the path)
+    between two runs of higher level is raised to the lower of those levels,
+    from where the profile leaves that plateau to where it returns, so the
+    profile stays continuous.
+    """
+    lift = lift.copy()
+    n = len(lift)
+    while True:
+        level = np.round(lift / height)
+        edges = np.flatnonzero(np.diff(level) != 0) + 1
+        starts = np.concatenate([[0], edges])
+        stops = np.concatenate([edges, [n]])
+        for i in range(1, len(starts) - 1):
+            a, b = starts[i], stops[i]
+            plateau = min(level[a - 1], level[b]) * height
+            if level[a] * height < plateau and (b - a) / (n - 1) < max_phase:
+                lo, hi = a, b        # out to where the neighbouring runs reach the plateau
+                while lo > starts[i - 1] and lift[lo - 1] < plateau * (1 - 1e-3):
+                    lo -= 1
+                while hi < stops[i + 1] and lift[hi] < plateau * (1 - 1e-3):
+                    hi += 1
+                lift[lo:hi] = np.maximum(lift[lo:hi], plateau)
+                break
+        else:
+            return lift
+
+
 def letter_to_board(demos, board: BoardFrame, *, height: float = 0.19,
                     clearance: float = 0.02, lift_height: float = 0.03,
-                    min_separation: float = 0.035, layered: bool = True, reference=None):
+                    min_separation: float = 0.035, layered: bool = True, reference=None,
+                    min_down: float = 0.04):
     """Map 2-D letter demonstrations onto the board as 3-D pen paths.
 
     All demonstrations share one scale and one centre (those of ``reference``,
@@ -134,6 +166,9 @@ def letter_to_board(demos, board: BoardFrame, *, height: float = 0.19,
         Pen-lift parameters of :func:`pen_lift_profile` [m].
     layered : bool
         See :func:`pen_lift_profile`.
+    min_down : float
+        The pen stays up across a touch-down shorter than this [m] of arc
+        between two lifts (0: never bridged).
 
     Returns
     -------
@@ -154,5 +189,8 @@ def letter_to_board(demos, board: BoardFrame, *, height: float = 0.19,
         lift = pen_lift_profile(uv, clearance=clearance, height=lift_height,
                                 min_separation=min_separation, layered=layered)
         common = np.maximum(common, np.interp(phase, np.linspace(0, 1, len(uv)), lift))
+    if min_down > 0 and lift_height > 0:
+        arc = np.mean([np.sum(np.linalg.norm(np.diff(uv, axis=0), axis=1)) for uv in uvs])
+        common = _bridge_short_touch_downs(common, min_down / max(arc, 1e-12), lift_height)
     return [board.to_world(uv, np.interp(np.linspace(0, 1, len(uv)), phase, common))
             for uv in uvs]

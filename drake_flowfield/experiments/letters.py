@@ -19,11 +19,14 @@ from drake_flowfield.data.letters import load_letter
 from drake_flowfield.data.strokes import BoardFrame, letter_to_board
 from drake_flowfield.learning.flowfield import FlowField
 
-__all__ = ["LETTER_Y", "LETTER_Z", "letter_center", "letter_paths", "letters_field"]
+__all__ = ["LETTER_Y", "LETTER_Z", "PEN_LIFT", "letter_center", "letter_paths", "letters_field"]
 
 #: Board positions of the letters' centres in the world frame [m] (x: drawing plane).
 LETTER_Y = {"A": 0.13, "B": -0.13}
 LETTER_Z = 0.43
+#: Height of one layer of pen lift [m]: a stroke that crosses an earlier one passes this
+#: far above it, so that the two strokes' regions (about 4 cm wide) do not blend.
+PEN_LIFT = 0.05
 
 
 def letter_center(name: str) -> np.ndarray:
@@ -33,13 +36,16 @@ def letter_center(name: str) -> np.ndarray:
     return np.array([WAM_BOARD.drawing_x, LETTER_Y[name], LETTER_Z])
 
 
-def letter_paths(name: str, n: int, height: float):
+def letter_paths(name: str, n: int, height: float, *, lift_height: float = PEN_LIFT,
+                 min_down: float = 0.04):
     """The first ``n`` human demonstrations of a letter as 3-D pen paths on the board.
 
     Returns
     -------
     paths : list of ndarray, each shape (T, 3)
-        Pen-tip positions p_WT [m] in the world frame, ``height`` [m] tall.
+        Pen-tip positions p_WT [m] in the world frame, ``height`` [m] tall, the pen
+        lifted by ``lift_height`` [m] per layer, kept up across touch-downs shorter
+        than ``min_down`` [m] (:func:`~drake_flowfield.data.strokes.letter_to_board`).
     dt : float
         Sample period of the handwriting [s].
     """
@@ -48,7 +54,8 @@ def letter_paths(name: str, n: int, height: float):
         raise InputError(f"teaching.demonstrations: letter {name} has only "
                          f"{len(letter.demos)} demonstrations, asked for {n}")
     board = BoardFrame(origin_W=letter_center(name))
-    return letter_to_board(letter.demos[:n], board, height=height), letter.dt
+    return letter_to_board(letter.demos[:n], board, height=height, lift_height=lift_height,
+                           min_down=min_down), letter.dt
 
 
 def letters_field(n_per_letter: int = 9, weighting: str = "independent", n_demos: int = 5):
@@ -57,15 +64,16 @@ def letters_field(n_per_letter: int = 9, weighting: str = "independent", n_demos
     Returns
     -------
     field : FlowField
-        Fitted on the human handwriting of the package (first ``n_demos``
-        demonstrations per letter), mapped to 3-D pen paths [m] on the board,
-        slowed down 4 times as in the demo.
+        The paper's fit (free local systems) on the human handwriting of the
+        package (first ``n_demos`` demonstrations per letter), mapped to 3-D pen
+        paths [m] on the board with the former pen lifts (3 cm, never bridged:
+        the field the benchmarks have always timed), slowed down 4 times.
     p_start_W : ndarray, shape (3,)
         Mean start point of A's paths, world frame [m].
     """
     fields, start = [], None
     for name in ("A", "B"):
-        paths, dt = letter_paths(name, n_demos, height=0.16)
+        paths, dt = letter_paths(name, n_demos, height=0.16, lift_height=0.03, min_down=0.0)
         X, Xdot, groups = demonstrations_to_xy(paths, dt=dt * 4.0, smoothing_window=9,
                                                return_groups=True)
         fields.append(FlowField(n_per_letter, weighting, min_std=0.006).fit(X, Xdot, groups))

@@ -15,6 +15,7 @@ import numpy as np
 from drake_flowfield.data.demos import demonstrations_to_xy, save_demonstrations
 from drake_flowfield.experiments._jobs import process_pool
 from drake_flowfield.experiments.letters import letter_paths
+from drake_flowfield.learning.defaults import POLYORDER, SKILL_DEFAULTS, SMOOTHING_TIME, smoothing_window
 from drake_flowfield.learning.flowfield import WEIGHTINGS, FlowField
 
 __all__ = ["LOG_PERIOD", "TEACH_LEAD", "teach_letter", "learn_skill", "teach_and_learn"]
@@ -76,13 +77,16 @@ def teach_letter(name: str, n: int = 5, height: float = 0.19, time_scale: float 
     return demos, {"hand_paths": paths, "peak_hand_force": peaks, "dt": LOG_PERIOD}
 
 
-def learn_skill(demos, weighting: str, n_components=9, *, name="skill", random_state=0,
-                min_std=0.006) -> FlowField:
-    """Fit one skill from tip-position demonstrations (T_i, 3) [m] sampled at ``LOG_PERIOD``."""
-    X, Xdot, groups = demonstrations_to_xy(demos, dt=LOG_PERIOD, smoothing_window=9,
-                                           return_groups=True)
-    field = FlowField(n_components=n_components, weighting=weighting, random_state=random_state,
-                      min_std=min_std).fit(X, Xdot, groups)
+def learn_skill(demos, weighting: str, n_components="auto", *, name="skill",
+                random_state=0) -> FlowField:
+    """Fit one skill from tip-position demonstrations (T_i, 3) [m] sampled at ``LOG_PERIOD``,
+    with the defaults of learned skills (:mod:`drake_flowfield.learning.defaults`)."""
+    X, Xdot, groups = demonstrations_to_xy(
+        demos, dt=LOG_PERIOD, smoothing_window=smoothing_window(SMOOTHING_TIME, LOG_PERIOD),
+        polyorder=POLYORDER, return_groups=True)
+    params = dict(SKILL_DEFAULTS, n_components=n_components)
+    field = FlowField(weighting=weighting, random_state=random_state, **params).fit(X, Xdot,
+                                                                                  groups)
     field.skill_names_ = [name]
     return field
 
