@@ -5,7 +5,8 @@ Subcommands:
 - ``demo --out DIR``: the paper's experiments end to end (teaching, learning,
   the stop-and-switch script under every weighting scheme, metrics, figures).
 - ``run SCENARIO.yaml --out DIR``: one scenario described in YAML.
-- ``learn DEMOS --out SKILL``: fit a skill from a demonstration file.
+- ``learn DEMOS --out SKILL``: fit a skill from a demonstration file (by default
+  the chained fit, K automatic, velocities smoothed over 0.3 s; ``learn --help``).
 - ``bench lasa --out DIR``: the LASA handwriting benchmark.
 
 Exit status: 0 on success; 2 for a user error, which prints one line
@@ -24,6 +25,8 @@ from pathlib import Path
 
 from drake_flowfield import __version__
 from drake_flowfield._validate import InputError
+from drake_flowfield.learning.defaults import (POLYORDER, SKILL_DEFAULTS, SMOOTHING_TIME, WEIGHTING,
+                                              smoothing_window)
 
 __all__ = ["main", "UserError", "USER_ERRORS"]
 
@@ -63,49 +66,183 @@ def _out_dir(path: str) -> Path:
     return out
 
 
+#: ``learn``'s defaults (shown in ``--help``).
+# learn's defaults: those of drake_flowfield.learning.defaults (one source).
+LEARN_DYNAMICS = SKILL_DEFAULTS["dynamics"]
+LEARN_COMPONENTS = SKILL_DEFAULTS["n_components"]
+LEARN_WEIGHTING = WEIGHTING
+LEARN_SMOOTHING = SMOOTHING_TIME        # [s]
+LEARN_POLYORDER = POLYORDER             # Savitzky-Golay polynomial order
+LEARN_LOOKAHEAD_TIME = SKILL_DEFAULTS["lookahead_time"]     # [s]
+LEARN_MIN_WIDTH = SKILL_DEFAULTS["min_width"]               # or a number [units of the data]
+#: The free (paper) fit has no "auto" K: ``--components auto`` chooses K by BIC there.
+FREE_AUTO_COMPONENTS = "bic"
+
+
 def _n_components(text: str):
-    if text == "bic":
-        return "bic"
+    word = text.strip().lower()
+    if word in ("bic", "auto"):
+        return word
     try:
-        k = int(text)
+        k = int(word)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 1 or 'bic', got {text!r}") from None
+        raise argparse.ArgumentTypeError(
+            f"expected an integer >= 1, 'auto' or 'bic', got {text!r}") from None
     if k < 1:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 1 or 'bic', got {k}")
+        raise argparse.ArgumentTypeError(f"expected an integer >= 1, 'auto' or 'bic', got {k}")
     return k
 
 
-def cmd_learn(args) -> int:
+def _seconds(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number of seconds, got {text!r}") from None
+    if not (value >= 0 and value < float("inf")):
+        raise argparse.ArgumentTypeError(f"expected a finite number of seconds >= 0, got {text!r}")
+    return value
+
+
+def _positive_seconds(text: str) -> float:
+    value = _seconds(text)
+    if value == 0:
+        raise argparse.ArgumentTypeError("expected a number of seconds > 0, got 0")
+    return value
+
+
+def _window(text: str) -> int:
+    try:
+        w = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number of samples, got {text!r}") from None
+    if w != 0 and (w < LEARN_POLYORDER + 2 or w % 2 == 0):
+        raise argparse.ArgumentTypeError(
+            f"expected 0 (no smoothing) or an odd number of samples >= {LEARN_POLYORDER + 2}, "
+            f"got {w}")
+    return w
+
+
+def _min_width(text: str):
+    if text.strip().lower() == "auto":
+        return "auto"
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"expected 'auto' or a width >= 0 in the data's units, got {text!r}") from None
+    if not (value >= 0 and value < float("inf")):
+        raise argparse.ArgumentTypeError(
+            f"expected 'auto' or a finite width >= 0 in the data's units, got {text!r}")
+    return value
+
+
+def _sample_period(times):
+    """The demonstrations' common sample period [s], or None if the times are not uniform."""
     import numpy as np
 
+    periods = np.concatenate([np.diff(t) for t in times])
+    mean = float(np.mean(periods))
+    return mean if np.ptp(periods) <= 1e-6 * max(mean, 1e-12) else None
+
+
+def _smoothing(args, times):
+    """The window [samples] to use (0: none) and a line to print, from ``--smoothing`` and
+    ``--smoothing-window``; UserError where smoothing asked for explicitly cannot be done."""
+    explicit = args.smoothing_window is not None or args.smoothing is not None
+    if args.smoothing_window is not None:
+        option, wanted = "--smoothing-window", args.smoothing_window > 0
+    else:
+        seconds = LEARN_SMOOTHING if args.smoothing is None else args.smoothing
+        option, wanted = "--smoothing", seconds > 0
+    if not wanted:
+        return 0, "smoothing: off"
+    dt = _sample_period(times)
+    if dt is None:
+        if explicit:
+            raise UserError(f"{option}: smoothing needs a constant sample period; the "
+                            "demonstrations' sample times are not uniform (use --smoothing 0)")
+        return 0, ("note: the demonstrations' sample times are not uniform; smoothing needs a "
+                   "constant period, so none is applied (velocities from second-order "
+                   "differences on the given times)")
+    window = args.smoothing_window if args.smoothing_window is not None else \
+        smoothing_window(seconds, dt)
+    shortest = min(len(t) for t in times)
+    if window > shortest:
+        if explicit:
+            raise UserError(f"{option}: a window of {window} samples is longer than the "
+                            f"shortest demonstration ({shortest} samples)")
+        window = shortest - (1 - shortest % 2)          # the largest odd window that fits
+        if window < LEARN_POLYORDER + 2:
+            return 0, (f"note: the shortest demonstration has {shortest} samples, too few to "
+                       "smooth; no smoothing")
+    return window, (f"smoothing: Savitzky-Golay, order {LEARN_POLYORDER}, window {window} "
+                    f"samples ({window * dt:.3g} s at dt = {dt:.4g} s)")
+
+
+def cmd_learn(args) -> int:
     from drake_flowfield.data.demos import demonstrations_to_xy, load_demonstrations
     from drake_flowfield.learning.flowfield import FlowField
 
-    demos, times = load_demonstrations(args.demos)
-    periods = np.concatenate([np.diff(t) for t in times])
-    uniform = np.ptp(periods) <= 1e-6 * max(np.mean(periods), 1e-12)
-    if uniform and args.smoothing_window:
-        X, Xdot, groups = demonstrations_to_xy(demos, dt=float(np.mean(periods)),
-                                               smoothing_window=args.smoothing_window,
-                                               return_groups=True)
-    else:
-        X, Xdot, groups = demonstrations_to_xy(demos, times=times, return_groups=True)
     out = Path(args.out)
     if out.suffix != ".json":
         raise UserError(f"--out: skill files end in .json, got {out.name!r}")
     if not out.parent.is_dir():
         raise UserError(f"--out: the folder {out.parent} does not exist")
-    field = FlowField(n_components=args.components, weighting=args.weighting,
-                      random_state=args.seed).fit(X, Xdot, groups)
+    demos, times = load_demonstrations(args.demos)
+    window, smoothing_note = _smoothing(args, times)
+    if window:
+        X, Xdot, groups = demonstrations_to_xy(demos, dt=_sample_period(times),
+                                               smoothing_window=window,
+                                               polyorder=LEARN_POLYORDER, return_groups=True)
+    else:
+        X, Xdot, groups = demonstrations_to_xy(demos, times=times, return_groups=True)
+    chained = args.dynamics == "chained"
+    components = args.components
+    if components == "auto" and not chained:
+        components = FREE_AUTO_COMPONENTS
+    field = FlowField(n_components=components, weighting=args.weighting,
+                      random_state=args.seed, dynamics=args.dynamics,
+                      lookahead_time=args.lookahead_time, min_width=args.min_width,
+                      ).fit(X, Xdot, groups)
     field.skill_names_ = [args.name or out.stem]
     field.save(out)
-    speed = np.linalg.norm(field.velocity(X) - Xdot, axis=1)
-    print(f"learned {len(demos)} demonstrations ({len(X)} samples, d={X.shape[1]}): "
-          f"{field.describe()}")
-    print(f"velocity RMSE at the demonstrations: {np.sqrt(np.mean(speed ** 2)):.4g} "
-          f"(mean demonstration speed {np.linalg.norm(Xdot, axis=1).mean():.4g})")
+    _print_learn_report(args, field, demos, X, Xdot, components, smoothing_note)
     print(f"wrote {out}")
     return 0
+
+
+def _print_learn_report(args, field, demos, X, Xdot, components, smoothing_note):
+    """What ``learn`` fitted, with units (the demonstration files are in metres)."""
+    import numpy as np
+
+    from drake_flowfield.learning import chain
+
+    unit = "m"
+    speed = float(np.mean(np.linalg.norm(Xdot, axis=1)))
+    rmse = float(np.sqrt(np.mean(np.sum((field.velocity(X) - Xdot) ** 2, axis=1))))
+    if components == "auto":
+        how = f"auto: one per {chain.AUTO_SPACING_FRACTION:g} lookahead distances of arc"
+        if field.n_components_ == chain.AUTO_MAX_COMPONENTS:
+            how += f", at most {chain.AUTO_MAX_COMPONENTS}"
+    elif components == "bic":
+        how = "by BIC" if args.components == "bic" else \
+            f"auto: by BIC for {args.dynamics} dynamics"
+    else:
+        how = "as given"
+    print(f"learned {len(demos)} demonstrations ({len(X)} samples, d={X.shape[1]}), "
+          f"{args.dynamics} dynamics, {field.weighting_} weights")
+    print(f"  {smoothing_note}")
+    print(f"  K = {field.n_components_} components ({how})")
+    print(f"  c = {field.c_:.4g} (scale factor of the independent weights)")
+    if args.dynamics == "chained":
+        print(f"  lookahead: {field.lookahead_:.4g} {unit} ({args.lookahead_time:g} s at the mean "
+              f"demonstration speed {speed:.4g} {unit}/s)")
+        source = (f"auto: {chain.AUTO_WIDTH_FRACTION:.0%} of the data's extent"
+                  if args.min_width == "auto" else "as given")
+        print(f"  region's minimum width: {field.min_width_:.4g} {unit} ({source})")
+    print(f"  velocity RMSE at the demonstrations: {rmse:.4g} {unit}/s "
+          f"({rmse / speed:.1%} of the mean speed {speed:.4g} {unit}/s)" if speed > 0 else
+          f"  velocity RMSE at the demonstrations: {rmse:.4g} {unit}/s")
 
 
 def cmd_bench(args, rest) -> int:
@@ -134,7 +271,24 @@ def cmd_run(args) -> int:
     return main_run(scenario, _out_dir(args.out), html=args.html)
 
 
+def cmd_robustness(args) -> int:
+    from drake_flowfield.experiments.campaign import main_robustness
+    from drake_flowfield.experiments.robustness import KINDS
+
+    kinds = tuple(k.strip().lower() for k in args.kinds.split(",") if k.strip())
+    unknown = sorted(set(kinds) - set(KINDS))
+    if unknown or not kinds:
+        raise UserError(f"--kinds: unknown {', '.join(unknown) or 'empty list'}; "
+                        f"choose from {', '.join(KINDS)}")
+    _draw_to_files()
+    return main_robustness(args.skills, args.n, args.out, jobs=args.jobs,
+                           scheduler=args.scheduler, seed=args.seed, kinds=kinds,
+                           prepare_out=_out_dir)
+
+
 def build_parser() -> argparse.ArgumentParser:
+    from drake_flowfield.learning.chain import AUTO_SPACING_FRACTION, AUTO_WIDTH_FRACTION
+
     parser = argparse.ArgumentParser(
         prog="drake-flowfield",
         description="Flow fields with independent weights for safe physical human-robot "
@@ -155,16 +309,64 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--html", action="store_true",
                    help="also write replay_<scenario>_<weighting>.html (Meshcat, opens offline)")
 
-    p = sub.add_parser("learn", help="fit a skill from a demonstration file (.npz or .csv)")
-    p.add_argument("demos", help="demonstration file (format in the README)")
+    p = sub.add_parser(
+        "learn", help="fit a skill from a demonstration file (.npz or .csv)",
+        description="Fit a skill (a flow field) from kinesthetic demonstrations. The defaults "
+                    "are made for real, slightly noisy demonstrations: a skill that, released "
+                    "anywhere in its region, completes and comes to rest at its end.")
+    p.add_argument("demos", help="demonstration file, positions in metres (format in the README)")
     p.add_argument("--out", required=True, help="skill file to write (.json)")
-    p.add_argument("--components", type=_n_components, default=8,
-                   help="number of Gaussians K, or 'bic' (default 8)")
-    p.add_argument("--weighting", default="gated", choices=["independent", "gmm", "gated"])
-    p.add_argument("--smoothing-window", type=int, default=0,
-                   help="Savitzky-Golay window [samples] for constant-period data (0: none)")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--dynamics", default=LEARN_DYNAMICS, choices=["free", "chained"],
+                   help="local systems: 'chained' contract towards attractors ahead along the "
+                        "demonstrations and finish at their end; 'free' is the paper's "
+                        f"unconstrained fit (default: {LEARN_DYNAMICS})")
+    p.add_argument("--components", type=_n_components, default=LEARN_COMPONENTS,
+                   metavar="{K,auto,bic}",
+                   help="number of Gaussians: an integer K; 'bic' (K by the Bayesian "
+                        "information criterion); 'auto' (chained: one per "
+                        f"{AUTO_SPACING_FRACTION:g} lookahead "
+                        "distances of the demonstrations' arc; free: 'bic'); case-insensitive "
+                        f"(default: {LEARN_COMPONENTS})")
+    p.add_argument("--weighting", default=LEARN_WEIGHTING,
+                   choices=["independent", "gmm", "gated"],
+                   help=f"weighting scheme (default: {LEARN_WEIGHTING})")
+    p.add_argument("--smoothing", type=_seconds, default=None, metavar="SECONDS",
+                   help="Savitzky-Golay smoothing window [s] for the velocities: the odd "
+                        f"number of samples nearest SECONDS / dt, at least {LEARN_POLYORDER + 2} "
+                        f"(polynomial order {LEARN_POLYORDER}); 0 turns it off; needs a "
+                        "constant sample period (with non-uniform sample times the default "
+                        f"falls back to no smoothing) (default: {LEARN_SMOOTHING} s)")
+    p.add_argument("--smoothing-window", type=_window, default=None, metavar="N",
+                   help="the smoothing window in samples instead (odd; 0: no smoothing); "
+                        "overrides --smoothing (default: from --smoothing)")
+    p.add_argument("--lookahead-time", type=_positive_seconds, default=LEARN_LOOKAHEAD_TIME,
+                   metavar="SECONDS",
+                   help="chained: the attractors lie this long ahead at the demonstrations' "
+                        f"mean speed [s] (default: {LEARN_LOOKAHEAD_TIME} s)")
+    p.add_argument("--min-width", type=_min_width, default=LEARN_MIN_WIDTH,
+                   metavar="{auto,WIDTH}",
+                   help="chained: the region's smallest standard deviation across the motion, "
+                        "in the data's units [m]; 'auto': "
+                        f"{AUTO_WIDTH_FRACTION * 100:g}%% of the data's extent "
+                        f"(default: {LEARN_MIN_WIDTH})")
+    p.add_argument("--seed", type=int, default=0, help="seed of the EM initialisation (default: 0)")
     p.add_argument("--name", default="", help="skill name stored in the file (default: file stem)")
+
+    p = sub.add_parser(
+        "robustness", formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+        help="check learned skills on the arm: random releases, pause and resume, switches, "
+             "pushes")
+    p.add_argument("skills", nargs="+", help="skill files (.json) from drake-flowfield learn")
+    p.add_argument("--n", type=int, default=50,
+                   help="release points per skill and scheme (the other cases: n / 5 each)")
+    p.add_argument("--out", required=True, help="output folder (created)")
+    p.add_argument("--jobs", type=int, default=2, help="local worker processes")
+    p.add_argument("--scheduler", default="",
+                   help="address of a running Dask scheduler (e.g. tcp://host:8786) to run "
+                        "the cases on instead of local processes")
+    p.add_argument("--seed", type=int, default=0, help="seed of every random case")
+    p.add_argument("--kinds", default="start,release,resume,switch,push,stop",
+                   help="the kinds of case to run")
 
     p = sub.add_parser("bench", help="benchmarks (lasa)", add_help=False)
     p.add_argument("suite", help="benchmark suite: lasa")
@@ -178,6 +380,7 @@ def main(argv=None) -> int:
     if rest and args.command != "bench":
         parser.error(f"unrecognized arguments: {' '.join(rest)}")
     commands = {"learn": cmd_learn, "demo": cmd_demo, "run": cmd_run,
+                "robustness": cmd_robustness,
                 "bench": lambda a: cmd_bench(a, rest)}
     try:
         return commands[args.command](args)

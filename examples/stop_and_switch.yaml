@@ -29,7 +29,7 @@ teaching:
   demonstrations: 5
   letter_height: 0.16         # [m]
   time_scale: 4.0             # the handwriting, slowed down 4 times (peak about 0.25 m/s)
-  n_components: 9             # Gaussians per letter (the paper: 18 for both)
+  n_components: auto          # Gaussians per letter: auto (from the arc length), "bic" or an int
 field_period: 0.01            # [s] FlowFieldSource update, as in the paper
 time_step: 0.001              # [s] MultibodyPlant step
 torque_period: 0.001          # [s] impedance controller update

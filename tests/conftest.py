@@ -25,3 +25,18 @@ def kernels(monkeypatch):
     def switch(on):
         monkeypatch.setattr(_numba, "ENABLED", bool(on))
     return switch
+
+
+@pytest.fixture(scope="session")
+def demo_out(tmp_path_factory):
+    """The output folder of one ``drake-flowfield demo --html`` run (taught letters, skills, runs)."""
+    import subprocess
+    import sys
+
+    out = tmp_path_factory.mktemp("demo")
+    # A fresh process: Python LeafSystems are not freed in Drake 1.51.
+    proc = subprocess.run([sys.executable, "-m", "drake_flowfield.cli", "demo", "--out", str(out),
+                           "--jobs", "2", "--html"], capture_output=True, text=True, timeout=900)
+    print(proc.stdout[-3000:])
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    return out

@@ -112,3 +112,186 @@ def test_figures_leave_the_matplotlib_backend_to_the_caller():
                           timeout=120, env=env)
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.strip() == "svg"
+
+
+# ------------------------------------------------------------------ learn's defaults
+
+def _learn_help():
+    from drake_flowfield.cli import build_parser
+
+    parser = build_parser()
+    with pytest.raises(SystemExit) as exit_:
+        parser.parse_args(["learn", "--help"])
+    assert exit_.value.code == 0
+
+
+def _record_fit(monkeypatch):
+    """Patch the fit to record the estimator's parameters and the differentiation's
+    arguments, then refuse (a user error), so nothing is fitted."""
+    import drake_flowfield.data.demos as demos_module
+    from drake_flowfield.learning.flowfield import FlowField
+
+    seen = {}
+    to_xy = demos_module.demonstrations_to_xy
+
+    def recording_to_xy(*args, **kwargs):
+        seen["to_xy"] = kwargs
+        return to_xy(*args, **kwargs)
+
+    def recording_fit(self, X, Xdot, groups=None):
+        seen["params"] = self.get_params()
+        raise InputError("X: stopped by the test")
+
+    monkeypatch.setattr(demos_module, "demonstrations_to_xy", recording_to_xy)
+    monkeypatch.setattr(FlowField, "fit", recording_fit)
+    return seen
+
+
+def test_learn_defaults_are_the_chained_fit_with_smoothing(demos_file, tmp_path, monkeypatch):
+    seen = _record_fit(monkeypatch)
+    assert main(["learn", str(demos_file), "--out", str(tmp_path / "a.json")]) == 2
+    params = seen["params"]
+    assert params["dynamics"] == "chained" and params["n_components"] == "auto"
+    assert params["weighting"] == "gated" and params["min_width"] == "auto"
+    assert params["lookahead_time"] == 0.3
+    # 0.3 s at the letters' period: the odd number of samples nearest 0.3 s / dt.
+    dt = drake_flowfield.load_letter("A").dt
+    assert seen["to_xy"]["smoothing_window"] == 2 * int(round(0.3 / dt, 6) // 2) + 1
+    assert seen["to_xy"]["dt"] == pytest.approx(dt)
+
+
+def test_learn_options_reach_the_estimator(demos_file, tmp_path, monkeypatch):
+    seen = _record_fit(monkeypatch)
+    assert main(["learn", str(demos_file), "--out", str(tmp_path / "a.json"), "--dynamics",
+                 "free", "--components", "AUTO", "--smoothing", "0", "--weighting",
+                 "independent"]) == 2
+    # The free fit has no 'auto' K: BIC chooses it; --smoothing 0 differentiates the times.
+    assert seen["params"]["n_components"] == "bic" and seen["params"]["dynamics"] == "free"
+    assert seen["params"]["weighting"] == "independent"
+    assert "smoothing_window" not in seen["to_xy"] and "times" in seen["to_xy"]
+    assert main(["learn", str(demos_file), "--out", str(tmp_path / "a.json"), "--min-width",
+                 "0.004", "--lookahead-time", "0.5", "--smoothing", "0.3",
+                 "--smoothing-window", "9"]) == 2
+    assert seen["params"]["min_width"] == 0.004 and seen["params"]["lookahead_time"] == 0.5
+    assert seen["to_xy"]["smoothing_window"] == 9          # the window in samples wins
+
+
+@pytest.mark.parametrize("text, expected", [("AUTO", "auto"), ("Auto", "auto"), ("BIC", "bic"),
+                                            ("bic", "bic"), ("12", 12)])
+def test_components_words_are_case_insensitive(text, expected):
+    from drake_flowfield.cli import build_parser
+
+    args = build_parser().parse_args(["learn", "d.npz", "--out", "s.json", "--components", text])
+    assert args.components == expected
+
+
+@pytest.mark.parametrize("argv", [["--components", "0"], ["--components", "many"],
+                                  ["--dynamics", "seds"], ["--smoothing", "-1"],
+                                  ["--smoothing-window", "8"], ["--lookahead-time", "0"],
+                                  ["--min-width", "wide"], ["--min-width", "-0.01"]])
+def test_bad_learn_options_are_refused_by_the_parser(argv, capsys):
+    from drake_flowfield.cli import build_parser
+
+    with pytest.raises(SystemExit) as exit_:
+        build_parser().parse_args(["learn", "d.npz", "--out", "s.json", *argv])
+    assert exit_.value.code == 2
+    assert argv[0] in capsys.readouterr().err
+
+
+def test_learn_help_shows_every_default(capsys):
+    _learn_help()
+    text = capsys.readouterr().out
+    # One block per option: its flag line and the indented lines that follow.
+    blocks, current = {}, None
+    for line in text.splitlines():
+        stripped = line.strip()
+        if line.startswith("  -") and not line.startswith("  -h"):
+            current = stripped.split()[0].rstrip(",")
+            blocks[current] = stripped
+        elif current and line.startswith("   ") and stripped:
+            blocks[current] += " " + stripped
+        else:
+            current = None
+    expected = {"--dynamics": "(default: chained)", "--components": "(default: auto)",
+                "--weighting": "(default: gated)", "--smoothing": "(default: 0.3 s)",
+                "--smoothing-window": "(default: from --smoothing)",
+                "--lookahead-time": "(default: 0.3 s)", "--min-width": "(default: auto)",
+                "--seed": "(default: 0)", "--name": "(default: file stem)"}
+    for flag, default in expected.items():
+        assert default in blocks[flag], (flag, blocks[flag])
+    assert set(blocks) - {"--out"} == set(expected)          # --out is required
+    assert "'auto': 5% of the data's extent" in blocks["--min-width"]
+
+
+@pytest.mark.parametrize("seconds, dt, window", [(0.3, 0.01, 31), (0.29, 0.01, 29),
+                                                 (0.3, 0.1, 5), (0.05, 0.01, 5),
+                                                 (0.3, 0.002, 151), (0.0, 0.01, 0)])
+def test_smoothing_seconds_become_an_odd_window(seconds, dt, window):
+    from drake_flowfield.cli import smoothing_window
+
+    assert smoothing_window(seconds, dt) == window
+
+
+def test_learn_reports_the_fit_with_units(demos_file, tmp_path, capsys):
+    from drake_flowfield.learning.flowfield import FlowField
+
+    out = tmp_path / "a.json"
+    assert main(["learn", str(demos_file), "--out", str(out)]) == 0
+    text = capsys.readouterr().out
+    field = FlowField.load(out)
+    assert field.dynamics == "chained" and field.weighting_ == "gated"
+    assert np.all(np.isfinite(field.attractors_))
+    lines = {line.strip().split(" ")[0].rstrip(":"): line.strip() for line in text.splitlines()}
+    assert lines["smoothing"].startswith("smoothing: Savitzky-Golay") and "s at dt" in text
+    assert f"K = {field.n_components_} components (auto" in text
+    assert f"c = {field.c_:.4g}" in text
+    assert f"lookahead: {field.lookahead_:.4g} m (0.3 s at the mean demonstration speed" in text
+    assert f"region's minimum width: {field.min_width_:.4g} m (auto" in text
+    rmse = [ln for ln in text.splitlines() if "velocity RMSE" in ln][0]
+    assert " m/s (" in rmse and "% of the mean speed" in rmse and rmse.endswith("m/s)")
+    assert f"wrote {out}" in text
+
+
+def test_learn_free_dynamics_reports_no_chained_quantities(demos_file, tmp_path, capsys):
+    assert main(["learn", str(demos_file), "--out", str(tmp_path / "a.json"), "--dynamics",
+                 "free", "--components", "4"]) == 0
+    text = capsys.readouterr().out
+    assert "K = 4 components (as given)" in text and "free dynamics" in text
+    assert "lookahead" not in text and "minimum width" not in text
+
+
+@pytest.fixture(scope="module")
+def uneven_demos_file(tmp_path_factory):
+    """Demonstrations of an arc [m] at non-uniform sample times [s]."""
+    from drake_flowfield.data.demos import save_demonstrations
+
+    rng = np.random.default_rng(0)
+    demos, times = [], []
+    for i in range(3):
+        t = np.cumsum(rng.uniform(0.008, 0.012, 150))
+        angle = np.pi * t / t[-1]
+        demos.append(np.column_stack([0.1 * np.cos(angle), 0.1 * np.sin(angle) + 0.002 * i]))
+        times.append(t)
+    path = tmp_path_factory.mktemp("uneven") / "arc.npz"
+    save_demonstrations(path, demos, times=times)
+    return path
+
+
+def test_uneven_sample_times_fall_back_to_no_smoothing_with_a_note(uneven_demos_file, tmp_path,
+                                                                   capsys):
+    assert main(["learn", str(uneven_demos_file), "--out", str(tmp_path / "arc.json"),
+                 "--components", "6"]) == 0
+    out = capsys.readouterr().out
+    note = [ln for ln in out.splitlines() if "not uniform" in ln]
+    assert len(note) == 1 and "smoothing needs a constant period, so none is applied" in note[0]
+
+
+@pytest.mark.parametrize("option", [["--smoothing", "0.3"], ["--smoothing-window", "9"]])
+def test_uneven_sample_times_refuse_smoothing_asked_for(uneven_demos_file, tmp_path, capsys,
+                                                        option):
+    assert main(["learn", str(uneven_demos_file), "--out", str(tmp_path / "arc.json"),
+                 *option]) == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and option[0] in err
+    assert "constant sample period" in err
+    assert not (tmp_path / "arc.json").exists()

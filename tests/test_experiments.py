@@ -10,24 +10,12 @@ pulling it away costs the hand more effort than with independent weights.
 """
 
 import json
-import subprocess
 import sys
 
 import numpy as np
 import pytest
 
 from drake_flowfield.cli import main
-
-
-@pytest.fixture(scope="module")
-def demo_out(tmp_path_factory):
-    out = tmp_path_factory.mktemp("demo")
-    # A fresh process: Python LeafSystems are not freed in Drake 1.51.
-    proc = subprocess.run([sys.executable, "-m", "drake_flowfield.cli", "demo", "--out", str(out),
-                           "--jobs", "2", "--html"], capture_output=True, text=True, timeout=900)
-    print(proc.stdout[-3000:])
-    assert proc.returncode == 0, proc.stderr[-3000:]
-    return out
 
 
 @pytest.fixture(scope="module")
@@ -177,10 +165,12 @@ def test_example_scenarios_load_and_validate():
     from drake_flowfield.experiments.config import load_scenario
 
     files = sorted(examples_dir().glob("*.yaml"))
-    assert len(files) >= 2
+    assert {"stop_and_switch", "stop_and_switch_bounded", "resume", "switch", "push"} <= \
+        {f.stem for f in files}
     for path in files:
         cfg = load_scenario(path)
-        assert cfg.duration > max(g.t_end for g in cfg.grasps)
+        assert cfg.name == path.stem
+        assert cfg.duration > max(s.t_end for s in [*cfg.grasps, *cfg.pushes])
     assert load_scenario(examples_dir() / "stop_and_switch_bounded.yaml").max_speed == 0.25
 
 

@@ -2,8 +2,9 @@
 
 A scenario names its skills (built-in letters taught in simulation, or learned
 skill files), the weighting scheme, the duration, the start (a posture or a
-tip position), the human's grasps, the controller gains and the periods. See
-``examples/*.yaml`` for the demo's scenarios. Unknown keys and values of the
+tip position), the human's grasps and pushes, the controller gains and the
+periods. See ``examples/*.yaml`` for the demo's scenario and for the pause
+and resume, switch and push scenarios. Unknown keys and values of the
 wrong type are refused with a message naming them
 (:class:`~drake_flowfield._validate.InputError`).
 """
@@ -20,11 +21,54 @@ import numpy as np
 from drake_flowfield._validate import InputError
 from drake_flowfield.learning.flowfield import WEIGHTINGS
 
-__all__ = ["SkillConfig", "GraspConfig", "GainsConfig", "TeachingConfig", "ScenarioConfig",
-           "load_scenario", "BUILTIN_SKILLS"]
+__all__ = ["SkillConfig", "GraspConfig", "PushConfig", "GainsConfig", "TeachingConfig",
+           "ScenarioConfig", "load_scenario", "parse_target", "push_direction",
+           "BUILTIN_SKILLS", "PUSH_DIRECTIONS"]
 
 #: Skills that can be named without a file: taught in simulation from the letters.
 BUILTIN_SKILLS = ("A", "B")
+
+#: The named directions of a push (:class:`PushConfig`), unit vectors in the world
+#: frame given by the WAM's board (:data:`drake_flowfield.robot.arm.WAM_BOARD`, a
+#: vertical board, its surface in the plane x = surface_x, the writer in front of it at
+#: x < surface_x): away from the board is its normal towards the writer (-x of W).
+#: ``left`` and ``right`` are as the writer, facing the board, sees them (+y and -y of
+#: W); ``up`` and ``down`` are along the board, +z and -z of W.
+PUSH_DIRECTIONS = ("away_from_board", "into_board", "up", "down", "left", "right")
+
+
+def push_direction(name: str) -> np.ndarray:
+    """The unit vector (3,) in the world frame of a named push direction (see PUSH_DIRECTIONS)."""
+    from drake_flowfield.robot.arm import WAM_BOARD
+
+    towards_writer = np.array([np.sign(WAM_BOARD.drawing_x - WAM_BOARD.surface_x), 0.0, 0.0])
+    return {"away_from_board": towards_writer, "into_board": -towards_writer,
+            "up": np.array([0.0, 0.0, 1.0]), "down": np.array([0.0, 0.0, -1.0]),
+            "left": np.array([0.0, 1.0, 0.0]), "right": np.array([0.0, -1.0, 0.0])}[name]
+
+
+def parse_target(to: str, names=()):
+    """A grasp's ``to`` as ``(kind, skill, fraction)``.
+
+    ``"away"`` -> ``("away", "", nan)``; ``"B"`` -> ``("skill", "B", 0.0)`` (the
+    skill's start point); ``"A@0.5"`` -> ``("skill", "A", 0.5)`` (the point at
+    half the arc of A's mean path). A name among ``names`` is a skill name
+    even if it holds an ``@``. InputError for a fraction that is not a number
+    in [0, 1]; the skill name is not checked here.
+    """
+    if to == "away":
+        return "away", "", math.nan
+    name, at, fraction = to.rpartition("@")
+    if not at or to in names:
+        return "skill", to, 0.0
+    try:
+        s = float(fraction)
+    except ValueError:
+        raise InputError(f"to: {to!r}: the part after '@' must be an arc fraction in [0, 1]"
+                         ) from None
+    if not 0.0 <= s <= 1.0:
+        raise InputError(f"to: {to!r}: the arc fraction must lie in [0, 1], got {s}")
+    return "skill", name, s
 
 
 @dc.dataclass
@@ -46,10 +90,19 @@ class GraspConfig:
 
     ``waypoints`` (M, 3) are hand positions in the world frame [m]; with
     ``from_tip`` the hand first closes on the tip where it is at ``t_start``
-    and then moves through the waypoints (evenly timed, minimum jerk). Special
-    targets, instead of coordinates, are given by ``to``: ``"away"`` (a point
-    ``away_distance`` from every skill, towards the robot) or a skill name
-    (that skill's start point).
+    and then moves through the waypoints (evenly timed, minimum jerk) in the
+    first 80 % of the grasp and holds the last one until ``t_end``. A special
+    last target, after the waypoints, is given by ``to``:
+
+    - ``"away"``: a point ``away_distance`` from every skill, towards the robot;
+    - a skill name, e.g. ``"B"``: that skill's start point (the mean first
+      point of its demonstrations);
+    - ``"<skill>@<s>"``, e.g. ``"A@0.5"``: the point at the fraction s in
+      [0, 1] of the arc of the skill's mean path, i.e. the mean over its
+      demonstrations of each one's point at the fraction s of its own arc
+      length (``A@0`` is A's start point, ``A@1`` its end). For a skill given
+      as a file, the path through its start point, its component means and
+      its end point stands for the demonstrations.
     """
 
     t_start: float = 0.0
@@ -60,6 +113,36 @@ class GraspConfig:
     stiffness: float = 500.0
     damping: float = 30.0
     max_force: float = 0.0
+
+
+@dc.dataclass
+class PushConfig:
+    """A push on the pen tip: a force independent of the arm's motion.
+
+    The force is ``force`` (3,) [N] in the world frame, or ``magnitude`` [N]
+    along a named ``direction`` (one of :data:`PUSH_DIRECTIONS`:
+    ``away_from_board`` (the board's normal towards the writer), ``into_board``,
+    ``up``, ``down``, ``left``, ``right``), during ``[t_start, t_end)`` [s];
+    give one of ``force`` and ``direction``. With ``ramp`` [s] > 0 it rises
+    linearly from zero over the first ``ramp`` seconds and falls back over the
+    last ones, inside the interval (at most half of it); 0 is a step. A push
+    may not overlap a grasp or another push (the scripted hand does one thing
+    at a time). It becomes a
+    :class:`~drake_flowfield.robot.systems.PushSegment` of the scripted hand.
+    """
+
+    t_start: float = 0.0
+    t_end: float = 0.2
+    force: np.ndarray = dc.field(default_factory=lambda: np.zeros(0))
+    direction: str = ""
+    magnitude: float = 0.0
+    ramp: float = 0.0
+
+    def force_W(self) -> np.ndarray:
+        """The push's full force (3,) in the world frame [N]."""
+        if self.direction:
+            return self.magnitude * push_direction(self.direction)
+        return np.asarray(self.force, dtype=float).reshape(3)
 
 
 @dc.dataclass
@@ -86,7 +169,8 @@ class TeachingConfig:
     demonstrations: int = 5
     letter_height: float = 0.16
     time_scale: float = 4.0
-    n_components: int = 9
+    # Gaussians per letter: an int, "bic" or "auto" (FlowField's n_components).
+    n_components: typing.Union[int, str] = "auto"
 
 
 @dc.dataclass
@@ -101,6 +185,7 @@ class ScenarioConfig:
     q0: np.ndarray = dc.field(default_factory=lambda: np.zeros(0))
     p0: np.ndarray = dc.field(default_factory=lambda: np.zeros(0))
     grasps: typing.List[GraspConfig] = dc.field(default_factory=list)
+    pushes: typing.List[PushConfig] = dc.field(default_factory=list)
     gains: GainsConfig = dc.field(default_factory=GainsConfig)
     teaching: TeachingConfig = dc.field(default_factory=TeachingConfig)
     field_period: float = 0.01
@@ -154,14 +239,21 @@ class ScenarioConfig:
             wp = np.asarray(g.waypoints, dtype=float)
             if wp.size and (wp.ndim != 2 or wp.shape[1] != 3 or not np.all(np.isfinite(wp))):
                 raise InputError(f"{where}: waypoints must be a list of finite [x, y, z] [m]")
-            if g.to and g.to != "away" and g.to not in names:
-                raise InputError(f"{where}: to: {g.to!r} is neither 'away' nor a skill name")
+            if g.to:
+                try:
+                    kind, skill, _ = parse_target(g.to, names)
+                except InputError as err:
+                    raise InputError(f"{where}: {err}") from None
+                if kind == "skill" and skill not in names:
+                    raise InputError(f"{where}: to: {g.to!r} is neither 'away' nor a skill name "
+                                     "(optionally with @fraction, e.g. 'A@0.5')")
             if not wp.size and not g.to:
                 raise InputError(f"{where}: give waypoints or to:")
             for name in ("stiffness", "damping", "max_force"):
                 v = getattr(g, name)
                 if not (math.isfinite(v) and v >= 0):
                     raise InputError(f"{where}: {name} must be >= 0, got {v}")
+        self._validate_pushes(source)
         for name, v in dc.asdict(self.gains).items():
             vals = np.asarray(v, dtype=float).reshape(-1)
             if name in ("K_rot", "D_rot") and vals.size != 3:
@@ -172,11 +264,58 @@ class ScenarioConfig:
             raise InputError(f"{source}: gains.k_min must be > 0 and <= gains.k_max, got "
                              f"{self.gains.k_min} and {self.gains.k_max}")
         t = self.teaching
-        if t.demonstrations < 1 or t.n_components < 1:
-            raise InputError(f"{source}: teaching.demonstrations and n_components must be >= 1")
+        if t.demonstrations < 1:
+            raise InputError(f"{source}: teaching.demonstrations must be >= 1")
+        k = t.n_components.lower() if isinstance(t.n_components, str) else t.n_components
+        if not (k in ("auto", "bic") or (isinstance(k, int) and k >= 1)):
+            raise InputError(f"{source}: teaching.n_components must be an int >= 1, 'auto' or "
+                             f"'bic', got {t.n_components!r}")
+        t.n_components = k
         positive("teaching.letter_height", t.letter_height)
         positive("teaching.time_scale", t.time_scale)
         return self
+
+    def _validate_pushes(self, source):
+        """Check ``pushes``: times, force or direction and magnitude, ramp, no overlaps."""
+        busy = [(g.t_start, g.t_end, f"grasps[{i}]") for i, g in enumerate(self.grasps)]
+        for i, push in enumerate(self.pushes):
+            where = f"{source}: pushes[{i}]"
+            t0, t1 = push.t_start, push.t_end
+            if not (math.isfinite(t0) and math.isfinite(t1) and t1 > t0 >= 0):
+                raise InputError(f"{where}: needs 0 <= t_start < t_end [s], got {t0}, {t1}")
+            if t0 >= self.duration:
+                raise InputError(f"{where}: t_start {t0} s is not before the end of the "
+                                 f"scenario (duration {self.duration} s)")
+            force = np.asarray(push.force, dtype=float).reshape(-1)
+            if push.direction:
+                if push.direction not in PUSH_DIRECTIONS:
+                    raise InputError(f"{where}: direction: unknown direction "
+                                     f"{push.direction!r}; choose one of "
+                                     f"{', '.join(PUSH_DIRECTIONS)}")
+                if force.size:
+                    raise InputError(f"{where}: give either force or direction, not both")
+                if not (math.isfinite(push.magnitude) and push.magnitude > 0):
+                    raise InputError(f"{where}: magnitude must be a number > 0 [N] with "
+                                     f"direction, got {push.magnitude!r}")
+            else:
+                if not force.size:
+                    raise InputError(f"{where}: give force: [fx, fy, fz] [N] or direction: "
+                                     "with magnitude:")
+                if force.size != 3 or not np.all(np.isfinite(force)):
+                    raise InputError(f"{where}: force must be 3 finite numbers [N] in the world "
+                                     f"frame, got {force.tolist()}")
+                if push.magnitude:
+                    raise InputError(f"{where}: magnitude goes with direction; with force the "
+                                     "force vector is the push")
+            if not (math.isfinite(push.ramp) and 0 <= push.ramp <= 0.5 * (t1 - t0)):
+                raise InputError(f"{where}: ramp must lie in [0, (t_end - t_start) / 2] = "
+                                 f"[0, {0.5 * (t1 - t0):g}] s, got {push.ramp!r}")
+            for b0, b1, other in busy:
+                if t0 < b1 and b0 < t1:
+                    raise InputError(f"{where}: [{t0:g}, {t1:g}) s overlaps {other} "
+                                     f"[{b0:g}, {b1:g}) s; the scripted hand does one thing "
+                                     "at a time")
+            busy.append((t0, t1, f"pushes[{i}]"))
 
 
 def load_scenario(path) -> ScenarioConfig:

@@ -33,10 +33,11 @@ and releases it there. Definitions:
 
 from __future__ import annotations
 
-
 import numpy as np
 from scipy.signal import savgol_filter
 from scipy.spatial import cKDTree
+
+from drake_flowfield.experiments.config import parse_target
 
 __all__ = ["scenario_metrics", "format_table", "ratios", "index_at", "actual_acceleration"]
 
@@ -99,9 +100,10 @@ def scenario_metrics(cfg, logs, demos_by_skill, hold_window: float = 3.0) -> dic
         nearest = min(np.linalg.norm(np.vstack(d) - p_rel, axis=1).min()
                       for d in demos_by_skill.values())
         out["release_distance_to_skills"] = float(nearest)
-    if len(grasps) >= 2 and grasps[1].to and grasps[1].to in demos_by_skill:
+    target = parse_target(grasps[1].to, list(demos_by_skill))[1] \
+        if len(grasps) >= 2 and grasps[1].to and grasps[1].to != "away" else ""
+    if target in demos_by_skill:
         g2 = grasps[1]
-        target = g2.to
         k0 = index_at(t, g2.t_end)
         drawn = p[k0:]
         demos = demos_by_skill[target]

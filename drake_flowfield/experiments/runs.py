@@ -1,7 +1,8 @@
 """One scenario run: build the closed loop, simulate it, write the run file.
 
 :func:`run_scenario` pools the scenario's skills under its weighting scheme,
-turns its grasps into the scripted hand's segments and simulates the diagram
+turns its grasps and pushes into the scripted hand's segments
+(:func:`human_segments`) and simulates the diagram
 of :func:`drake_flowfield.robot.diagram.MakeArmDiagram`; :func:`write_run`
 writes the README's run file. :func:`main_run` is the ``run`` command.
 """
@@ -17,11 +18,12 @@ from drake_flowfield._files import atomic_savez, atomic_write_text
 from drake_flowfield._validate import InputError
 from drake_flowfield.experiments import metrics as M
 from drake_flowfield.experiments._jobs import Progress
-from drake_flowfield.experiments.config import ScenarioConfig
+from drake_flowfield.experiments.config import ScenarioConfig, parse_target
 from drake_flowfield.experiments.teaching import LOG_PERIOD, teach_and_learn
 from drake_flowfield.learning.flowfield import FlowField
 
-__all__ = ["RUN_KEYS", "away_point", "run_scenario", "write_run", "write_replay", "main_run"]
+__all__ = ["RUN_KEYS", "away_point", "path_point", "human_segments", "run_scenario",
+           "write_run", "write_replay", "main_run"]
 
 #: The arrays of a run file (see the README's file formats).
 RUN_KEYS = ("t", "q", "p_WT", "v_WT", "p_WT_desired", "v_WT_desired", "a_WT_desired",
@@ -48,18 +50,48 @@ def away_point(demos_by_skill: dict, distance: float, direction=(-1.0, 0.0, 1.2)
     raise InputError(f"away_distance: no point {distance} m from every skill along {direction}")
 
 
-def _segments(cfg: ScenarioConfig, demos_by_skill):
-    """The scenario's grasps as the scripted hand's GraspSegments."""
-    from drake_flowfield.robot.systems import GraspSegment
+def path_point(demos, fraction: float) -> np.ndarray:
+    """The point (3,) [m] at ``fraction`` in [0, 1] of the arc of a skill's mean path.
+
+    The mean over the demonstrations (each (T_i, 3) [m]) of each one's point
+    at ``fraction`` of its own arc length, linearly interpolated between
+    samples: ``path_point(demos, 0)`` is the mean first point, ``1`` the mean
+    last point.
+    """
+    points = []
+    for d in demos:
+        d = np.asarray(d, dtype=float)
+        s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(d, axis=0), axis=1))])
+        target = fraction * s[-1]
+        points.append([np.interp(target, s, d[:, j]) for j in range(d.shape[1])])
+    return np.mean(points, axis=0)
+
+
+def _target_point(cfg: ScenarioConfig, to: str, demos_by_skill) -> np.ndarray:
+    """A grasp's ``to`` target (3,) [m] in the world frame (see
+    :class:`~drake_flowfield.experiments.config.GraspConfig`)."""
+    kind, skill, fraction = parse_target(to, [s.name for s in cfg.skills])
+    if kind == "away":
+        return away_point(demos_by_skill, cfg.away_distance, cfg.away_direction)
+    if fraction == 0.0:
+        return _start_point(demos_by_skill[skill])
+    return path_point(demos_by_skill[skill], fraction)
+
+
+def human_segments(cfg: ScenarioConfig, demos_by_skill):
+    """The scenario's grasps and pushes as the scripted hand's segments, in time order.
+
+    Returns
+    -------
+    list of GraspSegment and PushSegment
+    """
+    from drake_flowfield.robot.systems import GraspSegment, PushSegment
 
     segs = []
     for g in cfg.grasps:
         wp = np.asarray(g.waypoints, dtype=float).reshape(-1, 3)
-        if g.to == "away":
-            wp = np.vstack([wp, away_point(demos_by_skill, cfg.away_distance,
-                                           cfg.away_direction)])
-        elif g.to:
-            wp = np.vstack([wp, _start_point(demos_by_skill[g.to])])
+        if g.to:
+            wp = np.vstack([wp, _target_point(cfg, g.to, demos_by_skill)])
         # Move in the first 80 % of the grasp, hold in the rest.
         t_move = g.t_start + 0.8 * (g.t_end - g.t_start)
         times = np.linspace(g.t_start, t_move, len(wp) + 1)[1:] if g.from_tip else \
@@ -67,7 +99,9 @@ def _segments(cfg: ScenarioConfig, demos_by_skill):
         segs.append(GraspSegment(g.t_start, g.t_end, wp, times=times, K_h=g.stiffness,
                                  D_h=g.damping, f_max=g.max_force or None,
                                  from_tip=g.from_tip))
-    return segs
+    for push in cfg.pushes:
+        segs.append(PushSegment(push.t_start, push.t_end, push.force_W(), ramp=push.ramp))
+    return sorted(segs, key=lambda seg: seg.t_start)
 
 
 def _initial_posture(cfg: ScenarioConfig, demos_by_skill) -> np.ndarray:
@@ -119,7 +153,7 @@ def run_scenario(cfg: ScenarioConfig, skills: dict, demos_by_skill: dict):
         from drake_flowfield.learning.stiffness import CovarianceGains
         gains = CovarianceGains(field, g.k_min, g.k_max, K_default=g.K_trans,
                                 D_default=g.D_trans)
-    built = MakeArmDiagram(commanded, q0=q0, segments=_segments(cfg, demos_by_skill),
+    built = MakeArmDiagram(commanded, q0=q0, segments=human_segments(cfg, demos_by_skill),
                            time_step=cfg.time_step, field_period=cfg.field_period,
                            controller=controller, log_period=LOG_PERIOD,
                            covariance_gains=gains)
