@@ -1,0 +1,144 @@
+"""Skills that finish, on the arm: the robustness campaign at reduced size, on the demo's letters.
+
+The demo's skill files (the letters taught in simulation and learned with the
+defaults of ``learn``) under independent and gated weights: untouched from its
+start each letter finishes (end within 10 mm, 95 % of its arc passed, within
+10 mm of its path, 3 mm on average, at rest within 1.5 times the demonstrations'
+duration); released at rest at random points of its region it finishes; pulled
+away it stays still and, guided back, finishes; guided from one letter into
+the other it draws the other; a 10 N push is recovered; a push that carries
+the tip out of the region leaves it still. The full campaign (50 releases per
+letter and scheme) is in the README; this one has 10.
+"""
+
+import csv
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from drake_flowfield import FlowField, InputError
+from drake_flowfield.experiments import robustness as R
+
+
+@pytest.fixture(scope="module")
+def campaign(demo_out, tmp_path_factory):
+    out = tmp_path_factory.mktemp("robustness")
+    skills = [str(demo_out / f"skill_{letter}_{w}.json") for w in ("independent", "gated")
+              for letter in "AB"]
+    # A fresh process: Python LeafSystems are not freed in Drake 1.51.
+    proc = subprocess.run([sys.executable, "-m", "drake_flowfield.cli", "robustness", *skills,
+                           "--n", "10", "--out", str(out), "--jobs", "2"],
+                          capture_output=True, text=True, timeout=1500)
+    print(proc.stdout[-4000:])
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    with open(out / "robustness.csv") as f:
+        rows = list(csv.DictReader(f))
+    return out, rows
+
+
+def _rows(rows, kind, weighting=None):
+    return [r for r in rows if r["kind"] == kind and (weighting is None or
+                                                       r["weighting"] == weighting)]
+
+
+@pytest.mark.parametrize("weighting", ["independent", "gated"])
+def test_untouched_from_its_start_each_letter_finishes(campaign, weighting):
+    _, rows = campaign
+    runs = _rows(rows, "start", weighting)
+    assert {r["skill"] for r in runs} == {"A", "B"}
+    for r in runs:
+        assert float(r["end_error_mm"]) <= 10.0
+        assert float(r["coverage"]) >= 0.95 and float(r["arc_passed"]) >= 0.95
+        assert float(r["max_deviation_mm"]) <= 10.0 and float(r["mean_deviation_mm"]) <= 3.0
+        assert r["ok"] == "True"
+
+
+@pytest.mark.parametrize("weighting", ["independent", "gated"])
+def test_released_anywhere_in_its_region_it_finishes(campaign, weighting):
+    _, rows = campaign
+    runs = _rows(rows, "release", weighting)
+    assert len(runs) == 20                                   # 10 per letter
+    finished = sum(r["ok"] == "True" for r in runs)
+    print(f"\n{weighting}: {finished} of {len(runs)} releases finish")
+    assert finished >= 0.95 * len(runs)
+
+
+@pytest.mark.parametrize("kind", ["resume", "switch", "push", "stop"])
+def test_pause_resume_switch_and_pushes(campaign, kind):
+    _, rows = campaign
+    runs = _rows(rows, kind)
+    assert runs
+    failed = [(r["weighting"], r["skill"], r["label"]) for r in runs if r["ok"] != "True"]
+    assert not failed, failed
+    for r in runs:
+        if kind == "resume":
+            assert float(r["hold_displacement_mm"]) < 0.5      # still while pulled away
+        if kind == "push" and "inside" in r["label"]:
+            assert float(r["recovery_distance_mm"]) <= 3.0    # back on the path 1 s after
+
+
+def test_campaign_writes_its_table_and_figure(campaign):
+    out, rows = campaign
+    summary = json.loads((out / "summary.json").read_text())
+    assert set(summary["summary"]) == {"independent", "gated"}
+    assert (out / "robustness.png").stat().st_size > 20_000
+    assert "| gated | A | release |" in (out / "robustness.md").read_text()
+    assert summary["meta"]["cases"] == len(rows)
+
+
+def test_cases_are_drawn_from_the_seed_alone(demo_out):
+    fields = {str(p): FlowField.load(p) for p in sorted(demo_out.glob("skill_*_gated.json"))}
+    pooled = R.pool_by_scheme(fields)
+    a = R.make_cases(pooled, 5, seed=3)
+    b = R.make_cases(pooled, 5, seed=3)
+    assert a == b and a != R.make_cases(pooled, 5, seed=4)
+    for c in a:
+        if c.kind == "release":                               # never behind the board
+            from drake_flowfield.robot.arm import WAM_BOARD
+            assert c.p0[0] < WAM_BOARD.surface_x
+
+
+def test_dask_cluster_gives_the_same_results(demo_out):
+    """The same cases on a local Dask cluster and in local processes: identical results."""
+    distributed = pytest.importorskip("distributed")
+    from drake_flowfield.experiments.campaign import run_campaign
+
+    fields = {str(p): FlowField.load(p) for p in sorted(demo_out.glob("skill_*_gated.json"))}
+    pooled = R.pool_by_scheme(fields)
+    cases = [c for c in R.make_cases(pooled, 1, seed=0, kinds=("release",))][:2]
+    local = run_campaign(cases, pooled, jobs=2, progress=False)
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=True,
+                                  dashboard_address=None) as cluster, \
+            distributed.Client(cluster) as client:
+        remote = run_campaign(cases, pooled, client=client, progress=False)
+    for a, b in zip(local, remote):
+        assert a.ok == b.ok and a.end_error == b.end_error
+        np.testing.assert_array_equal(a.path, b.path)
+
+
+def test_a_skill_file_without_its_demonstrations_summary_is_refused(demo_out, tmp_path):
+    data = json.loads((demo_out / "skill_A_gated.json").read_text())
+    del data["fitted"]["reference_paths"]
+    (tmp_path / "old.json").write_text(json.dumps(data))
+    field = FlowField.load(tmp_path / "old.json")
+    with pytest.raises(InputError, match="reference path"):
+        R.check_skills({"old.json": field})
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--n", "0"], "--n"),
+    (["--kinds", "release,wiggle"], "--kinds"),
+    (["--scheduler", "tcp://127.0.0.1:9"], "--scheduler"),
+])
+def test_bad_campaign_arguments_are_one_line_and_write_nothing(demo_out, tmp_path, capsys,
+                                                               argv, message):
+    from drake_flowfield.cli import main
+
+    out = tmp_path / "never"
+    code = main(["robustness", str(demo_out / "skill_A_gated.json"), "--out", str(out), *argv])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and message in err[0]
+    assert not out.exists()
