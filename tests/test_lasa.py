@@ -7,6 +7,7 @@ import sys
 import numpy as np
 import pytest
 
+from drake_flowfield._validate import InputError
 from drake_flowfield.bench import lasa as bench
 from drake_flowfield.bench import lasa_protocol as protocol
 from drake_flowfield.bench import metrics as M
@@ -130,31 +131,37 @@ def test_quick_benchmark_writes_csv_md_png_with_finite_numbers(tmp_path):
         assert res["paths"][key].is_file() and res["paths"][key].stat().st_size > 0
     with res["paths"]["csv"].open() as f:
         rows = list(csv.DictReader(f))
-    # 3 motions x 4 methods x 2 K modes x 2 splits x 1 seed
-    assert len(rows) == 3 * 4 * 2 * 2
+    # 3 motions x (4 free methods x {bic, fixed} + 2 chained x {auto, fixed}) x 2 splits x 1 seed
+    assert len(rows) == 3 * (4 * 2 + 2 * 2) * 2
     assert {r["motion"] for r in rows} == set(protocol.QUICK_MOTIONS)
     numeric = [c for c in CSV_COLUMNS if c not in ("motion", "single_shape", "method", "k_mode",
                                                          "split", "seed")]
     for r in rows:
         for c in numeric:
-            if r[c] == "":  # test metrics of the 7/0 split, c of GMR, BIC time at fixed K
-                assert c.endswith("_test") or c in ("c", "bic_search_time_s", "rollout_steps_test")
+            if r[c] == "":  # test metrics of the 7/0 split, c of GMR, BIC time at fixed K,
+                # the reaching rate of no start point inside the region
+                assert (c.endswith("_test") or c.endswith("_inside")
+                        or c in ("c", "bic_search_time_s", "rollout_steps_test")), c
                 continue
             assert math.isfinite(float(r[c])), (r["motion"], r["method"], c, r[c])
         if r["split"] == "4/3":
-            assert r["rmse_test"] != ""
+            assert r["rmse_test"] != "" and r["reach_test"] != ""
+        assert int(r["n_perturbed"]) == protocol.Protocol().n_perturbed
         if r["k_mode"] == "fixed":
             assert int(r["K"]) == 8
-        else:
+        elif r["k_mode"] == "bic":
             assert 1 <= int(r["K"]) <= 15
-        if r["method"] == "gated":
+        else:
+            assert r["method"] in protocol.CHAINED_METHODS and r["k_mode"] == "auto"
+        if r["method"] in ("gated", "chained-gated"):
             assert float(r["far_max_rel"]) < 1e-6
         if r["method"] == "gmm":
             assert float(r["far_max_rel"]) > 1e-6
     summary = res["paths"]["summary"].read_text()
     assert "SEDS (reference)" in summary and "3.58 ± 1.21" in summary and "0.099 ± 0.062" in summary
     for method in protocol.METHODS:
-        assert f"| {method} | bic |" in summary and f"| {method} | fixed |" in summary
+        for k_mode in protocol.method_k_modes(method):
+            assert f"| {method} | {k_mode} |" in summary
     assert res["paths"]["png"].read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
@@ -162,7 +169,107 @@ def test_main_rejects_bad_arguments(tmp_path, capsys):
     assert bench.main(["--out", str(tmp_path), "--motions", "Nope"]) == 2
     assert "unknown LASA motion" in capsys.readouterr().err
     assert bench.main(["--out", str(tmp_path), "--seeds", "0"]) == 2
+    capsys.readouterr()
+    assert bench.main(["--out", str(tmp_path), "--motions", "Angle", "--methods", "seds"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "methods: expected a non-empty subset" in err
+    assert bench.main(["--out", str(tmp_path), "--motions", "Angle", "--methods",
+                       "chained-gated", "--k-modes", "bic"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "k_modes: none of the methods" in err
+    assert not (tmp_path / "results.csv").exists()  # nothing half-written
     with pytest.raises(ValueError, match="jobs"):
         bench.run_lasa_benchmark(tmp_path, motions=["Angle"], jobs=0)
     with pytest.raises(ValueError, match="methods"):
         bench.run_lasa_benchmark(tmp_path, motions=["Angle"], methods=("seds",))
+    with pytest.raises(InputError, match="groups: method 'chained-gated' needs"):
+        protocol.fit_method("chained-gated", np.eye(2), np.eye(2), "auto", 0)
+    with pytest.raises(InputError, match="radius"):
+        protocol.perturbed_starts([np.eye(2)], 3, -1.0)
+    with pytest.raises(InputError, match="n: must be an int >= 1"):
+        protocol.perturbed_starts([np.eye(2)], 0, 1.0)
+
+
+# ------------------------------------------------------ target reaching
+class _Stalling:
+    """xdot = -x [mm/s] within 5 mm of the origin, exactly 0 beyond (a gate)."""
+
+    def velocity(self, X):
+        X = np.asarray(X, dtype=float)
+        return np.where(np.linalg.norm(X, axis=1, keepdims=True) < 5.0, -X, 0.0)
+
+
+@pytest.mark.parametrize("field, reached", [(_Linear(), [True, True, True]),
+                                            (_Stalling(), [True, False, False])])
+def test_reaching_of_protocol_rollouts(field, reached):
+    """The benchmark's definition on its own rollouts: ends within 3 % of the extent of
+    the target, at rest (below the stop speed)."""
+    p = protocol.Protocol()
+    X0 = np.array([[4.0, 0.0], [10.0, 0.0], [0.0, -30.0]])
+    extent = 30.0  # mm: the tolerance is 0.9 mm
+    stop_speed = 0.01 * 20.0  # 1 % of a mean demonstration speed of 20 mm/s
+    paths = protocol.rollout_batch(field, X0, p.dt, p.max_steps, stop_speed)
+    got = M.reaches_target(field, paths, [0.0, 0.0], p.reach_fraction * extent, stop_speed)
+    assert got.tolist() == reached
+    # Every rollout ends at rest: the stalled ones where they started.
+    assert all(np.linalg.norm(field.velocity(q[-1:])) < stop_speed for q in paths)
+
+
+def test_perturbed_starts_lie_near_the_paths_and_repeat():
+    t = np.linspace(0.0, 1.0, 200)
+    path = np.column_stack([100.0 * t, np.zeros_like(t)])  # 100 mm along x
+    X0 = protocol.perturbed_starts([path, path + [0.0, 1.0]], 500, radius=4.0, seed=3)
+    assert X0.shape == (500, 2)
+    # Bases at 5-95 % of the arc (x in [5, 95]) on y = 0 or 1, moved by at most 4 mm.
+    assert X0[:, 0].min() >= 1.0 and X0[:, 0].max() <= 99.0
+    assert np.all((np.abs(X0[:, 1]) <= 4.0 + 1e-12) | (np.abs(X0[:, 1] - 1.0) <= 4.0 + 1e-12))
+    assert np.abs(X0[:, 1]).max() > 3.0  # the disc is used out to its rim
+    np.testing.assert_array_equal(X0, protocol.perturbed_starts([path, path + [0.0, 1.0]], 500,
+                                                                radius=4.0, seed=3))
+    assert np.all(protocol.perturbed_starts([path], 10, 0.0)[:, 1] == 0.0)
+
+
+def test_method_k_modes():
+    assert protocol.method_k_modes("chained-gated") == ("auto", "fixed")
+    assert protocol.method_k_modes("gmr") == ("bic", "fixed")
+    assert set(protocol.CHAINED_METHODS) <= set(protocol.METHODS)
+
+
+@needs_lasa
+def test_chained_methods_reach_and_new_columns_are_written(tmp_path):
+    """One motion, one seed, split 4/3: the chained fits reach the target from every test
+    and perturbed start, are exactly still (gated) beyond the region, and every method's
+    reaching columns are in results.csv and summary.md (SEDS shows "-")."""
+    res = bench.run_lasa_benchmark(tmp_path, motions=["Angle"], seeds=(0,), splits=("4/3",),
+                                   jobs=1, plot=False)
+    with res["paths"]["csv"].open() as f:
+        rows = list(csv.DictReader(f))
+    assert {(r["method"], r["k_mode"]) for r in rows} == {
+        (m, k) for m in protocol.METHODS for k in protocol.method_k_modes(m)}
+    n_perturbed = protocol.Protocol().n_perturbed
+    for r in rows:
+        assert int(r["n_test"]) == 3 and int(r["n_perturbed"]) == n_perturbed >= 20
+        for part in ("test", "perturbed"):
+            assert 0.0 <= float(r[f"reach_{part}"]) <= 1.0
+            assert int(r[f"n_{part}_inside"]) == round(float(r[f"inside_{part}"]) * int(r[f"n_{part}"]))
+    chained = {r["method"]: r for r in rows if r["k_mode"] == "auto"}
+    for r in chained.values():
+        assert int(r["K"]) > 15  # the arc-length rule, not BIC's 1..15
+        assert float(r["reach_test"]) == 1.0 and float(r["reach_test_inside"]) == 1.0
+        assert float(r["reach_perturbed"]) == 1.0
+        assert float(r["inside_test"]) == 1.0 and float(r["inside_perturbed"]) == 1.0
+        assert float(r["rmse_test"]) < 15.0  # mm/s
+    assert float(chained["chained-gated"]["far_max_rel"]) == 0.0
+    assert float(chained["chained-independent"]["far_max_rel"]) < 1e-6
+    # The perturbed starts are the same for every method: the counts inside differ, the
+    # number of starts does not; the free gmm field never comes to rest at the target.
+    gmm = next(r for r in rows if r["method"] == "gmm" and r["k_mode"] == "fixed")
+    assert float(gmm["reach_perturbed"]) < 0.5
+    summary = res["paths"]["summary"].read_text()
+    assert "reach test [%]" in summary and "reach test, inside region [%]" in summary
+    assert "reach perturbed [%]" in summary
+    assert "| chained-gated | auto |" in summary and "| chained-independent | fixed |" in summary
+    seds = next(line for line in summary.splitlines() if line.startswith("| SEDS (reference)"))
+    assert seds.count("| - ") >= 3 + 3  # K mode, K and the three reaching columns at least
+    assert f"| chained-gated | auto | 3/3 (100.0 %) | 3/3 (100.0 %) | {n_perturbed}/{n_perturbed} " \
+        "(100.0 %)" in summary

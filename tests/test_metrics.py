@@ -164,3 +164,116 @@ def test_metrics_reject_bad_input():
         M.swept_error_area(np.zeros((4, 3)), np.ones((4, 3)))
     with pytest.raises(ValueError, match="threshold"):
         M.far_field_speed(_Blob(), line, threshold=-1.0)
+
+
+# ------------------------------------------------------ target reaching
+class _Field:
+    """xdot = rate (x_eq - x) + omega J (x - x_eq) [mm/s]: converges to x_eq (omega = 0) or
+    circles it (rate = 0)."""
+
+    def __init__(self, x_eq=(0.0, 0.0), rate=1.0, omega=0.0):
+        self.x_eq, self.rate, self.omega = np.asarray(x_eq, dtype=float), rate, omega
+
+    def velocity(self, X):
+        e = np.asarray(X, dtype=float) - self.x_eq
+        return -self.rate * e + self.omega * np.column_stack([-e[:, 1], e[:, 0]])
+
+
+def _euler(field, x0, dt=0.01, n=3000):
+    path = [np.asarray(x0, dtype=float)]
+    for _ in range(n):
+        path.append(path[-1] + dt * field.velocity(path[-1][None])[0])
+    return np.array(path)
+
+
+def test_data_extent_is_the_largest_range():
+    X = np.array([[0.0, -1.0], [10.0, 3.0], [4.0, 2.0]])
+    assert M.data_extent(X) == 10.0
+
+
+def test_a_field_that_converges_to_the_target_reaches_it():
+    field = _Field()  # xdot = -x
+    paths = [_euler(field, [10.0, 0.0]), _euler(field, [-3.0, 40.0])]
+    # After 30 s the error is 40 * 0.99**3000 < 1e-11 mm and the speed likewise.
+    assert M.reaches_target(field, paths, [0.0, 0.0], tolerance=0.3, stop_speed=0.05).tolist() \
+        == [True, True]
+
+
+def test_a_field_that_stalls_off_the_target_does_not_reach_it():
+    field = _Field(x_eq=(5.0, 0.0))  # at rest at (5, 0), 5 mm from the target
+    path = _euler(field, [10.0, 0.0])
+    assert np.linalg.norm(field.velocity(path[-1][None])) < 1e-9
+    assert not M.reaches_target(field, [path], [0.0, 0.0], tolerance=3.0, stop_speed=0.05)[0]
+    # ... but it reaches a target within the tolerance of where it stalls.
+    assert M.reaches_target(field, [path], [3.0, 0.0], tolerance=2.0 + 1e-9, stop_speed=0.05)[0]
+
+
+def test_a_field_that_circles_the_target_does_not_reach_it():
+    # Circles the origin at radius 0.2 (within the tolerance 0.3) at 0.2 mm/s > stop speed.
+    field = _Field(rate=0.0, omega=1.0)
+    path = [np.array([[0.0, 0.0], [0.2, 0.0]])]
+    assert not M.reaches_target(field, path, [0.0, 0.0], tolerance=0.3, stop_speed=0.1)[0]
+    assert M.reaches_target(field, path, [0.0, 0.0], tolerance=0.3, stop_speed=0.25)[0]
+
+
+def test_reaches_target_uses_the_last_sample_only():
+    field = _Field()
+    passing = np.array([[10.0, 0.0], [0.0, 0.0], [10.0, 0.0]])  # through the target and away
+    assert not M.reaches_target(field, [passing], [0.0, 0.0], 1.0, 1.0)[0]
+    assert M.reaches_target(field, [], [0.0, 0.0], 1.0, 1.0).shape == (0,)
+
+
+class _Region:
+    """A fitted-field stand-in: given weights and distances."""
+
+    def __init__(self, weighting, H, R):
+        self.weighting_, self._H, self._R = weighting, np.asarray(H), np.asarray(R)
+
+    def weights(self, X):
+        return self._H
+
+    def mahalanobis(self, X):
+        return self._R
+
+
+def test_in_region_rules_per_scheme():
+    X = np.zeros((3, 2))
+    H = [[0.0, 0.0], [1e-300, 0.0], [0.5, 0.4]]
+    R = [[6.0, 7.0], [4.99, 9.0], [5.0, 5.0]]
+    # gated: the weights' sum is the gate; open anywhere it is > 0.
+    assert M.in_region(_Region("gated", H, R), X).tolist() == [False, True, True]
+    # independent: the sum at least exp(-5**2 / 2) = 3.73e-6.
+    Hi = [[3.7e-6, 0.0], [2e-6, 2e-6], [0.0, 0.0]]
+    assert M.in_region(_Region("independent", Hi, R), X).tolist() == [False, True, False]
+    # gmm, GMR (no weighting_): within 5 Mahalanobis units of a component.
+    assert M.in_region(_Region("gmm", H, R), X).tolist() == [False, True, False]
+    gmr_like = _Region(None, H, R)
+    del gmr_like.weighting_
+    assert M.in_region(gmr_like, X).tolist() == [False, True, False]
+
+
+def test_in_region_of_fitted_fields():
+    from drake_flowfield import FlowField
+
+    rng = np.random.default_rng(0)
+    X = rng.normal(scale=[20.0, 5.0], size=(400, 2))
+    far = np.array([[0.0, 0.0], [15.0, 3.0], [500.0, 0.0], [0.0, 60.0]])
+    gated = FlowField(n_components=2, weighting="gated").fit(X, -X)
+    # The gate is open exactly within its outer radius (5) of a component.
+    np.testing.assert_array_equal(M.in_region(gated, far),
+                                  np.min(gated.mahalanobis(far), axis=1) < 5.0)
+    assert M.in_region(gated, far).tolist() == [True, True, False, False]
+    indep = FlowField(n_components=2, weighting="independent").fit(X, -X)
+    assert M.in_region(indep, far).tolist() == [True, True, False, False]
+    gmr = GMRField(n_components=2).fit(X, -X)
+    assert M.in_region(gmr, far).tolist() == [True, True, False, False]
+
+
+def test_reaching_metrics_reject_bad_input():
+    field = _Field()
+    with pytest.raises(ValueError, match="tolerance"):
+        M.reaches_target(field, [np.zeros((2, 2))], [0.0, 0.0], -1.0, 1.0)
+    with pytest.raises(ValueError, match="target"):
+        M.reaches_target(field, [np.zeros((2, 2))], [0.0, 0.0, 0.0], 1.0, 1.0)
+    with pytest.raises(ValueError, match="radius"):
+        M.in_region(_Region("gmm", [[1.0]], [[1.0]]), np.zeros((1, 2)), radius=0.0)

@@ -1,4 +1,4 @@
-"""The LASA handwriting benchmark: every weighting scheme and GMR side by side.
+"""The LASA handwriting benchmark: every weighting scheme, free and chained, and GMR side by side.
 
 Run as ``drake-flowfield bench lasa --out DIR`` (or :func:`main`), or from
 Python with :func:`run_lasa_benchmark`.
@@ -22,22 +22,53 @@ the settings are :class:`~drake_flowfield.bench.lasa_protocol.Protocol`):
   training data (0.1 to 0.3 mm/s on LASA): there it has converged (a field
   converging at a rate of 1/s is then 0.1 to 0.3 mm from its attractor), or
   stalled (moving less than 3 mm per 10 s). Rollouts are integrated for all start points at once;
+* methods (:data:`~drake_flowfield.bench.lasa_protocol.METHODS`): the
+  paper's free local systems under independent, gmm and gated weights,
+  GMR, and the chained fit (``FlowField(K, weighting, dynamics="chained",
+  min_width="auto").fit(X, Xdot, groups=...)``, the demonstration of each
+  training sample as ``groups``) under independent and gated weights,
+  ``chained-independent`` and ``chained-gated`` (``learn``'s default);
 * number of components: by BIC in 1..15 (``est_options.maxK = 15`` of the
-  script) and at a fixed K (8 by default). The BIC search of the flow field
+  script) for the free fits and GMR, at a fixed K (8 by default) for every
+  method, and ``"auto"`` for the chained methods (their own rule, one
+  component per 0.4 lookahead distances of arc, ``learn``'s default; they
+  have no BIC mode). The BIC search of the flow field
   is run once per (motion, split, seed) on the position mixture, which all
-  three schemes share (the weights do not enter EM), on every 2nd training
+  three free schemes share (the weights do not enter EM), on every 2nd training
   sample (the script's ``discover_local_models(Xi_ref_train(:,
   1:sample:end))``), and the chosen K is then fitted on all training
   samples for each scheme; GMR searches K on its joint mixture likewise;
 * seeds: the EM initialisation seed; the spread over seeds is reported;
 * safety: :func:`~drake_flowfield.bench.metrics.far_field_speed` on a
   101 x 101 grid over a box twice the training data's extent, points more
-  than 5 Mahalanobis units from every component.
+  than 5 Mahalanobis units from every component (for the chained fits, of
+  their covariances widened to the minimum width);
+* target reaching (:func:`~drake_flowfield.bench.metrics.reaches_target`):
+  a rollout reaches the target, the mean of the training demonstrations'
+  last positions (the origin on LASA), when it ends within
+  ``reach_fraction`` (3 %) of the motion's extent (the largest range of the
+  training positions) of it, with the field's speed there below the stop
+  speed above (at rest). Rates from the train and test starts above, and
+  from ``n_perturbed`` (30) start points per motion and split
+  (:func:`~drake_flowfield.bench.lasa_protocol.perturbed_starts`): points of
+  the training demonstrations at uniform 5-95 % of their arc length, moved by
+  up to twice the chained fits' minimum width (``perturb_widths`` x 5 % of the
+  extent) in a uniform direction, uniform over that disc; the same points for
+  every method and seed. The rates restricted to the start points inside each
+  method's region (:func:`~drake_flowfield.bench.metrics.in_region`: gate
+  open for gated weights, weight sum at least ``exp(-5**2 / 2)`` for
+  independent weights, within 5 Mahalanobis units of a component for gmm and
+  GMR) are reported too.
 
 Outputs in ``out_dir``: ``results.csv`` (one row per motion x method x K
-mode x split x seed), ``summary.md`` (mean +- std over motions, with the
-SEDS numbers of the LPV-DS authors beside ours) and ``rollouts.png``
+mode x split x seed, the reaching rates and counts included),
+``summary.md`` (mean +- std over motions, with the SEDS numbers of the
+LPV-DS authors beside ours, which have no reaching rates, and the reaching
+counts pooled over motions and seeds) and ``rollouts.png``
 (:mod:`drake_flowfield.bench.lasa_report`). No Drake import.
+
+Command line: ``--methods`` and ``--k-modes`` run a subset (e.g.
+``--methods chained-gated gated --k-modes auto bic``).
 """
 
 from __future__ import annotations
@@ -54,6 +85,7 @@ import numpy as np
 from drake_flowfield._validate import InputError, integer
 from drake_flowfield.bench import metrics as M
 from drake_flowfield.bench.lasa_protocol import (
+    CHAINED_METHODS,
     K_MODES,
     METHODS,
     QUICK_MOTIONS,
@@ -61,6 +93,8 @@ from drake_flowfield.bench.lasa_protocol import (
     Protocol,
     fit_method,
     kept_demonstrations,
+    method_k_modes,
+    perturbed_starts,
     rollout_batch,
 )
 from drake_flowfield.bench.lasa_report import plot_rollouts, summary_markdown, write_csv
@@ -71,6 +105,7 @@ from drake_flowfield.data.lasa import (
     lasa_single_shape_names,
     load_lasa_motion,
 )
+from drake_flowfield.learning.chain import auto_min_width
 from drake_flowfield.learning.flowfield import FlowField
 from drake_flowfield.learning.gmr import GMRField
 
@@ -108,8 +143,10 @@ def _choose_k(X, Xdot, seed, methods, protocol):
     chosen, search_time : dict of {"ff", "gmr"} -> int, float [s]
     """
     Xs, Xdots = X[::protocol.bic_step], Xdot[::protocol.bic_step]
-    searches = {"ff": lambda: FlowField(n_components="bic", weighting="gmm", random_state=seed,
-                                        max_components=protocol.max_components)}
+    searches = {}
+    if any(m not in CHAINED_METHODS and m != "gmr" for m in methods):
+        searches["ff"] = lambda: FlowField(n_components="bic", weighting="gmm", random_state=seed,
+                                           max_components=protocol.max_components)
     if "gmr" in methods:
         searches["gmr"] = lambda: GMRField(n_components="bic", random_state=seed,
                                            max_components=protocol.max_components)
@@ -121,8 +158,43 @@ def _choose_k(X, Xdot, seed, methods, protocol):
     return chosen, search_time
 
 
-def _evaluate_model(model, X, Xdot, test_data, paths, refs, train, test, protocol, mean_speed):
-    """The metrics of one fitted model: velocities, rollouts (train and test), far field."""
+def _rate(flags):
+    """The fraction of True in ``flags``; "" (an empty cell) when there are none."""
+    return float(np.mean(flags)) if len(flags) else ""
+
+
+def _reaching(model, paths, starts, reach, protocol):
+    """Reaching rate, fraction inside the region, rate inside it, and the counts.
+
+    Parameters
+    ----------
+    model : fitted field
+    paths : list of array, shape (n_i, 2)
+        Rollouts from ``starts``.
+    starts : array, shape (n, 2)
+    reach : dict
+        ``target`` (2,), ``tolerance`` [mm], ``stop_speed`` [mm/s].
+    protocol : Protocol
+
+    Returns
+    -------
+    rate, inside_fraction, rate_inside : float or ""
+    n, n_inside : int
+    """
+    if not len(paths):
+        return "", "", "", 0, 0
+    reached = M.reaches_target(model, paths, reach["target"], reach["tolerance"],
+                               reach["stop_speed"])
+    inside = M.in_region(model, starts, protocol.region_radius)
+    return (_rate(reached), _rate(inside), _rate(reached[inside]), len(reached),
+            int(inside.sum()))
+
+
+def _evaluate_model(model, X, Xdot, test_data, paths, refs, train, test, protocol, mean_speed,
+                    starts, reach):
+    """The metrics of one fitted model: velocities, rollouts (train and test), far field,
+    target reaching (``paths`` and ``starts``: the demonstrations' starts, then the
+    perturbed starts)."""
     far = M.far_field_speed(model, X, protocol.far_threshold, protocol.far_grid)
     dtw_tr, sea_tr, end_tr, steps_tr = _path_metrics(
         [paths[i] for i in train], [refs[i] for i in train])
@@ -143,6 +215,15 @@ def _evaluate_model(model, X, Xdot, test_data, paths, refs, train, test, protoco
         "far_n": far["n_far"],
         "far_grid_n": far["n_grid"],
     }
+    n_demo = len(refs)
+    reach_train = _reaching(model, [paths[i] for i in train], starts[train], reach, protocol)
+    reach_test = _reaching(model, [paths[i] for i in test], starts[test], reach, protocol)
+    reach_pert = _reaching(model, paths[n_demo:], starts[n_demo:], reach, protocol)
+    for part, vals in (("train", reach_train), ("test", reach_test), ("perturbed", reach_pert)):
+        rate, inside, rate_inside, n, n_inside = vals
+        row.update({f"reach_{part}": rate, f"inside_{part}": inside,
+                    f"reach_{part}_inside": rate_inside, f"n_{part}": n,
+                    f"n_{part}_inside": n_inside})
     if test:
         Xt, Xdt = test_data
         Vt = model.velocity(Xt)
@@ -152,6 +233,16 @@ def _evaluate_model(model, X, Xdot, test_data, paths, refs, train, test, protoco
                    dtw_test=dtw_te, sea_test=sea_te, endpoint_test=end_te,
                    rollout_steps_test=steps_te)
     return row
+
+
+def _plot_mode(method, k_modes):
+    """The K mode a method is drawn in: ``"auto"`` for the chained methods (``learn``'s
+    default), else ``"fixed"``, else its first mode in ``k_modes``."""
+    modes = [m for m in method_k_modes(method) if m in k_modes]
+    for preferred in ("auto", "fixed"):
+        if preferred in modes:
+            return preferred
+    return modes[0] if modes else None
 
 
 def evaluate_motion(name: str, seeds=(0, 1, 2), fixed_k: int = 8, methods=METHODS,
@@ -167,11 +258,14 @@ def evaluate_motion(name: str, seeds=(0, 1, 2), fixed_k: int = 8, methods=METHOD
     fixed_k : int
         K of the ``"fixed"`` mode.
     methods, k_modes, splits : sequences of str
-        Subsets of :data:`METHODS`, :data:`K_MODES`, :data:`SPLITS`.
+        Subsets of :data:`METHODS`, :data:`K_MODES`, :data:`SPLITS`; each
+        method runs in the modes of ``k_modes`` it has
+        (:func:`~drake_flowfield.bench.lasa_protocol.method_k_modes`).
     protocol : Protocol
     with_plot : bool
         Also return what :func:`~drake_flowfield.bench.lasa_report.plot_rollouts`
-        draws (first seed, fixed K, the first split).
+        draws (first seed, the first split; each method at fixed K, the
+        chained ones at K auto).
 
     Returns
     -------
@@ -185,27 +279,37 @@ def evaluate_motion(name: str, seeds=(0, 1, 2), fixed_k: int = 8, methods=METHOD
     x0_all = np.array([p[s0] for p, _ in demos])
     refs = [p[s0:] for p, _ in demos]
     rows, plot = [], None
-    plot_mode = "fixed" if "fixed" in k_modes else k_modes[0]
     for split in splits:
         n_train = SPLITS[split]
         train, test = list(range(n_train)), list(range(n_train, len(demos)))
         X = np.vstack([demos[i][0] for i in train])
         Xdot = np.vstack([demos[i][1] for i in train])
+        groups = np.concatenate([np.full(len(demos[i][0]), i) for i in train])
         mean_speed = float(np.mean(np.linalg.norm(Xdot, axis=1)))
         test_data = (np.vstack([demos[i][0] for i in test]),
                      np.vstack([demos[i][1] for i in test])) if test else None
         stop_speed = protocol.stop_speed_fraction * mean_speed
+        reach = {"target": np.mean([demos[i][0][-1] for i in train], axis=0),
+                 "tolerance": protocol.reach_fraction * M.data_extent(X),
+                 "stop_speed": stop_speed}
+        starts = np.vstack([x0_all, perturbed_starts(
+            [demos[i][0] for i in train], protocol.n_perturbed,
+            protocol.perturb_widths * auto_min_width(X), seed=protocol.perturb_seed)])
         for seed in seeds:
             chosen, search_time = (_choose_k(X, Xdot, seed, methods, protocol)
                                    if "bic" in k_modes else ({}, {}))
             for k_mode in k_modes:
                 for method in methods:
+                    if k_mode not in method_k_modes(method):
+                        continue
                     fam = "gmr" if method == "gmr" else "ff"
-                    k = chosen[fam] if k_mode == "bic" else fixed_k
+                    k = {"bic": chosen.get(fam), "auto": "auto", "fixed": fixed_k}[k_mode]
                     t = time.perf_counter()
-                    model = fit_method(method, X, Xdot, k, seed, protocol.max_components)
+                    model = fit_method(method, X, Xdot, k, seed, protocol.max_components,
+                                       groups=groups)
                     fit_time = time.perf_counter() - t
-                    paths = rollout_batch(model, x0_all, protocol.dt, protocol.max_steps, stop_speed)
+                    paths = rollout_batch(model, starts, protocol.dt, protocol.max_steps,
+                                          stop_speed)
                     row = {
                         "motion": name,
                         "single_shape": name in lasa_single_shape_names(),
@@ -220,16 +324,20 @@ def evaluate_motion(name: str, seeds=(0, 1, 2), fixed_k: int = 8, methods=METHOD
                         "mean_demo_speed": mean_speed,
                     }
                     row.update(_evaluate_model(model, X, Xdot, test_data, paths, refs, train,
-                                               test, protocol, mean_speed))
+                                               test, protocol, mean_speed, starts, reach))
                     rows.append(row)
-                    if with_plot and split == splits[0] and seed == seeds[0] and k_mode == plot_mode:
+                    if (with_plot and split == splits[0] and seed == seeds[0]
+                            and k_mode == _plot_mode(method, k_modes)):
                         if plot is None:
-                            plot = {"motion": name, "split": split, "k_mode": k_mode,
-                                    "demos": [p for p, _ in demos], "n_train": n_train, "fields": {}}
+                            plot = {"motion": name, "split": split,
+                                    "demos": [p for p, _ in demos], "n_train": n_train,
+                                    "fields": {}}
                         gx, gy, speed, rmin = _speed_grid(model, X)
                         plot["fields"][method] = {
-                            "K": int(model.n_components_), "paths": paths,
-                            "gx": gx, "gy": gy, "speed": speed, "rmin": rmin, "mean_speed": mean_speed}
+                            "K": int(model.n_components_), "k_mode": k_mode,
+                            "paths": paths[:len(demos)], "perturbed": paths[len(demos):],
+                            "gx": gx, "gy": gy, "speed": speed, "rmin": rmin,
+                            "mean_speed": mean_speed}
     out = {"rows": rows}
     if with_plot:
         out["plot"] = plot
@@ -271,6 +379,8 @@ def run_lasa_benchmark(out_dir, motions=None, seeds=(0, 1, 2), quick: bool = Fal
         Worker processes (parallel over motions); 1 runs in this process.
     fixed_k : int, default 8
     methods, k_modes, splits : sequences of str
+        Subsets of :data:`METHODS`, :data:`K_MODES`, :data:`SPLITS` (each
+        method runs in the modes it has; at least one must run).
     protocol : Protocol
     plot : bool
         Write ``rollouts.png``.
@@ -303,6 +413,10 @@ def run_lasa_benchmark(out_dir, motions=None, seeds=(0, 1, 2), quick: bool = Fal
         bad = [v for v in vals if v not in allowed]
         if bad or not vals:
             raise InputError(f"{arg}: expected a non-empty subset of {allowed}, got {tuple(vals)}")
+    if not any(m in k_modes for method in methods for m in method_k_modes(method)):
+        raise InputError(f"k_modes: none of the methods {tuple(methods)} runs in K modes "
+                         f"{tuple(k_modes)} (the chained methods run in 'auto' and 'fixed', "
+                         "the others in 'bic' and 'fixed')")
     if not lasa_available():
         raise ImportError(LASA_EXTRA_HINT)
     out_dir = Path(out_dir)
@@ -346,7 +460,8 @@ def run_lasa_benchmark(out_dir, motions=None, seeds=(0, 1, 2), quick: bool = Fal
 
 def _parse(argv):
     p = argparse.ArgumentParser(prog="drake-flowfield bench lasa",
-                                description="LASA handwriting benchmark of the flow-field schemes and GMR.")
+                                description="LASA handwriting benchmark of the flow-field schemes (free and "
+                                            "chained local systems) and GMR.")
     p.add_argument("--out", required=True, type=Path, help="output directory")
     p.add_argument("--quick", action="store_true", help=f"{len(QUICK_MOTIONS)} motions, 1 seed")
     p.add_argument("--motions", nargs="+", metavar="NAME",
@@ -354,7 +469,16 @@ def _parse(argv):
     p.add_argument("--seeds", type=int, default=3, metavar="N", help="number of seeds 0..N-1 (default 3)")
     p.add_argument("--jobs", type=int, default=2, metavar="N", help="worker processes (default 2)")
     p.add_argument("--fixed-k", type=int, default=8, metavar="K", help="K of the fixed mode (default 8)")
+    p.add_argument("--methods", nargs="+", metavar="NAME", dest="methods",
+                   help=f"methods (comma- or space-separated); default all: {', '.join(METHODS)}")
+    p.add_argument("--k-modes", nargs="+", metavar="MODE", dest="k_modes",
+                   help=f"K modes (comma- or space-separated); default all: {', '.join(K_MODES)}")
     return p.parse_args(argv)
+
+
+def _listed(items):
+    """Comma- or space-separated command-line items as one list (None stays None)."""
+    return None if not items else [m for item in items for m in item.split(",") if m]
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -367,14 +491,14 @@ def main(argv: list[str] | None = None) -> int:
         ``drake-flowfield: error: ...``). Any other error propagates.
     """
     args = _parse(argv)
-    motions = None
-    if args.motions:
-        motions = [m for item in args.motions for m in item.split(",") if m]
+    motions, methods, k_modes = _listed(args.motions), _listed(args.methods), _listed(args.k_modes)
     try:
         if args.seeds < 1:
             raise InputError("--seeds: need at least 1")
         res = run_lasa_benchmark(args.out, motions=motions, seeds=tuple(range(args.seeds)),
-                                 quick=args.quick, jobs=args.jobs, fixed_k=args.fixed_k, verbose=True)
+                                 quick=args.quick, jobs=args.jobs, fixed_k=args.fixed_k,
+                                 methods=methods or METHODS, k_modes=k_modes or K_MODES,
+                                 verbose=True)
     except ImportError as err:
         if lasa_available():
             raise                         # not the missing extra: a bug

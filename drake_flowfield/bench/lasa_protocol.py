@@ -1,11 +1,13 @@
 """The LASA benchmark's protocol: what is compared, the settings, fitting and rollouts.
 
-The methods (the three weighting schemes and the GMR baseline), the ways of
-choosing K, the splits, the protocol's settings (:class:`Protocol`, defaults
-those of the LPV-DS evaluation, nbfigueroa/ds-opt), the SEDS numbers of the
-LPV-DS authors, and the steps every motion goes through: the kept samples
-(:func:`kept_demonstrations`), the fit (:func:`fit_method`) and the batched
-Euler rollouts (:func:`rollout_batch`). No Drake import.
+The methods (the three weighting schemes with free local systems, the two
+chained fits, and the GMR baseline), the ways of choosing K, the splits, the
+protocol's settings (:class:`Protocol`, defaults those of the LPV-DS
+evaluation, nbfigueroa/ds-opt, plus those of the target-reaching rate), the
+SEDS numbers of the LPV-DS authors, and the steps every motion goes through:
+the kept samples (:func:`kept_demonstrations`), the fit (:func:`fit_method`),
+the perturbed start points (:func:`perturbed_starts`) and the batched Euler
+rollouts (:func:`rollout_batch`). No Drake import.
 """
 
 from __future__ import annotations
@@ -14,17 +16,31 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from drake_flowfield._validate import InputError
+from drake_flowfield._validate import InputError, integer, nonnegative_finite
+from drake_flowfield.learning.defaults import SKILL_DEFAULTS
 from drake_flowfield.learning.flowfield import FlowField
 from drake_flowfield.learning.gmr import GMRField
 
-__all__ = ["METHODS", "K_MODES", "SPLITS", "QUICK_MOTIONS", "SEDS_REFERENCE", "Protocol",
-           "kept_demonstrations", "fit_method", "rollout_batch"]
+__all__ = ["METHODS", "CHAINED_METHODS", "K_MODES", "SPLITS", "QUICK_MOTIONS", "SEDS_REFERENCE",
+           "Protocol", "method_k_modes", "kept_demonstrations", "fit_method",
+           "perturbed_starts", "rollout_batch"]
 
-#: The methods compared: the three weighting schemes and the GMR baseline.
-METHODS = ("independent", "gmm", "gated", "gmr")
-#: How K is chosen.
-K_MODES = ("bic", "fixed")
+#: The methods compared: the three weighting schemes with the paper's free
+#: local systems (``dynamics="free"``), the GMR baseline, and the chained fit
+#: under independent and gated weights: ``learn``'s FlowField parameters
+#: (:data:`~drake_flowfield.learning.defaults.SKILL_DEFAULTS`:
+#: ``dynamics="chained"``, ``min_width="auto"``, K ``"auto"`` unless the K
+#: mode says otherwise), fitted with the demonstration of every sample, on the
+#: data's own velocities (the protocol's, not smoothed as ``learn`` smooths a
+#: user's demonstrations). ``learn``'s default is ``chained-gated``.
+METHODS = ("independent", "gmm", "gated", "gmr", "chained-independent", "chained-gated")
+#: The chained methods and the weighting scheme of each.
+CHAINED_METHODS = {"chained-independent": "independent", "chained-gated": "gated"}
+#: How K is chosen: ``"bic"`` by BIC in 1..max_components (the free fits and
+#: GMR), ``"auto"`` by the chained fit's own rule, one component per 0.4
+#: lookahead distances of arc (``n_components="auto"``, ``learn``'s default;
+#: the chained methods only), ``"fixed"`` the same K for every method.
+K_MODES = ("bic", "auto", "fixed")
 #: Splits: fit on the first ``n`` demonstrations, test on the rest.
 SPLITS = {"4/3": 4, "7/0": 7}
 #: Motions of ``--quick``.
@@ -38,6 +54,13 @@ SEDS_REFERENCE = {
     "edot_train": (0.066, 0.071),
     "edot_test": (0.099, 0.062),
 }
+
+
+def method_k_modes(method: str) -> tuple:
+    """The K modes a method runs in: ``("auto", "fixed")`` for the chained
+    methods, ``("bic", "fixed")`` for the others."""
+    return ("auto", "fixed") if method in CHAINED_METHODS else ("bic", "fixed")
+
 
 # Rollout coordinates are clipped here [mm] so that a diverging field stays
 # finite (the flow field refuses inputs beyond 1e12).
@@ -68,6 +91,24 @@ class Protocol:
     #: The BIC search sees every ``bic_step``-th training sample (2, as the
     #: LPV-DS script); the chosen K is then fitted on all of them.
     bic_step: int = 2
+    #: Target reaching: a rollout reaches the target when it ends within this
+    #: fraction of the motion's extent (the largest range of the training
+    #: positions over the coordinates) of the target, at rest (its speed
+    #: below ``stop_speed_fraction`` of the mean training speed).
+    reach_fraction: float = 0.03
+    #: Perturbed start points per motion and split (:func:`perturbed_starts`).
+    n_perturbed: int = 30
+    #: They are moved off the training paths by up to this many times the
+    #: region's minimum width of ``min_width="auto"`` (5 % of the extent).
+    perturb_widths: float = 2.0
+    #: Seed of the perturbed start points (the same points for every method
+    #: and EM seed).
+    perturb_seed: int = 0
+    #: A start point is inside a method's region when within this many
+    #: standard deviations of a component
+    #: (:func:`~drake_flowfield.bench.metrics.in_region`): 5, the gate's outer
+    #: radius and the far-field metric's threshold.
+    region_radius: float = 5.0
 
 
 # --------------------------------------------------------------- building
@@ -87,18 +128,24 @@ def kept_demonstrations(motion, sample_step: int = 2):
     return [(p[::sample_step], v[::sample_step]) for p, v in zip(motion.positions, motion.velocities)]
 
 
-def fit_method(method: str, X, Xdot, n_components, seed: int, max_components: int = 15):
+def fit_method(method: str, X, Xdot, n_components, seed: int, max_components: int = 15,
+               groups=None):
     """Fit one method.
 
     Parameters
     ----------
-    method : {"independent", "gmm", "gated", "gmr"}
+    method : str
+        One of :data:`METHODS`.
     X, Xdot : array, shape (N, 2)
-        Training positions [mm] and velocities [mm/s].
-    n_components : int or "bic"
+        Training positions [mm] and velocities [mm/s], in time order within
+        each demonstration.
+    n_components : int, "bic" or "auto"
+        ``"auto"`` for the chained methods only.
     seed : int
         EM seed.
     max_components : int
+    groups : array of int, shape (N,), optional
+        The demonstration of each sample; required by the chained methods.
 
     Returns
     -------
@@ -106,13 +153,62 @@ def fit_method(method: str, X, Xdot, n_components, seed: int, max_components: in
         Fitted.
     """
     if method == "gmr":
-        model = GMRField(n_components=n_components, random_state=seed, max_components=max_components)
-    elif method in METHODS:
-        model = FlowField(n_components=n_components, weighting=method, random_state=seed,
-                          max_components=max_components)
-    else:
-        raise InputError(f"method: unknown {method!r}; choose one of {', '.join(METHODS)}")
-    return model.fit(X, Xdot)
+        return GMRField(n_components=n_components, random_state=seed,
+                        max_components=max_components).fit(X, Xdot)
+    if method in CHAINED_METHODS:
+        if groups is None:
+            raise InputError(f"groups: method {method!r} needs the demonstration of each sample")
+        params = {**SKILL_DEFAULTS, "n_components": n_components}
+        return FlowField(**params, weighting=CHAINED_METHODS[method], random_state=seed,
+                         max_components=max_components).fit(X, Xdot, groups=groups)
+    if method in METHODS:
+        return FlowField(n_components=n_components, weighting=method, random_state=seed,
+                         max_components=max_components).fit(X, Xdot)
+    raise InputError(f"method: unknown {method!r}; choose one of {', '.join(METHODS)}")
+
+
+def perturbed_starts(paths, n: int, radius: float, seed: int = 0, arc_range=(0.05, 0.95)):
+    """Start points near the demonstrations: random points on them, moved off.
+
+    Each point: a demonstration drawn uniformly, a point on it at a uniform
+    fraction in ``arc_range`` of its arc length (linear between samples),
+    moved by a uniform random vector of the ball of radius ``radius`` (a
+    uniform direction, the distance ``radius * u**(1/d)``, so the points are
+    uniform over the ball).
+
+    Parameters
+    ----------
+    paths : sequence of array, shape (n_i, d)
+        The demonstrations' positions (units of x).
+    n : int
+        Number of points, >= 1.
+    radius : float
+        Largest displacement (units of x), >= 0.
+    seed : int
+    arc_range : (float, float)
+        Fractions of the arc length, ``0 <= lo <= hi <= 1``.
+
+    Returns
+    -------
+    X0 : ndarray, shape (n, d)
+    """
+    n = integer(n, "n", 1)
+    radius = nonnegative_finite(radius, "radius")
+    lo, hi = arc_range
+    if not 0.0 <= lo <= hi <= 1.0:
+        raise InputError(f"arc_range: expected 0 <= lo <= hi <= 1, got {arc_range!r}")
+    rng = np.random.default_rng(seed)
+    d = np.asarray(paths[0]).shape[1]
+    out = np.empty((n, d))
+    for j in range(n):
+        p = np.asarray(paths[rng.integers(len(paths))], dtype=float)
+        s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(p, axis=0), axis=1))])
+        at = rng.uniform(lo, hi) * s[-1]
+        base = np.array([np.interp(at, s, p[:, i]) for i in range(d)])
+        direction = rng.normal(size=d)
+        direction /= np.linalg.norm(direction)
+        out[j] = base + radius * rng.uniform() ** (1.0 / d) * direction
+    return out
 
 
 def rollout_batch(model, X0, dt: float, max_steps: int, stop_speed: float):

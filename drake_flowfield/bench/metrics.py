@@ -46,6 +46,16 @@ Not in that code; sources used instead:
   box twice the data's extent (same centre, each side twice as long) that
   are more than ``threshold`` (5) Mahalanobis units from every component
   of the model; its maximum and median.
+* :func:`reaches_target` -- this project's target-reaching test (issue 12,
+  item 5): a rollout reaches the target when its last sample is within a
+  tolerance of the target (on LASA 3 % of the motion's extent,
+  :func:`data_extent`) and the field's speed there is below a stop speed
+  (on LASA the rollouts' stop speed): it has arrived and stays.
+* :func:`in_region` -- whether a point lies in a field's region: within
+  ``radius`` (5) standard deviations of a component, of the covariances the
+  weights use (for gated weights the gate's support, for independent weights
+  a weight sum at least that of one component at ``radius`` of its standard
+  deviations).
 
 Every function validates its arrays and raises
 :class:`~drake_flowfield._validate.InputError` naming the argument. No Drake
@@ -67,12 +77,15 @@ from drake_flowfield._validate import (
 )
 
 __all__ = [
+    "data_extent",
     "direction_error",
     "direction_errors",
     "dtw_distance",
     "end_point_error",
     "far_field_grid",
     "far_field_speed",
+    "in_region",
+    "reaches_target",
     "resample_by_arc_length",
     "swept_error_area",
     "velocity_rmse",
@@ -365,3 +378,86 @@ def far_field_speed(model, X_data, threshold: float = 5.0, n_per_axis: int = 101
         out["max"] = float(np.max(speed))
         out["median"] = float(np.median(speed))
     return out
+
+
+# ------------------------------------------------------------ the target
+def data_extent(X_data) -> float:
+    """The largest range of the positions over the coordinates (units of x).
+
+    Parameters
+    ----------
+    X_data : array, shape (N, d)
+    """
+    X = points(X_data, "X_data")
+    return float(np.max(np.ptp(X, axis=0)))
+
+
+def reaches_target(model, paths, target, tolerance: float, stop_speed: float) -> np.ndarray:
+    """Which rollouts end at the target, at rest.
+
+    Parameters
+    ----------
+    model : object
+        Field with ``velocity(X) -> (N, d)``.
+    paths : sequence of array, shape (n_i, d)
+        Rollouts of the field (units of x), each with at least one sample.
+    target : array, shape (d,)
+        E.g. the demonstrations' end (units of x).
+    tolerance : float
+        Largest distance of the last sample from ``target`` (units of x).
+    stop_speed : float
+        The field's speed at the last sample must be below this (units of
+        velocity).
+
+    Returns
+    -------
+    reached : ndarray of bool, shape (len(paths),)
+        ``||p_end - target|| <= tolerance`` and ``||velocity(p_end)|| <
+        stop_speed``, ``p_end`` the last sample of each path. A rollout that
+        stalls elsewhere, or arrives but keeps moving (circles the target,
+        creeps on), has not reached it.
+    """
+    nonnegative_finite(tolerance, "tolerance")
+    nonnegative_finite(stop_speed, "stop_speed")
+    if len(paths) == 0:
+        return np.zeros(0, dtype=bool)
+    ends = points(np.array([np.asarray(p, dtype=float)[-1] for p in paths]), "paths")
+    t = points(np.reshape(np.asarray(target, dtype=float), (1, -1)), "target", ends.shape[1],
+               dim_note="those of paths")
+    speed = np.linalg.norm(np.asarray(model.velocity(ends), dtype=float), axis=1)
+    return (np.linalg.norm(ends - t[0], axis=1) <= tolerance) & (speed < stop_speed)
+
+
+def in_region(model, X, radius: float = 5.0) -> np.ndarray:
+    """Which points lie in a field's region.
+
+    Parameters
+    ----------
+    model : object
+        Fitted field with ``weights(X) -> (N, K)`` and ``mahalanobis(X) ->
+        (N, K)``; ``weighting_`` (a FlowField's scheme) picks the rule.
+    X : array, shape (N, d)
+        Points (units of x).
+    radius : float, default 5.0
+        Standard deviations (Mahalanobis units).
+
+    Returns
+    -------
+    inside : ndarray of bool, shape (N,)
+        ``weighting_ == "gated"``: the gate is open, i.e. the weights, whose
+        sum is the gate, sum to more than 0 (within the gate's outer radius,
+        ``gate_radii[1]`` = 5 by default, of a component; ``radius`` is not
+        used). ``"independent"``: the weights sum to at least
+        ``exp(-radius**2 / 2)``, the weight of one component at ``radius`` of
+        its standard deviations (of ``c S_k``, the covariances the weights
+        use). Otherwise (gmm weights, GMR: the weights sum to 1 everywhere):
+        within ``radius`` Mahalanobis units of a component, the complement of
+        :func:`far_field_speed`'s far points.
+    """
+    radius = positive_finite(radius, "radius")
+    weighting = getattr(model, "weighting_", None)
+    if weighting == "gated":
+        return np.sum(np.asarray(model.weights(X), dtype=float), axis=1) > 0.0
+    if weighting == "independent":
+        return np.sum(np.asarray(model.weights(X), dtype=float), axis=1) >= np.exp(-0.5 * radius ** 2)
+    return np.min(np.asarray(model.mahalanobis(X), dtype=float), axis=1) < radius
