@@ -192,11 +192,17 @@ def test_bad_chained_parameters_are_refused(arc, params, match):
 
 
 def test_lookahead_targets_stay_on_their_own_demonstration():
+    """Targets lie ahead on the sample's own demonstration; past its end, at the skill's end."""
     a = np.column_stack([np.linspace(0, 1, 101), np.zeros(101)])
     b = np.column_stack([np.linspace(0, 1, 51), np.ones(51)])
     X = np.vstack([a, b])
     groups = np.concatenate([np.zeros(101, int), np.ones(51, int)])
     T, phase = chain.lookahead_targets(X, groups, 0.2)
-    np.testing.assert_allclose(T[:101, 0], np.minimum(a[:, 0] + 0.2, 1.0), atol=1e-12)
-    np.testing.assert_allclose(T[101:, 1], 1.0)                 # never the other demonstration
-    np.testing.assert_allclose(T[-1], b[-1]) and np.testing.assert_allclose(phase[-1], 1.0)
+    ahead_a = a[:, 0] + 0.2 < 1.0 - 1e-9
+    np.testing.assert_allclose(T[:101][ahead_a, 0], a[ahead_a, 0] + 0.2, atol=1e-12)
+    np.testing.assert_allclose(T[:101][ahead_a, 1], 0.0)      # never the other demonstration
+    ahead_b = b[:, 0] + 0.2 < 1.0 - 1e-9
+    np.testing.assert_allclose(T[101:][ahead_b, 1], 1.0)
+    np.testing.assert_allclose(T[:101][~ahead_a], [[1.0, 0.5]] * int((~ahead_a).sum()))
+    np.testing.assert_allclose(T[-1], [1.0, 0.5])              # the mean of the two ends
+    np.testing.assert_allclose(phase[-1], 1.0)

@@ -10,7 +10,8 @@ as a contraction towards a point ahead along the demonstrations::
 
 - The **target** of sample i is the position of its own demonstration a
   lookahead distance ``L`` further along its arc (clipped at the
-  demonstration's end). ``x*_k`` is the weighted mean of the targets of
+  demonstration's end, where the target is the mean of the demonstrations'
+  ends). ``x*_k`` is the weighted mean of the targets of
   component k's samples, but never behind the next component along the path
   (:func:`chained_attractors`). The last components' attractor is therefore
   the demonstrations' end: the skill finishes there and stays. A corner is
@@ -97,7 +98,8 @@ def arc_coordinates(X, groups=None):
 def lookahead_targets(X, groups, lookahead):
     """The target of each sample: its demonstration's position ``lookahead`` further along.
 
-    Clipped at the demonstration's end, so the last samples' target is the end.
+    Where the lookahead reaches past the demonstration's end, the target is the
+    skill's end: the mean of the demonstrations' last positions.
 
     Parameters
     ----------
@@ -117,12 +119,18 @@ def lookahead_targets(X, groups, lookahead):
     T = np.empty_like(X)
     phase = np.empty(len(X))
     _, mean_arc = phase_features(X, groups)
-    for a, b in _segments(groups, len(X)):
+    segments = _segments(groups, len(X))
+    end = np.mean([X[b - 1] for _, b in segments], axis=0)
+    for a, b in segments:
         x = X[a:b]
         s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(x, axis=0), axis=1))])
         ahead = np.minimum(s + lookahead, s[-1])
         for j in range(x.shape[1]):
             T[a:b, j] = np.interp(ahead, s, x[:, j])
+        # Where the lookahead reaches the demonstration's end, the target is the
+        # skill's end (the mean of the demonstrations' ends): every last component
+        # then has the same attractor, wherever the tip enters them from.
+        T[a:b][ahead >= s[-1]] = end
         phase[a:b] = ahead / s[-1] * mean_arc if s[-1] > 0 else 0.0
     return T, phase
 
