@@ -2,15 +2,14 @@
 
 Asserted: with independent and gated weights the arm stays within
 2 mm of where it is released far away and the commanded speed falls below
-1 mm/s within 1 s; with gated weights the drawn B lies within 5 mm (mean) of
-the B demonstrations, covers at least 90 % of the arc still ahead of it at
-the release (0.85 of the whole letter: it is released a little way in) and
-ends near the demonstrations' end; with gmm weights it moves on (> 5 cm in 3 s) and
+1 mm/s within 1 s; with both the drawn B lies within 5 mm (mean) of the B
+demonstrations, covers at least 95 % of the arc still ahead of it at the
+release (0.85 of the whole letter: it is released a little way in) and ends
+within 10 mm of the demonstrations' end; with gmm weights it moves on (> 5 cm in 3 s) and
 pulling it away costs the hand more effort than with independent weights.
 """
 
 import json
-import sys
 
 import numpy as np
 import pytest
@@ -75,18 +74,14 @@ def test_switching_to_b_draws_b(summary):
               f"{s['drawn_arc_ratio_remaining']:.3f}); ends {s['drawn_end_error'] * 1000:.1f} mm "
               f"from the demonstrations' ends; RMS velocity error "
               f"{s['rms_velocity_error'] * 1000:.1f} mm/s")
-    gated, independent = summary["gated"], summary["independent"]
-    assert gated["drawn_mean_distance"] < 0.005
-    # The hand releases the tip about 4 cm up B's stem (the field drives it
-    # while the hand still holds it), so the full ratio is 0.90 at best;
-    # of the part of B still ahead at the release the gated field draws 0.97
-    # and ends within 7 mm of the demonstrations' end.
-    assert gated["drawn_arc_ratio"] >= 0.85
-    assert gated["drawn_arc_ratio_remaining"] >= 0.90
-    assert gated["drawn_end_error"] < 0.015
-    # The paper's scheme loses speed between components and stops short.
-    assert independent["drawn_arc_ratio"] < gated["drawn_arc_ratio"]
-    assert independent["drawn_end_error"] > 2 * gated["drawn_end_error"]
+    # Both schemes' chained skills finish B from where the hand releases it (about
+    # 4 cm up its stem: the field drives the tip while the hand still holds it).
+    for w in ("independent", "gated"):
+        s = summary[w]
+        assert s["drawn_mean_distance"] < 0.005
+        assert s["drawn_arc_ratio"] >= 0.85
+        assert s["drawn_arc_ratio_remaining"] >= 0.95
+        assert s["drawn_end_error"] < 0.010
 
 
 @pytest.mark.parametrize("argv, message", [
