@@ -171,7 +171,7 @@ def summarize(results) -> dict:
 
 def format_table(summary: dict) -> str:
     """The summary as a Markdown table (one row per scheme, skill and kind)."""
-    lines = ["| scheme | skill | case | finished | end error [mm] median / max | "
+    lines = ["| scheme | skill | case | passed | end error [mm] median / max | "
              "time to rest [s] median / max | max deviation [mm] median / max |",
              "|---|---|---|---|---|---|---|"]
     for w in sorted(summary):

@@ -35,7 +35,8 @@ the WAM in Drake and checks what the person expects of a skill that finishes:
     the skill draws undisturbed (the same run without the push).
 ``stop``
     A 30 N push for 0.3 s away from the plane carries the tip out of the
-    region: the arm must stop there and stay still, like after a pull.
+    region: the arm must stop there and stay still, like after a pull (less
+    than :data:`HOLD_DISPLACEMENT` in :data:`HOLD_TIME`, from 2 s after the push).
 
 A case is a plain, picklable :class:`Case`; :func:`run_case` builds its own
 diagram (Drake diagrams do not pickle), so the cases run in worker
@@ -71,6 +72,8 @@ MEAN_PATH_TOLERANCE = 0.003
 REST_SPEED = 0.001
 #: Released outside every region, the tip moves less than this in 3 s [m].
 HOLD_DISPLACEMENT = 0.0005
+#: ...over this time [s].
+HOLD_TIME = 3.0
 #: 1 s after a push, the tip is this close to the path [m].
 RECOVERY_TOLERANCE = 0.003
 #: Outside every region: the weights sum to less than this.
@@ -483,7 +486,9 @@ def evaluate(case: Case, field: FlowField, t, p_WT, weights, undisturbed=None) -
         recovery = float(_distances(p_WT[k:k + 1], ref if undisturbed is None else
                                     _dense(undisturbed, 4000))[0])
     if expect == "stop":
-        w = t >= case.pushes[-1][1] + 2.0
+        # Like after a pull: still for 3 s, here from 2 s after the push (the tip coasts).
+        t_hold = case.pushes[-1][1] + 2.0
+        w = (t >= t_hold - 1e-9) & (t <= t_hold + HOLD_TIME + 1e-9)
         hold = float(np.max(np.linalg.norm(p_WT[w] - p_WT[w][0], axis=1)))
         ok = hold < HOLD_DISPLACEMENT and end_error > END_TOLERANCE
     else:
