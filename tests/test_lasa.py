@@ -165,6 +165,15 @@ def test_quick_benchmark_writes_csv_md_png_with_finite_numbers(tmp_path):
     assert res["paths"]["png"].read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
+@needs_lasa
+def test_a_subset_of_methods_draws_one_panel_per_method(tmp_path):
+    res = bench.run_lasa_benchmark(tmp_path, motions=("Angle",), seeds=(0,), jobs=1,
+                                   methods=("gated", "chained-gated"), k_modes=("fixed",))
+    assert res["paths"]["png"].read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    with res["paths"]["csv"].open() as f:
+        assert {r["method"] for r in csv.DictReader(f)} == {"gated", "chained-gated"}
+
+
 def test_main_rejects_bad_arguments(tmp_path, capsys):
     assert bench.main(["--out", str(tmp_path), "--motions", "Nope"]) == 2
     assert "unknown LASA motion" in capsys.readouterr().err

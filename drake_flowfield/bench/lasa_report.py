@@ -324,7 +324,8 @@ def plot_rollouts(plots, path, blocks_per_row: int = 3) -> Path:
 
     plots = [p for p in plots if p]
     n = len(plots)
-    n_methods = max(len(p["fields"]) for p in plots)
+    methods = [m for m in METHODS if any(m in p["fields"] for p in plots)]   # a subset run
+    n_methods = len(methods)
     blocks_per_row = max(1, min(blocks_per_row, 12 // n_methods))  # at most ~12 panels a row
     bpr = max(1, min(blocks_per_row, 1 if n <= 3 else 2 if n <= 8 else 3, n))
     n_rows = math.ceil(n / bpr)
@@ -339,7 +340,7 @@ def plot_rollouts(plots, path, blocks_per_row: int = 3) -> Path:
     image = None
     for b, pl in enumerate(plots):
         r, c0 = divmod(b, bpr)
-        for j, method in enumerate(METHODS):
+        for j, method in enumerate(methods):
             if method not in pl["fields"]:
                 continue
             fd = pl["fields"][method]
