@@ -7,25 +7,15 @@ from hypothesis import strategies as st
 
 from drake_flowfield import FlowField, InputError
 from drake_flowfield.data.demos import demonstrations_to_xy
+from drake_flowfield.data.synthetic import arc_demonstrations
 from drake_flowfield.learning import chain
 
 DT = 0.01
 
 
-def arc_demos(n=5, radius=0.08, sweep_deg=270.0, speed=0.125, seed=0, noise=0.001):
-    """Planar noisy demonstrations (T, 3) [m] of an open arc in the y-z plane, at rest at both ends."""
-    rng = np.random.default_rng(seed)
-    demos = []
-    for _ in range(n):
-        r = radius * (1 + 0.05 * rng.normal())
-        T = np.radians(sweep_deg) * r / speed
-        t = np.arange(0.0, T + 0.6, DT)
-        u = np.clip((t - 0.3) / T, 0.0, 1.0)
-        th = np.radians(-90.0) + 0.05 * rng.normal() + np.radians(sweep_deg) * u ** 3 * (
-            10 - 15 * u + 6 * u * u)
-        p = np.column_stack([np.full_like(th, 0.6), r * np.cos(th), 0.5 + r * np.sin(th)])
-        demos.append(p + noise * rng.normal(size=p.shape))
-    return demos
+def arc_demos(**kw):
+    """Planar noisy demonstrations (T, 3) [m] of a 270 degree open arc in the y-z plane."""
+    return arc_demonstrations(dt=DT, **kw)
 
 
 @pytest.fixture(scope="module")
@@ -206,3 +196,12 @@ def test_lookahead_targets_stay_on_their_own_demonstration():
     np.testing.assert_allclose(T[:101][~ahead_a], [[1.0, 0.5]] * int((~ahead_a).sum()))
     np.testing.assert_allclose(T[-1], [1.0, 0.5])              # the mean of the two ends
     np.testing.assert_allclose(phase[-1], 1.0)
+
+
+@pytest.mark.parametrize("kw, match", [
+    (dict(sweep_deg=360.0), "sweep_deg"), (dict(radius=-0.1), "radius"),
+    (dict(center=(0.6, np.nan, 0.5)), "center"), (dict(noise=-1e-3), "noise"), (dict(n=0), "n "),
+])
+def test_arc_demonstrations_refuse_bad_parameters(kw, match):
+    with pytest.raises(InputError, match=match):
+        arc_demonstrations(**kw)

@@ -89,3 +89,19 @@ def test_compare_weightings_example_on_a_letter_and_on_3d_demonstrations(tmp_pat
     assert not (tmp_path / "c" / "compare.png").exists()        # d = 3: no 2-D figure
     with pytest.raises(SystemExit):
         cmp.main(["--components", "many", "--out", str(tmp_path / "x")])
+
+
+def test_arc_demos_example_writes_planar_demonstrations(tmp_path, capsys):
+    from drake_flowfield.data.demos import load_demonstrations
+
+    _load("arc_demos").main(["--out", str(tmp_path / "arc.npz"), "--sweep", "180"])
+    demos, _ = load_demonstrations(tmp_path / "arc.npz")
+    assert len(demos) == 5
+    for d in demos:
+        assert np.ptp(d[:, 0]) < 0.01                     # planar, x = 0.78 m, 1 mm noise
+        r = np.linalg.norm(d[:, 1:] - [0.0, 0.45], axis=1)
+        assert np.all(np.abs(r - 0.08) < 0.02)
+    with pytest.raises(SystemExit) as err:
+        _load("arc_demos").main(["--out", str(tmp_path / "b.npz"), "--sweep", "400"])
+    assert err.value.code == 2 and "sweep_deg" in capsys.readouterr().err
+    assert not (tmp_path / "b.npz").exists()
