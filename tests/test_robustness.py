@@ -7,7 +7,8 @@ start each letter finishes (end within 10 mm, 95 % of its arc passed, within
 duration); released at rest at random points of its region it finishes; pulled
 away it stays still and, guided back, finishes; guided from one letter into
 the other it draws the other; a 10 N push is recovered; a push that carries
-the tip out of the region leaves it still. The full campaign (50 releases per
+the tip out of the region leaves it still, and one that leaves it inside lets
+the letter finish. The full campaign (50 releases per
 letter and scheme) is in the README; this one has 10.
 """
 
@@ -66,7 +67,7 @@ def test_released_anywhere_in_its_region_it_finishes(campaign, weighting):
     assert finished >= 0.95 * len(runs)
 
 
-@pytest.mark.parametrize("kind", ["resume", "switch", "push", "stop"])
+@pytest.mark.parametrize("kind", ["resume", "switch", "push"])
 def test_pause_resume_switch_and_pushes(campaign, kind):
     _, rows = campaign
     runs = _rows(rows, kind)
@@ -78,6 +79,28 @@ def test_pause_resume_switch_and_pushes(campaign, kind):
             assert float(r["hold_displacement_mm"]) < 0.5      # still while pulled away
         if kind == "push" and "inside" in r["label"]:
             assert float(r["recovery_distance_mm"]) <= 3.0    # back on the path 1 s after
+
+
+@pytest.mark.parametrize("weighting", [
+    "gated",
+    pytest.param("independent", marks=pytest.mark.xfail(strict=True, reason=(
+        "independent weights have a fringe: the 30 N pushes of B at n = 10 leave the "
+        "weights' sum above 1e-3 and the tip stalls there, 103-106 mm from B's end after "
+        "60-79 % of its arc (the README's campaign, Skills that finish)"))),
+])
+def test_a_strong_push_out_of_the_region_stops_it_inside_it_finishes(campaign, weighting):
+    """30 N for 0.3 s away from the board: carried out of the region (the weights' sum
+    below 1e-3 half a second after), the arm stays still like after a pull; left
+    inside, the letter is finished."""
+    _, rows = campaign
+    runs = _rows(rows, "stop", weighting)
+    assert len(runs) == 4
+    for r in runs:
+        if "out of the region" in r["label"]:
+            assert r["ok"] == "True", r
+            assert float(r["hold_displacement_mm"]) < 0.5
+        else:
+            assert float(r["end_error_mm"]) <= 10.0 and float(r["arc_passed"]) >= 0.95, r
 
 
 def test_campaign_writes_its_table_and_figure(campaign):
