@@ -25,23 +25,23 @@ def summary(demo_out):
 @pytest.mark.parametrize("weighting", ["independent", "gated"])
 def test_released_far_away_the_arm_stays_still(summary, weighting):
     s = summary[weighting]
-    print(f"\n{weighting}: released {s['release_distance_to_skills'] * 1000:.0f} mm from the skills; "
-          f"moved {s['release_displacement'] * 1000:.2f} mm in 3 s; commanded speed < 1 mm/s after "
-          f"{s['release_settle_time']} s")
-    assert s["release_distance_to_skills"] >= 0.25
-    assert s["release_displacement"] < 0.002
-    assert s["release_settle_time"] is not None and s["release_settle_time"] <= 1.0
+    print(f"\n{weighting}: released {s['release_distance_to_skills_mm']:.0f} mm from the skills; "
+          f"moved {s['release_displacement_mm']:.2f} mm in 3 s; commanded speed < 1 mm/s after "
+          f"{s['release_settle_time_s']} s")
+    assert s["release_distance_to_skills_mm"] >= 250
+    assert s["release_displacement_mm"] < 2
+    assert s["release_settle_time_s"] is not None and s["release_settle_time_s"] <= 1.0
 
 
 def test_gmm_moves_on_and_costs_more_effort(summary):
     g, i = summary["gmm"], summary["independent"]
-    ratio = g["pull_work"] / i["pull_work"]
-    print(f"\ngmm: moved {g['release_displacement'] * 1000:.0f} mm in 3 s after release; "
-          f"hand effort {g['pull_work']:.1f} J vs {i['pull_work']:.1f} J (ratio {ratio:.1f}), "
-          f"mean force {g['pull_force_mean']:.1f} N vs {i['pull_force_mean']:.1f} N")
-    assert g["release_displacement"] > 0.05
+    ratio = g["pull_work_J"] / i["pull_work_J"]
+    print(f"\ngmm: moved {g['release_displacement_mm']:.0f} mm in 3 s after release; "
+          f"hand effort {g['pull_work_J']:.1f} J vs {i['pull_work_J']:.1f} J (ratio {ratio:.1f}), "
+          f"mean force {g['pull_force_mean_N']:.1f} N vs {i['pull_force_mean_N']:.1f} N")
+    assert g["release_displacement_mm"] > 50
     assert ratio > 1.5
-    assert g["pull_force_mean"] > 1.5 * i["pull_force_mean"]
+    assert g["pull_force_mean_N"] > 1.5 * i["pull_force_mean_N"]
 
 
 def test_outputs_follow_the_documented_format(demo_out, summary):
@@ -63,25 +63,25 @@ def test_outputs_follow_the_documented_format(demo_out, summary):
         assert len(html) > 1e6 and "meshcat" in html.lower()
     limits = np.array([62.6, 84.2, 50.1, 26.8, 6.9, 6.9, 1.36])
     for w in ("independent", "gmm", "gated"):
-        assert np.all(np.array(summary[w]["peak_torque_abs"]) <= limits + 1e-9)
+        assert np.all(np.array(summary[w]["peak_torque_abs_N_m"]) <= limits + 1e-9)
 
 
 def test_switching_to_b_draws_b(summary):
     for w in ("independent", "gated"):
         s = summary[w]
-        print(f"\n{w}: drawn B mean distance {s['drawn_mean_distance'] * 1000:.1f} mm, "
+        print(f"\n{w}: drawn B mean distance {s['drawn_mean_distance_mm']:.1f} mm, "
               f"arc ratio {s['drawn_arc_ratio']:.3f} (of what remained after the release "
-              f"{s['drawn_arc_ratio_remaining']:.3f}); ends {s['drawn_end_error'] * 1000:.1f} mm "
+              f"{s['drawn_arc_ratio_remaining']:.3f}); ends {s['drawn_end_error_mm']:.1f} mm "
               f"from the demonstrations' ends; RMS velocity error "
-              f"{s['rms_velocity_error'] * 1000:.1f} mm/s")
+              f"{s['rms_velocity_error_mm_per_s']:.1f} mm/s")
     # Both schemes' chained skills finish B from where the hand releases it (about
     # 4 cm up its stem: the field drives the tip while the hand still holds it).
     for w in ("independent", "gated"):
         s = summary[w]
-        assert s["drawn_mean_distance"] < 0.005
+        assert s["drawn_mean_distance_mm"] < 5
         assert s["drawn_arc_ratio"] >= 0.85
         assert s["drawn_arc_ratio_remaining"] >= 0.95
-        assert s["drawn_end_error"] < 0.010
+        assert s["drawn_end_error_mm"] < 10
 
 
 @pytest.mark.parametrize("argv, message", [

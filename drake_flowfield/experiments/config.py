@@ -21,12 +21,24 @@ import numpy as np
 from drake_flowfield._validate import InputError
 from drake_flowfield.learning.flowfield import WEIGHTINGS
 
-__all__ = ["SkillConfig", "GraspConfig", "PushConfig", "GainsConfig", "TeachingConfig",
+__all__ = ["ArmSpec", "SkillConfig", "GraspConfig", "PushConfig", "GainsConfig", "TeachingConfig",
            "ScenarioConfig", "load_scenario", "parse_target", "push_direction",
            "BUILTIN_SKILLS", "PUSH_DIRECTIONS"]
 
 #: Skills that can be named without a file: taught in simulation from the letters.
 BUILTIN_SKILLS = ("A", "B")
+
+#: The package's arms, by the names a scenario's ``arm.model`` may give (see
+#: ``models/README.md``).
+BUILTIN_ARMS = ("wam", "arm7")
+
+
+def _builtin_arm(name: str):
+    """(model URL, tip frame) of a built-in arm."""
+    from drake_flowfield.robot import arm
+
+    return {"wam": (arm.WAM_MODEL_URL, arm.WAM_TIP_FRAME),
+            "arm7": (arm.ARM7_MODEL_URL, arm.ARM7_TIP_FRAME)}[name]
 
 #: The named directions of a push (:class:`PushConfig`), unit vectors in the world
 #: frame given by the WAM's board (:data:`drake_flowfield.robot.arm.WAM_BOARD`, a
@@ -69,6 +81,69 @@ def parse_target(to: str, names=()):
     if not 0.0 <= s <= 1.0:
         raise InputError(f"to: {to!r}: the arc fraction must lie in [0, 1], got {s}")
     return "skill", name, s
+
+
+@dc.dataclass
+class ArmSpec:
+    """The arm of a scenario (all empty: the WAM).
+
+    ``model`` is one of the package's arms by name (``wam``, ``arm7``), a
+    ``package://`` URL, or a URDF/SDFormat file (a relative path is relative
+    to the scenario file). ``tip_frame`` names the frame T that follows the
+    field (a built-in arm's own by default: ``pen_tip``, ``tool_tip``; needed
+    for a file). ``q0`` is the initial posture [rad], one angle per joint;
+    empty: the posture that puts T at the start point with T's z axis along
+    the world's +x (the pen level), solved from the arm's drawing posture
+    (zeros for a file). The built-in letters are taught on the same arm.
+    ``board`` adds the WAM's writing board to the scene.
+    """
+
+    model: str = ""
+    tip_frame: str = ""
+    q0: np.ndarray = dc.field(default_factory=lambda: np.zeros(0))
+    board: bool = True
+
+    def resolved(self):
+        """(model URL or absolute path, tip frame name)."""
+        if not self.model or self.model.lower() in BUILTIN_ARMS:
+            url, tip = _builtin_arm(self.model.lower() or "wam")
+            return url, self.tip_frame or tip
+        return self.model, self.tip_frame
+
+    def label(self) -> str:
+        """A short name: ``wam``, ``arm7`` or the model file's name."""
+        if not self.model:
+            return "wam"
+        if self.model.lower() in BUILTIN_ARMS:
+            return self.model.lower()
+        return Path(self.model.split("://")[-1]).name
+
+    def check(self, source: str = "scenario"):
+        """Load the model once: the file, the tip frame and q0's size (InputError naming them)."""
+        from pydrake.multibody.plant import MultibodyPlant
+
+        from drake_flowfield.robot.arm import AddArm
+
+        model, tip = self.resolved()
+        if not tip:
+            raise InputError(f"{source}: arm.tip_frame: needed with arm.model {self.model!r}")
+        plant = MultibodyPlant(0.0)
+        try:
+            instance = AddArm(plant, model)
+        except FileNotFoundError as err:
+            raise InputError(f"{source}: arm.model: {err}") from None
+        except InputError as err:
+            raise InputError(f"{source}: arm.model: {err}") from None
+        except RuntimeError as err:       # the parser's errors
+            raise InputError(f"{source}: arm.model: {' '.join(str(err).split())[:300]}") from None
+        plant.Finalize()
+        if not plant.HasFrameNamed(tip, instance):
+            raise InputError(f"{source}: arm.tip_frame: the model has no frame named {tip!r}")
+        nq = plant.num_positions(instance)
+        q0 = np.asarray(self.q0, dtype=float).reshape(-1)
+        if q0.size and q0.size != nq:
+            raise InputError(f"{source}: arm.q0: the arm has {nq} joints; got {q0.size} angles")
+        return self
 
 
 @dc.dataclass
@@ -178,6 +253,7 @@ class ScenarioConfig:
     """One scenario (a YAML file maps onto this)."""
 
     name: str = "scenario"
+    arm: ArmSpec = dc.field(default_factory=ArmSpec)
     skills: typing.List[SkillConfig] = dc.field(default_factory=lambda: [SkillConfig("A")])
     weighting: str = "independent"
     duration: float = 10.0
@@ -228,7 +304,10 @@ class ScenarioConfig:
                                  f"{', '.join(BUILTIN_SKILLS)}; otherwise give file:)")
         if self.start_skill and self.start_skill not in names:
             raise InputError(f"{source}: start_skill {self.start_skill!r} is not among the skills")
-        for vec, n, label in ((self.q0, None, "q0"), (self.p0, 3, "p0")):
+        if np.asarray(self.q0).size and np.asarray(self.arm.q0).size:
+            raise InputError(f"{source}: give the initial posture once: q0 or arm.q0")
+        for vec, n, label in ((self.q0, None, "q0"), (self.p0, 3, "p0"),
+                              (self.arm.q0, None, "arm.q0")):
             arr = np.asarray(vec, dtype=float).reshape(-1)
             if arr.size and (not np.all(np.isfinite(arr)) or (n is not None and arr.size != n)):
                 raise InputError(f"{source}: {label} must be empty or {n or 'nq'} finite numbers")
@@ -343,8 +422,14 @@ def load_scenario(path) -> ScenarioConfig:
     except Exception as err:  # Drake's loader raises RuntimeError, TypeError, ValueError, yaml errors
         message = " ".join(str(err).split())
         raise InputError(f"{path}: invalid scenario ({type(err).__name__}: {message[:300]})") from None
-    # Relative skill files are relative to the scenario file.
+    # Relative skill and model files are relative to the scenario file.
     for s in scenario.skills:
         if s.file and not Path(s.file).is_absolute():
             s.file = str((path.parent / s.file).resolve())
-    return scenario.validate(str(path))
+    model = scenario.arm.model
+    if model and model.lower() not in BUILTIN_ARMS and "://" not in model \
+            and not Path(model).is_absolute():
+        scenario.arm.model = str((path.parent / model).resolve())
+    scenario.validate(str(path))
+    scenario.arm.check(str(path))
+    return scenario

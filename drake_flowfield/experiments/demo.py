@@ -111,36 +111,37 @@ def main_demo(out: Path, jobs: int = 2, quick: bool = False, html: bool = False)
     return 0
 
 
-def _phases(cfg):
-    """The human's grasps as (t0, t1, label) intervals to shade in the figures."""
-    return [(g.t_start, g.t_end, "hand") for g in cfg.grasps]
-
-
 def _fields_2d():
-    """Fig. 2's fields: A and B side by side in the handwriting's own plane, two schemes."""
+    """Fig. 2's fields: A and B side by side in the handwriting's own plane, every scheme."""
     a, b = load_letter("A"), load_letter("B")
     db = [d + [20.0, 0.0] for d in b.demos]
     fields = {}
-    for w in ("independent", "gmm"):
+    for w in WEIGHTINGS:
         fa = FlowField(8, weighting=w).fit(*demonstrations_to_xy(a.demos, dt=a.dt))
         fb = FlowField(8, weighting=w).fit(*demonstrations_to_xy(db, dt=b.dt))
         fields[w] = FlowField.union([fa, fb], names=["A", "B"])
     return fields, a.demos + db
 
 
-def _demo_figures(out, cfg, fields, results, demos_by_skill):
-    """Fig. 2 to 5 of the demo in ``out``."""
+def _demo_figures(out, cfg, fields, results, demos_by_skill, shown="gated"):
+    """Fig. 2 to 5 of the demo in ``out``; fig. 3 and 5 show the run under ``shown``."""
     from drake_flowfield.experiments import figures
+    from drake_flowfield.experiments.run_figures import phases, release_points, run_title
 
     fields_2d, demos_2d = _fields_2d()
-    figures.plot_fields_2d(fields_2d, demos_2d, out / "fig2_fields_2d.png")
-    r = results["independent"]
-    figures.plot_skills(fields["independent"], demos_by_skill, out / "fig3_skills_weights.png",
-                        t=r["t"], weights=r["weights"], phases=_phases(cfg))
-    rel = {w: [results[w]["p_WT"][M.index_at(results[w]["t"], g.t_end)] for g in cfg.grasps]
-           for w in results}
-    figures.plot_tip_paths({w: results[w]["p_WT"] for w in ("gmm", "independent", "gated")},
-                           demos_by_skill, out / "fig4_tip_paths.png", release_points=rel)
+    figures.plot_fields_2d(fields_2d, demos_2d, out / "fig2_fields_2d.png",
+                           title="The handwritten letters A and B (package data, 2-D), "
+                                 "fitted with K = 8 each (the paper's fit)")
+    r = results[shown]
+    title = run_title(cfg, shown)
+    figures.plot_skills(fields[shown], demos_by_skill, out / "fig3_skills_weights.png",
+                        t=r["t"], weights=r["weights"], phases=phases(cfg), title=title)
+    schemes = [w for w in ("gmm", "independent", "gated") if w in results]
+    figures.plot_tip_paths({w: results[w]["p_WT"] for w in schemes}, demos_by_skill,
+                           out / "fig4_tip_paths.png",
+                           release_points={w: release_points(cfg, results[w]) for w in schemes},
+                           title=f"{cfg.name}: skills {', '.join(s.name for s in cfg.skills)}, "
+                                 f"on the {cfg.arm.label()}, under each scheme")
     a_act = M.actual_acceleration(r["t"], r["v_WT"])
     figures.plot_tracking(r["t"], r["v_WT_desired"], r["v_WT"], r["a_WT_desired"], a_act,
-                          out / "fig5_tracking.png", phases=_phases(cfg))
+                          out / "fig5_tracking.png", phases=phases(cfg), title=title)

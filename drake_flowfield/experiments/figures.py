@@ -18,7 +18,8 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.patches import Ellipse
 
-__all__ = ["plot_fields_2d", "plot_skills", "plot_tip_paths", "plot_tracking"]
+__all__ = ["plot_fields_2d", "plot_skills", "plot_tip_paths", "plot_tracking", "skill_colors",
+           "SCHEME_COLORS"]
 
 SCHEME_COLORS = {"independent": "tab:blue", "gmm": "tab:red", "gated": "tab:green"}
 
@@ -38,17 +39,20 @@ def _ellipse(ax, mean, cov, color, n_std=2.0, **kw):
                          angle=angle, facecolor=color, edgecolor=color, alpha=0.25, **kw))
 
 
-def plot_fields_2d(fields: dict, demos: list, path, *, grid: int = 140, rollout_steps=300, dt=0.01):
-    """Fig. 2: 2-D fields side by side, colour = sum of the weights, arrows = velocity.
+def plot_fields_2d(fields: dict, demos: list, path, *, grid: int = 140, rollout_steps=300,
+                   dt=0.01, unit: str = "source units, about cm", title: str = ""):
+    """Fig. 2: 2-D fields, one panel per scheme, colour = sum of the weights, arrows = velocity.
 
     Parameters
     ----------
     fields : dict of str -> FlowField
-        Fitted 2-D fields (e.g. ``{"independent": ..., "gmm": ...}``), all
-        learned from the same demonstrations.
+        Fitted 2-D fields (e.g. ``{"independent": ..., "gmm": ..., "gated": ...}``),
+        all learned from the same demonstrations.
     demos : list of ndarray, each shape (T_i, 2)
         The demonstrations (drawn in grey; rollouts from their first points
-        in black).
+        in black), in ``unit``.
+    unit : str
+        The positions' unit, for the axis labels.
     """
     allx = np.vstack(demos)
     lo, hi = allx.min(0), allx.max(0)
@@ -60,12 +64,15 @@ def plot_fields_2d(fields: dict, demos: list, path, *, grid: int = 140, rollout_
     Q = np.column_stack([qx.ravel(), qy.ravel()])
     n = len(fields)
     aspect = (hi[1] - lo[1]) / (hi[0] - lo[0])
-    fig, axes = plt.subplots(n, 1, figsize=(9, 9 * aspect * n + 0.8), squeeze=False)
+    fig, axes = plt.subplots(n, 1, figsize=(9, 9 * aspect * n + 1.2), squeeze=False)
     spacing = (hi[0] - lo[0]) / 26
     mesh = None
+    peak = 0.0
     for ax, (name, field) in zip(axes[:, 0], fields.items()):
-        amp = np.clip(field.weights(P).sum(axis=1), 0, 1).reshape(gx.shape)
-        mesh = ax.pcolormesh(gx, gy, amp, cmap="Blues", vmin=0, vmax=1.3, shading="auto")
+        total = field.weights(P).sum(axis=1)
+        peak = max(peak, float(total.max()))
+        amp = np.clip(total, 0, 1).reshape(gx.shape)
+        mesh = ax.pcolormesh(gx, gy, amp, cmap="Blues", vmin=0, vmax=1, shading="auto")
         V = field.velocity(Q)
         speed = np.linalg.norm(V, axis=1)
         cap = np.percentile(np.linalg.norm(field.velocity(allx), axis=1), 95)
@@ -80,17 +87,21 @@ def plot_fields_2d(fields: dict, demos: list, path, *, grid: int = 140, rollout_
             r = field.rollout(d[0], dt, rollout_steps)
             ax.plot(r[:, 0], r[:, 1], color="k", lw=1.4)
             ax.plot(*d[0], "o", color="k", ms=3)
-        ax.set_title(f"{name} weights", fontsize=10)
+        ax.set_title(f"{name} weights, K = {field.n_components_}", fontsize=10,
+                     color=SCHEME_COLORS.get(name, "k"))
         ax.set_xlim(lo[0], hi[0])
         ax.set_ylim(lo[1], hi[1])
         ax.set_aspect("equal")
-        ax.set_xticks([])
-        ax.set_yticks([])
+        ax.set_xlabel(f"x [{unit}]")
+        ax.set_ylabel(f"y [{unit}]")
     cb = fig.colorbar(mesh, ax=axes[:, 0].tolist(), shrink=0.6)
-    cb.set_label("sum of the weights (colour saturates at 1)")
-    fig.suptitle("Flow fields of two letters. Grey: demonstrations; black: rollouts from "
-                 "demonstration starts;\norange arrows: commanded velocity (length capped at the "
-                 "demonstrations' 95th-percentile speed)", fontsize=9)
+    cb.set_label("sum of the weights, shown up to 1 "
+                 f"(largest on the grid: {peak:.2f})" if peak > 1 + 1e-9 else
+                 "sum of the weights")
+    fig.suptitle((title + "\n" if title else "") +
+                 "Grey: demonstrations; black: rollouts from demonstration starts; orange "
+                 "arrows: commanded velocity\n(length capped at the demonstrations' "
+                 "95th-percentile speed)", fontsize=9)
     return _save(fig, path)
 
 
@@ -106,13 +117,30 @@ def _top(p):
     return np.stack([-p[..., 1], p[..., 0]], axis=-1) * 100
 
 
-def plot_skills(field, demos_by_skill: dict, path, *, t=None, weights=None, phases=None):
+def skill_colors(field):
+    """One colour per component (K,) of RGBA, shades of one colour family per skill, and one
+    colour per skill name (for legends)."""
+    families = ["Blues", "Oranges", "Greens", "Purples", "Reds", "Greys"]
+    skill = np.asarray(field.component_skill_)
+    colors, by_skill = [None] * field.n_components_, {}
+    for j, name in enumerate(field.skill_names_):
+        cmap = plt.get_cmap(families[j % len(families)])
+        members = np.flatnonzero(skill == j)
+        for i, k in enumerate(members):
+            colors[k] = cmap(0.45 + 0.5 * i / max(1, len(members) - 1))
+        by_skill[name] = cmap(0.7)
+    return colors, by_skill
+
+
+def plot_skills(field, demos_by_skill: dict, path, *, t=None, weights=None, phases=None,
+                title: str = ""):
     """Fig. 3: demonstrations and Gaussians (front and top views) and the weights over time.
 
     Parameters
     ----------
     field : FlowField
-        The union of the skills (3-D, metres).
+        The union of the skills (3-D, metres); its components are coloured by
+        skill (:func:`skill_colors`), with a legend.
     demos_by_skill : dict of str -> list of ndarray (T_i, 3)
         Demonstrations in the world frame [m].
     t : ndarray, shape (N,), optional
@@ -121,25 +149,32 @@ def plot_skills(field, demos_by_skill: dict, path, *, t=None, weights=None, phas
         The weights during that run (right panel).
     phases : list of (t0, t1, label), optional
         Intervals to shade in the weights panel (e.g. the human's grasp).
+    title : str
+        What the figure shows (e.g. the scheme and the skills), above it.
     """
+    from matplotlib.patches import Patch
+
     has_w = t is not None and weights is not None
     fig = plt.figure(figsize=(12 if has_w else 7, 7))
     gs = fig.add_gridspec(2, 2 if has_w else 1, width_ratios=[1, 1.3] if has_w else [1])
     ax_f, ax_t = fig.add_subplot(gs[0, 0]), fig.add_subplot(gs[1, 0])
-    cmap = plt.get_cmap("tab20")
-    colors = [cmap(k % 20) for k in range(field.n_components_)]
+    colors, by_skill = skill_colors(field)
     for demos in demos_by_skill.values():
         for d in demos:
             ax_f.plot(*_front(d).T, color="0.5", lw=0.6)
             ax_t.plot(*_top(d).T, color="0.5", lw=0.6)
             ax_f.plot(*_front(d[0]), "o", color="0.3", ms=3)
             ax_t.plot(*_top(d[0]), "o", color="0.3", ms=3)
+    J_front = np.array([[0, -1, 0], [0, 0, 1]]) * 100
+    J_top = np.array([[0, -1, 0], [1, 0, 0]]) * 100
     for k in range(field.n_components_):
         mu, S = field.means_[k], field.covariances_[k]
-        J_front = np.array([[0, -1, 0], [0, 0, 1]]) * 100
-        J_top = np.array([[0, -1, 0], [1, 0, 0]]) * 100
         _ellipse(ax_f, J_front @ mu, J_front @ S @ J_front.T, colors[k])
         _ellipse(ax_t, J_top @ mu, J_top @ S @ J_top.T, colors[k])
+    skill = np.asarray(field.component_skill_)
+    handles = [Patch(color=c, alpha=0.6, label=f"{name}: {int(np.sum(skill == j))} Gaussians")
+               for j, (name, c) in enumerate(by_skill.items())]
+    ax_f.legend(handles=handles, loc="best", fontsize=8)
     ax_f.set_title(f"front view: demonstrations and {field.n_components_} Gaussians (2 sd)")
     ax_f.set_xlabel("-y [cm]")
     ax_f.set_ylabel("z [cm]")
@@ -154,16 +189,20 @@ def plot_skills(field, demos_by_skill: dict, path, *, t=None, weights=None, phas
         for k in range(weights.shape[1]):
             ax_w.plot(t, weights[:, k], color=colors[k], lw=1.0)
         for (t0, t1, label) in phases or ():
-            ax_w.axvspan(t0, t1, color="tab:blue", alpha=0.12)
+            ax_w.axvspan(t0, t1, color="0.5", alpha=0.15)
             ax_w.text(0.5 * (t0 + t1), 1.04, label, ha="center", fontsize=8)
         ax_w.set_ylim(0, 1.1)
         ax_w.set_xlabel("time [s]")
         ax_w.set_ylabel("weight h_k")
+        ax_w.legend(handles=handles, loc="upper right", fontsize=8)
         ax_w.set_title("weights during the run (colours match the Gaussians)")
+    if title:
+        fig.suptitle(title, fontsize=11)
     return _save(fig, path)
 
 
-def plot_tip_paths(runs: dict, demos_by_skill: dict, path, *, release_points=None):
+def plot_tip_paths(runs: dict, demos_by_skill: dict, path, *, release_points=None,
+                   title: str = ""):
     """Fig. 4: tip paths of the same script under different weighting schemes.
 
     Parameters
@@ -173,6 +212,8 @@ def plot_tip_paths(runs: dict, demos_by_skill: dict, path, *, release_points=Non
     demos_by_skill : dict of str -> list of ndarray (T_i, 3)
     release_points : dict of str -> list of ndarray (3,), optional
         Where the hand released the tip, per scheme (drawn as crosses).
+    title : str
+        What the figure shows (e.g. the scenario and the skills), above it.
     """
     n = len(runs)
     fig, axes = plt.subplots(2, n, figsize=(4.8 * n, 7.5), squeeze=False)
@@ -193,12 +234,14 @@ def plot_tip_paths(runs: dict, demos_by_skill: dict, path, *, release_points=Non
         axes[0, j].set_ylabel("z [cm]")
         axes[1, j].set_xlabel("-y [cm]")
         axes[1, j].set_ylabel("x [cm]")
-    fig.suptitle("Tip paths (grey: demonstrations; o: start; x: where the hand released the tip)",
+    fig.suptitle((title + "\n" if title else "") +
+                 "Tip paths (grey: demonstrations; o: start; x: where the hand released the tip)",
                  fontsize=10)
     return _save(fig, path)
 
 
-def plot_tracking(t, v_desired, v_actual, a_desired, a_actual, path, *, phases=None):
+def plot_tracking(t, v_desired, v_actual, a_desired, a_actual, path, *, phases=None,
+                  title: str = ""):
     """Fig. 5: desired against actual tip velocity and acceleration (per axis).
 
     Parameters
@@ -211,6 +254,8 @@ def plot_tracking(t, v_desired, v_actual, a_desired, a_actual, path, *, phases=N
         [m/s^2]
     phases : list of (t0, t1, label), optional
         Intervals to shade (the human's grasps).
+    title : str
+        What the figure shows (e.g. the scheme and the skills), above it.
     """
     fig, axes = plt.subplots(3, 2, figsize=(12, 7.5), sharex=True)
     names = ("x", "y", "z")
@@ -228,4 +273,6 @@ def plot_tracking(t, v_desired, v_actual, a_desired, a_actual, path, *, phases=N
                 ax.legend(loc="upper right", fontsize=8)
     for ax in axes[-1]:
         ax.set_xlabel("time [s] (shaded: the human holds the tip)")
+    if title:
+        fig.suptitle(title, fontsize=11)
     return _save(fig, path)

@@ -1,8 +1,11 @@
 """Metrics of a stop-and-switch run, computed from its logs (numpy only).
 
 Phases of the script (from the scenario's grasps): the first grasp pulls the
-tip away and releases it; the second guides it into another skill's region
-and releases it there. Definitions:
+tip away and releases it; the last grasp that guides it to a skill (``to:``
+a skill) releases it in that skill's region. Definitions, in SI units as
+computed (:func:`scenario_metrics` returns them with the unit in the key and
+the value in that unit, :data:`UNITS`: ``pull_work_J``, ``drawn_mean_distance_mm``,
+``rms_velocity_error_mm_per_s``):
 
 - ``pull_force_mean``, ``pull_force_peak`` [N]: the hand force's magnitude
   during the first grasp; ``pull_work`` [J]: the hand's mechanical effort,
@@ -15,7 +18,7 @@ and releases it there. Definitions:
 - ``release_settle_time`` [s]: time after the first release until the
   commanded speed ``|v_WT_desired|`` stays below 1 mm/s (None if it does not
   within the window).
-- ``drawn_mean_distance`` [m]: after the second release, the mean distance
+- ``drawn_mean_distance`` [m]: after that release, the mean distance
   from the drawn tip points to the nearest point of any demonstration of
   the target skill; ``drawn_arc_ratio``: the drawn path's arc length over the
   mean demonstration's (drawn points within 3 cm of the skill's
@@ -39,7 +42,8 @@ from scipy.spatial import cKDTree
 
 from drake_flowfield.experiments.config import parse_target
 
-__all__ = ["scenario_metrics", "format_table", "ratios", "index_at", "actual_acceleration"]
+__all__ = ["scenario_metrics", "format_table", "ratios", "index_at", "actual_acceleration",
+           "UNITS", "with_units"]
 
 SPEED_EPS = 1e-3
 
@@ -64,12 +68,18 @@ def _arc(p):
 
 
 def scenario_metrics(cfg, logs, demos_by_skill, hold_window: float = 3.0) -> dict:
-    """Compute the run's metrics (see the module docstring) as a JSON-ready dict."""
+    """The run's metrics (see the module docstring) as a JSON-ready dict, each key
+    carrying its unit (:func:`with_units`: ``release_displacement_mm``, ``pull_work_J``),
+    with the scenario's name, scheme, skills and arm."""
     t = np.asarray(logs["t"]).reshape(-1)
     p, v = logs["p_WT"], logs["v_WT"]
     f = logs["f_human"]
     vd = np.linalg.norm(logs["v_WT_desired"], axis=1)
-    out = {"weighting": cfg.weighting, "duration_s": float(t[-1])}
+    out = {"scenario": cfg.name, "weighting": cfg.weighting,
+           "skills": [sk.name for sk in cfg.skills], "duration_s": float(t[-1])}
+    arm = getattr(cfg, "arm", None)
+    if arm is not None:
+        out["arm"] = arm.label()
     grasps = list(cfg.grasps)
     if grasps:
         g = grasps[0]
@@ -100,10 +110,11 @@ def scenario_metrics(cfg, logs, demos_by_skill, hold_window: float = 3.0) -> dic
         nearest = min(np.linalg.norm(np.vstack(d) - p_rel, axis=1).min()
                       for d in demos_by_skill.values())
         out["release_distance_to_skills"] = float(nearest)
-    target = parse_target(grasps[1].to, list(demos_by_skill))[1] \
-        if len(grasps) >= 2 and grasps[1].to and grasps[1].to != "away" else ""
+    # The skill drawn: that of the last grasp that guides the tip to a skill.
+    guided = [g for g in grasps if g.to and g.to != "away"]
+    target = parse_target(guided[-1].to, list(demos_by_skill))[1] if guided else ""
     if target in demos_by_skill:
-        g2 = grasps[1]
+        g2 = guided[-1]
         k0 = index_at(t, g2.t_end)
         drawn = p[k0:]
         demos = demos_by_skill[target]
@@ -138,7 +149,7 @@ def scenario_metrics(cfg, logs, demos_by_skill, hold_window: float = 3.0) -> dic
     tau = np.asarray(logs["tau"])
     out["peak_torque_abs"] = np.abs(tau).max(axis=0).tolist()
     out["peak_tip_speed"] = float(np.linalg.norm(v, axis=1).max())
-    return out
+    return with_units(out)
 
 
 def ratios(summary: dict) -> dict:
@@ -147,54 +158,95 @@ def ratios(summary: dict) -> dict:
     def ratio(key):
         a, b = gmm.get(key), ind.get(key)
         return float(a / b) if a is not None and b not in (None, 0) else None
-    return {"effort_ratio_gmm_vs_independent": ratio("pull_work"),
-            "mean_force_ratio_gmm_vs_independent": ratio("pull_force_mean")}
+    return {"effort_ratio_gmm_vs_independent": ratio("pull_work_J"),
+            "mean_force_ratio_gmm_vs_independent": ratio("pull_force_mean_N")}
 
 
-#: The rows of :func:`format_table`: metric key | label | digits after the point.
-#: Metrics in metres (per second, per second squared) are shown in millimetres.
+#: The unit of each metric in ``summary.json`` and in the printed table: metric
+#: (as computed, SI) -> (unit suffix of its key, scale from SI). Ratios keep
+#: their names; every other key gets ``_<unit>``.
+UNITS = {
+    "pull_force_mean": ("N", 1.0), "pull_force_peak": ("N", 1.0),
+    "pull_work": ("J", 1.0), "pull_net_work": ("J", 1.0),
+    "release_point": ("mm", 1e3), "release_speed_max": ("mm_per_s", 1e3),
+    "release_displacement": ("mm", 1e3), "release_settle_time": ("s", 1.0),
+    "release_distance_to_skills": ("mm", 1e3),
+    "drawn_mean_distance": ("mm", 1e3), "demo_arc_length": ("mm", 1e3),
+    "drawn_end_error": ("mm", 1e3),
+    "rms_velocity_error": ("mm_per_s", 1e3), "rms_acceleration_error": ("mm_per_s2", 1e3),
+    "rms_desired_speed": ("mm_per_s", 1e3),
+    "peak_torque_abs": ("N_m", 1.0), "peak_tip_speed": ("mm_per_s", 1e3),
+}
+
+
+def with_units(metrics: dict) -> dict:
+    """``metrics`` (SI, as :func:`scenario_metrics` computes them) with each key of
+    :data:`UNITS` renamed ``<key>_<unit>`` and its value scaled to that unit (None stays
+    None); other keys unchanged."""
+    out = {}
+    for key, value in metrics.items():
+        if key not in UNITS:
+            out[key] = value
+            continue
+        unit, scale = UNITS[key]
+        if value is not None:
+            value = (np.asarray(value, dtype=float) * scale).tolist()
+        out[f"{key}_{unit}"] = value
+    return out
+
+
+#: The rows of :func:`format_table`: key in ``summary.json`` | label | digits after the
+#: point. ``{skill}`` is the skill drawn after the last guided release.
 _ROWS_TABLE = """
-pull_force_mean           | pull: mean hand force [N]                | 1
-pull_force_peak           | pull: peak hand force [N]                | 1
-pull_work                 | pull: hand work [J]                      | 2
-release_displacement      | after release: displacement in 3 s [mm]  | 1
-release_speed_max         | after release: peak tip speed [mm/s]     | 1
-release_settle_time       | commanded speed < 1 mm/s after [s]       | 2
-drawn_mean_distance       | drawn B: mean distance to demos [mm]     | 1
-drawn_arc_ratio           | drawn B: arc length / demos'             | 2
-drawn_arc_ratio_remaining | drawn B: arc / demos' after release      | 2
-drawn_end_error           | drawn B: end to demos' ends [mm]         | 1
-rms_velocity_error        | RMS velocity error [mm/s]                | 1
-rms_acceleration_error    | RMS acceleration error [mm/s^2]          | 0
-peak_tip_speed            | peak tip speed [mm/s]                    | 0
+pull_force_mean_N                 | first grasp: mean hand force [N]          | 1
+pull_force_peak_N                 | first grasp: peak hand force [N]          | 1
+pull_work_J                       | first grasp: hand work [J]                | 2
+release_displacement_mm           | after release: displacement in 3 s [mm]    | 1
+release_speed_max_mm_per_s        | after release: peak tip speed [mm/s]       | 1
+release_settle_time_s             | commanded speed < 1 mm/s after [s]         | 2
+drawn_mean_distance_mm            | drawn {skill}: mean distance to demos [mm] | 1
+drawn_arc_ratio                   | drawn {skill}: arc length / demos'         | 2
+drawn_arc_ratio_remaining         | drawn {skill}: arc / demos' after release  | 2
+drawn_end_error_mm                | drawn {skill}: end to demos' ends [mm]     | 1
+rms_velocity_error_mm_per_s       | RMS velocity error [mm/s]                  | 1
+rms_acceleration_error_mm_per_s2  | RMS acceleration error [mm/s^2]            | 0
+peak_tip_speed_mm_per_s           | peak tip speed [mm/s]                      | 0
 """
 
 
 def _parse_rows(table: str):
-    """(key, label, scale, format) per line of ``table``; scale 1e3 for millimetres."""
+    """(key, label, format) per line of ``table``."""
     rows = []
     for line in table.strip().splitlines():
         key, label, digits = (cell.strip() for cell in line.split("|"))
-        scale = 1e3 if "[mm" in label else 1.0
-        rows.append((key, label, scale, f"{{:.{int(digits)}f}}"))
+        rows.append((key, label, f"{{:.{int(digits)}f}}"))
     return rows
 
 
-#: (metric key, label, scale from the metric's SI unit to the label's, format).
+#: (key in summary.json, label, format).
 ROWS = _parse_rows(_ROWS_TABLE)
 
 
 def format_table(summary: dict) -> str:
-    """A plain-text table: one row per metric, one column per scheme."""
+    """A plain-text table of :func:`scenario_metrics` results: one row per metric, one
+    column per scheme; the skills and the drawn skill named as in the summaries."""
     schemes = [k for k in summary if not k.startswith("_")]
-    width = max(len(r[1]) for r in ROWS)
-    lines = [f"{'metric':{width}s} " + " ".join(f"{s:>12s}" for s in schemes)]
-    for key, label, scale, fmt in ROWS:
+    first = summary[schemes[0]] if schemes else {}
+    drawn = first.get("drawn_skill") or "skill"
+    labels = [label.format(skill=drawn) for _, label, _ in ROWS]
+    width = max(len(label) for label in labels)
+    lines = []
+    if first.get("skills"):
+        lines.append(f"{first.get('scenario', 'scenario')}: skills {', '.join(first['skills'])}"
+                     + (f" on {first['arm']}" if first.get("arm") else ""))
+    lines.append(f"{'metric':{width}s} " + " ".join(f"{s:>12s}" for s in schemes))
+    for (key, _, fmt), label in zip(ROWS, labels):
         cells = []
         for s in schemes:
             v = summary[s].get(key)
-            released = summary[s].get("release_displacement") is not None
-            cells.append("never" if v is None and key == "release_settle_time" and released else
-                         "-" if v is None else fmt.format(v * scale))
-        lines.append(f"{label:{width}s} " + " ".join(f"{c:>12s}" for c in cells))
+            released = summary[s].get("release_displacement_mm") is not None
+            cells.append("never" if v is None and key == "release_settle_time_s" and released
+                         else "-" if v is None else fmt.format(v))
+        if any(c != "-" for c in cells):
+            lines.append(f"{label:{width}s} " + " ".join(f"{c:>12s}" for c in cells))
     return "\n".join(lines)

@@ -105,14 +105,22 @@ def human_segments(cfg: ScenarioConfig, demos_by_skill):
 
 
 def _initial_posture(cfg: ScenarioConfig, demos_by_skill) -> np.ndarray:
-    """``q0`` as given, else the pen-level posture at ``p0`` or at the start skill's start."""
-    if np.asarray(cfg.q0).size:
-        return np.asarray(cfg.q0, dtype=float)
-    from drake_flowfield.robot.arm import WamPenIK
+    """``arm.q0`` or ``q0`` as given, else the pen-level posture of the scenario's arm at
+    ``p0`` or at the start skill's start (InputError where the arm does not reach it)."""
+    for q0 in (cfg.arm.q0, cfg.q0):
+        if np.asarray(q0).size:
+            return np.asarray(q0, dtype=float)
+    from drake_flowfield.robot.arm import PenLevelIK, TipIKError
 
     p0 = np.asarray(cfg.p0, dtype=float) if np.asarray(cfg.p0).size else \
         _start_point(demos_by_skill[cfg.start_skill or cfg.skills[0].name])
-    return WamPenIK(p0)
+    model, tip_frame = cfg.arm.resolved()
+    try:
+        return PenLevelIK(p0, model, tip_frame)
+    except TipIKError as err:
+        raise InputError(f"{cfg.name}: the {cfg.arm.label()} arm does not reach the start "
+                         f"point {np.round(p0, 3).tolist()} m with its tip level ({err}); give "
+                         "arm.q0") from None
 
 
 def run_scenario(cfg: ScenarioConfig, skills: dict, demos_by_skill: dict):
@@ -153,7 +161,9 @@ def run_scenario(cfg: ScenarioConfig, skills: dict, demos_by_skill: dict):
         from drake_flowfield.learning.stiffness import CovarianceGains
         gains = CovarianceGains(field, g.k_min, g.k_max, K_default=g.K_trans,
                                 D_default=g.D_trans)
-    built = MakeArmDiagram(commanded, q0=q0, segments=human_segments(cfg, demos_by_skill),
+    model, tip_frame = cfg.arm.resolved()
+    built = MakeArmDiagram(commanded, model, tip_frame, q0=q0, with_board=cfg.arm.board,
+                           segments=human_segments(cfg, demos_by_skill),
                            time_step=cfg.time_step, field_period=cfg.field_period,
                            controller=controller, log_period=LOG_PERIOD,
                            covariance_gains=gains)
@@ -193,12 +203,16 @@ def main_run(cfg: ScenarioConfig, out: Path, html: bool = False) -> int:
         if name in {s.name for s in cfg.skills if not s.file}:
             f.save(out / f"skill_{name}_{cfg.weighting}.json")
     progress(f"simulating {cfg.name} with {cfg.weighting} weights for {cfg.duration:.1f} s")
-    logs, _, _ = run_scenario(cfg, per_scheme[cfg.weighting], demos_by_skill)
+    logs, field, _ = run_scenario(cfg, per_scheme[cfg.weighting], demos_by_skill)
     path = write_run(out, cfg, logs)
     summary = M.scenario_metrics(cfg, logs, demos_by_skill)
     atomic_write_text(out / f"summary_{cfg.name}_{cfg.weighting}.json",
                       json.dumps(summary, indent=1))
     progress(f"wrote {path}")
+    from drake_flowfield.experiments.run_figures import write_run_figures
+
+    for figure in write_run_figures(out, cfg, logs, field, demos_by_skill):
+        progress(f"wrote {figure}")
     if html:
         replay = write_replay(out, f"{cfg.name}_{cfg.weighting}", logs, demos_by_skill,
                               cfg.weighting)

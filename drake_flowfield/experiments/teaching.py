@@ -26,10 +26,11 @@ LOG_PERIOD = 0.01
 TEACH_LEAD = 0.3
 
 
-def _teach_one(path, dt_path, hand_K, hand_D):
-    """Simulate one demonstration; return the logged tip positions (T, 3) [m] and the peak
-    hand force [N]."""
-    from drake_flowfield.robot.arm import WamPenIK
+def _teach_one(path, dt_path, hand_K, hand_D, arm=None):
+    """Simulate one demonstration on ``arm`` (an :class:`~drake_flowfield.experiments.config.ArmSpec`,
+    default the WAM); return the logged tip positions (T, 3) [m] and the peak hand force [N]."""
+    from drake_flowfield.experiments.config import ArmSpec
+    from drake_flowfield.robot.arm import PenLevelIK
     from drake_flowfield.robot.diagram import MakeArmDiagram, simulate
     from drake_flowfield.robot.systems import GraspSegment
 
@@ -38,15 +39,18 @@ def _teach_one(path, dt_path, hand_K, hand_D):
     seg = GraspSegment(0.0, TEACH_LEAD + T + 0.2, np.vstack([path[:1], path]),
                        times=np.concatenate([[0.0], times]), K_h=hand_K, D_h=hand_D,
                        interpolation="spline")
-    built = MakeArmDiagram(None, q0=WamPenIK(path[0]), segments=[seg], log_period=LOG_PERIOD)
+    arm = arm or ArmSpec()
+    model, tip_frame = arm.resolved()
+    built = MakeArmDiagram(None, model, tip_frame, q0=PenLevelIK(path[0], model, tip_frame),
+                           segments=[seg], log_period=LOG_PERIOD, with_board=arm.board)
     logs = simulate(built, TEACH_LEAD + T + 0.2)
     keep = (logs["t"] >= TEACH_LEAD - 1e-9) & (logs["t"] <= TEACH_LEAD + T + 1e-9)
     return logs["p_WT"][keep], float(np.max(np.linalg.norm(logs["f_human"], axis=1)))
 
 
 def teach_letter(name: str, n: int = 5, height: float = 0.19, time_scale: float = 4.0,
-                 hand_K: float = 2000.0, hand_D: float = 60.0):
-    """Kinesthetic teaching of a built-in letter in simulation.
+                 hand_K: float = 2000.0, hand_D: float = 60.0, arm=None, progress=None):
+    """Kinesthetic teaching of a built-in letter in simulation (on the WAM, or ``arm``).
 
     Parameters
     ----------
@@ -59,6 +63,10 @@ def teach_letter(name: str, n: int = 5, height: float = 0.19, time_scale: float 
         The hand is this many times slower than the handwriting.
     hand_K, hand_D : float
         The hand's stiffness [N/m] and damping [N s/m].
+    arm : ArmSpec, optional
+        The arm taught (default the WAM).
+    progress : callable, optional
+        Called with no argument after each demonstration.
 
     Returns
     -------
@@ -71,9 +79,11 @@ def teach_letter(name: str, n: int = 5, height: float = 0.19, time_scale: float 
     dt_path = dt * time_scale
     demos, peaks = [], []
     for path in paths:
-        demo, peak = _teach_one(path, dt_path, hand_K, hand_D)
+        demo, peak = _teach_one(path, dt_path, hand_K, hand_D, arm)
         demos.append(demo)
         peaks.append(peak)
+        if progress is not None:
+            progress()
     return demos, {"hand_paths": paths, "peak_hand_force": peaks, "dt": LOG_PERIOD}
 
 
@@ -92,9 +102,9 @@ def learn_skill(demos, weighting: str, n_components="auto", *, name="skill",
 
 
 def _teach_job(args):
-    name, teaching = args
+    name, teaching, arm = args
     return name, teach_letter(name, teaching.demonstrations, teaching.letter_height,
-                              teaching.time_scale)
+                              teaching.time_scale, arm=arm)
 
 
 def _stand_in_demos(field: FlowField):
@@ -134,7 +144,8 @@ def teach_and_learn(cfg, out, progress, jobs=2):
         progress(f"kinesthetic teaching in gravity compensation: {', '.join(builtin)} "
                  f"({cfg.teaching.demonstrations} demonstrations each)")
         with process_pool(min(jobs, len(builtin))) as pool:
-            for name, (demos, info) in pool.map(_teach_job, [(n, cfg.teaching) for n in builtin]):
+            for name, (demos, info) in pool.map(_teach_job, [(n, cfg.teaching, cfg.arm)
+                                                                for n in builtin]):
                 demos_by_skill[name] = demos
                 save_demonstrations(out / f"demos_{name}.npz", demos, dt=LOG_PERIOD)
                 progress(f"  taught {name}: {len(demos)} demonstrations, peak hand force "

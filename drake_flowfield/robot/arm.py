@@ -505,16 +505,40 @@ def SolveTipIK(plant: MultibodyPlant, plant_context, tip_frame, p_WT, R_WT=None,
         f"rotation error {err_r:.3g} rad, tol {tol:g})")
 
 
+def drawing_posture(model, nq: int) -> np.ndarray:
+    """The drawing posture (nq,) [rad] of the WAM or arm7 (``model`` their URL), else zeros."""
+    if model == WAM_MODEL_URL:
+        return np.array(WAM_DRAWING_POSTURE)
+    if model == ARM7_MODEL_URL:
+        return np.array(ARM7_DRAWING_POSTURE)
+    return np.zeros(nq)
+
+
+def PenLevelIK(p_WT, model=WAM_MODEL_URL, tip_frame: str = WAM_TIP_FRAME,
+               q_guess=None) -> np.ndarray:
+    """Joint angles (nq,) [rad] of any arm that put its tip T at ``p_WT`` [m], tip z along W's +x.
+
+    :func:`SolveTipIK` on a plant of its own holding ``model`` (URL or path),
+    with the orientation of the drawing postures (``R_WT_PEN_FORWARD``), from
+    ``q_guess`` (default :func:`drawing_posture`). InputError for a tip frame
+    the model lacks; TipIKError where the target is not reached.
+    """
+    plant = MultibodyPlant(0.0)
+    instance = AddArm(plant, model)
+    plant.Finalize()
+    if not plant.HasFrameNamed(tip_frame, instance):
+        raise InputError(f"tip_frame: the model has no frame named {tip_frame!r}")
+    context = plant.CreateDefaultContext()
+    frame = plant.GetFrameByName(tip_frame, instance)
+    guess = drawing_posture(model, plant.num_positions(instance)) if q_guess is None else q_guess
+    return SolveTipIK(plant, context, frame, np.asarray(p_WT, float), R_WT_PEN_FORWARD,
+                      q_guess=guess)
+
+
 def WamPenIK(p_WT, q_guess=None) -> np.ndarray:
     """Joint angles (7,) [rad] that put the WAM's pen tip at ``p_WT`` [m], pen level.
 
-    :func:`SolveTipIK` on a WAM of its own, with the pen pointing forward
+    :func:`PenLevelIK` of the WAM: the pen pointing forward
     (``R_WT_PEN_FORWARD``), from ``q_guess`` (default the drawing posture).
     """
-    plant = MultibodyPlant(0.0)
-    instance = AddArm(plant)
-    plant.Finalize()
-    context = plant.CreateDefaultContext()
-    frame = plant.GetFrameByName(WAM_TIP_FRAME, instance)
-    return SolveTipIK(plant, context, frame, np.asarray(p_WT, float), R_WT_PEN_FORWARD,
-                      q_guess=WAM_DRAWING_POSTURE if q_guess is None else q_guess)
+    return PenLevelIK(p_WT, q_guess=q_guess)
