@@ -27,7 +27,10 @@ def atomic_path(path, suffix: str = ""):
     ``numpy.savez`` would otherwise append).
     """
     path = Path(path)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=suffix, dir=path.parent)
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=suffix, dir=path.parent)
+    except OSError as err:      # name the file asked for, not the temporary one
+        raise type(err)(err.errno, f"cannot write {path} ({err.strerror})") from None
     os.close(fd)
     try:
         yield tmp

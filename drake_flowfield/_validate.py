@@ -8,6 +8,7 @@ bug and shows its traceback.
 
 from __future__ import annotations
 
+import argparse
 import math
 import numbers
 
@@ -77,6 +78,51 @@ def integer(value, name: str, minimum: int) -> int:
             or value < minimum:
         raise InputError(f"{name}: must be an int >= {minimum}, got {value!r}")
     return int(value)
+
+
+def writable_folder(path, name: str = "--out"):
+    """``path`` as a Path, if it is a folder that exists and can be written in, or can be
+    created (its nearest existing parent is a writable folder); InputError naming ``name``
+    otherwise. Nothing is created."""
+    import os
+    from pathlib import Path
+
+    path = Path(path)
+    if path.exists() and not path.is_dir():
+        raise InputError(f"{name}: {path} exists and is not a folder")
+    existing = path
+    while not existing.exists():
+        existing = existing.parent
+    if not existing.is_dir():
+        raise InputError(f"{name}: {existing} is not a folder")
+    if not os.access(existing, os.W_OK | os.X_OK):
+        raise InputError(f"{name}: cannot write in {existing} (permission denied)")
+    return path
+
+
+class OneLineArgumentParser(argparse.ArgumentParser):
+    """An argparse parser that refuses bad arguments in one line,
+    ``drake-flowfield: error: <command>: ... (see <prog> --help)``, exit status 2; the
+    parsers of its subcommands are of this class too."""
+
+    def error(self, message):
+        import sys
+
+        command = self.prog.replace("drake-flowfield", "").strip()
+        print(f"drake-flowfield: error: {command + ': ' if command else ''}{message} "
+              f"(see {self.prog} --help)", file=sys.stderr)
+        raise SystemExit(2)
+
+
+def jobs_argument(text: str) -> int:
+    """An argparse ``type`` for ``--jobs``: an integer >= 1, refused by the parser otherwise."""
+    try:
+        jobs = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {text!r}") from None
+    if jobs < 1:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {jobs}")
+    return jobs
 
 
 def n_components(value, name: str = "n_components", words=("bic",)):

@@ -24,7 +24,7 @@ import sys
 from pathlib import Path
 
 from drake_flowfield import __version__
-from drake_flowfield._validate import InputError
+from drake_flowfield._validate import InputError, OneLineArgumentParser, jobs_argument
 from drake_flowfield.learning.defaults import (POLYORDER, SKILL_DEFAULTS, SMOOTHING_TIME, WEIGHTING,
                                               smoothing_window)
 
@@ -50,13 +50,23 @@ def _draw_to_files():
         matplotlib.use("Agg")
 
 
+#: Output folders this process created (:func:`_out_dir`); :func:`main` removes those
+#: still empty when the command fails, so a failed command leaves no empty folder.
+_CREATED: list = []
+
+
 def _out_dir(path: str) -> Path:
     out = Path(path)
     if out.exists() and not out.is_dir():
         raise UserError(f"--out: {out} exists and is not a folder")
     if not out.parent.exists():
         raise UserError(f"--out: the parent folder {out.parent} does not exist")
-    out.mkdir(exist_ok=True)
+    if not out.exists():
+        try:
+            out.mkdir()
+        except OSError as err:
+            raise UserError(f"--out: cannot create {out} ({err.strerror})") from None
+        _CREATED.append(out)
     probe = out / ".write-test"
     try:
         probe.write_text("")
@@ -188,6 +198,9 @@ def cmd_learn(args) -> int:
         raise UserError(f"--out: skill files end in .json, got {out.name!r}")
     if not out.parent.is_dir():
         raise UserError(f"--out: the folder {out.parent} does not exist")
+    if not os.access(out.parent, os.W_OK | os.X_OK) or (out.exists() and
+                                                        not os.access(out, os.W_OK)):
+        raise UserError(f"--out: cannot write {out} (permission denied)")
     demos, times = load_demonstrations(args.demos)
     window, smoothing_note = _smoothing(args, times)
     if window:
@@ -245,20 +258,34 @@ def _print_learn_report(args, field, demos, X, Xdot, components, smoothing_note)
           f"  velocity RMSE at the demonstrations: {rmse:.4g} {unit}/s")
 
 
+BENCH_HELP = """usage: drake-flowfield bench SUITE [options]
+
+Benchmarks. Suites:
+  lasa    the LASA handwriting benchmark (needs the lasa extra); options:
+          drake-flowfield bench lasa --help
+"""
+
+
 def cmd_bench(args, rest) -> int:
-    if args.suite != "lasa":
+    if args.suite is None or args.suite in ("-h", "--help"):
+        if args.suite is None and not {"-h", "--help"} & set(rest):
+            raise UserError("bench: name a suite: lasa (drake-flowfield bench --help)")
+        print(BENCH_HELP, end="")
+        return 0
+    if args.suite.lower() != "lasa":
         raise UserError(f"bench: unknown suite {args.suite!r}; available: lasa")
     from drake_flowfield.bench import lasa
 
     _draw_to_files()
-    return lasa.main(rest)
+    try:
+        return lasa.main(rest)
+    except SystemExit as exit_:         # its --help (0) or a refused argument (2)
+        return exit_.code if isinstance(exit_.code, int) else 2
 
 
 def cmd_demo(args) -> int:
     from drake_flowfield.experiments.demo import main_demo
 
-    if args.jobs < 1:
-        raise UserError(f"--jobs: expected an integer >= 1, got {args.jobs}")
     _draw_to_files()
     return main_demo(_out_dir(args.out), jobs=args.jobs, quick=args.quick, html=args.html)
 
@@ -289,7 +316,7 @@ def cmd_robustness(args) -> int:
 def build_parser() -> argparse.ArgumentParser:
     from drake_flowfield.learning.chain import AUTO_SPACING_FRACTION, AUTO_WIDTH_FRACTION
 
-    parser = argparse.ArgumentParser(
+    parser = OneLineArgumentParser(
         prog="drake-flowfield",
         description="Flow fields with independent weights for safe physical human-robot "
                     "interaction (Pistillo, Calinon, Caldwell, IROS 2011), in Drake.")
@@ -298,7 +325,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("demo", help="teach, learn, stop and switch under every weighting scheme")
     p.add_argument("--out", required=True, help="output folder (created)")
-    p.add_argument("--jobs", type=int, default=2, help="parallel processes (default 2)")
+    p.add_argument("--jobs", type=jobs_argument, default=2, help="parallel processes (default 2)")
     p.add_argument("--quick", action="store_true", help="fewer demonstrations, shorter runs")
     p.add_argument("--html", action="store_true",
                    help="also write replay_<scenario>_<weighting>.html (Meshcat, opens offline)")
@@ -316,7 +343,8 @@ def build_parser() -> argparse.ArgumentParser:
                     "anywhere in its region, completes and comes to rest at its end.")
     p.add_argument("demos", help="demonstration file, positions in metres (format in the README)")
     p.add_argument("--out", required=True, help="skill file to write (.json)")
-    p.add_argument("--dynamics", default=LEARN_DYNAMICS, choices=["free", "chained"],
+    p.add_argument("--dynamics", default=LEARN_DYNAMICS, type=str.lower,
+                   choices=["free", "chained"],
                    help="local systems: 'chained' contract towards attractors ahead along the "
                         "demonstrations and finish at their end; 'free' is the paper's "
                         f"unconstrained fit (default: {LEARN_DYNAMICS})")
@@ -327,7 +355,7 @@ def build_parser() -> argparse.ArgumentParser:
                         f"{AUTO_SPACING_FRACTION:g} lookahead "
                         "distances of the demonstrations' arc; free: 'bic'); case-insensitive "
                         f"(default: {LEARN_COMPONENTS})")
-    p.add_argument("--weighting", default=LEARN_WEIGHTING,
+    p.add_argument("--weighting", default=LEARN_WEIGHTING, type=str.lower,
                    choices=["independent", "gmm", "gated"],
                    help=f"weighting scheme (default: {LEARN_WEIGHTING})")
     p.add_argument("--smoothing", type=_seconds, default=None, metavar="SECONDS",
@@ -360,7 +388,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--n", type=int, default=50,
                    help="release points per skill and scheme (the other cases: n / 5 each)")
     p.add_argument("--out", required=True, help="output folder (created)")
-    p.add_argument("--jobs", type=int, default=2, help="local worker processes")
+    p.add_argument("--jobs", type=jobs_argument, default=2, help="local worker processes")
     p.add_argument("--scheduler", default="",
                    help="address of a running Dask scheduler (e.g. tcp://host:8786) to run "
                         "the cases on instead of local processes")
@@ -368,28 +396,49 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--kinds", default="start,release,resume,switch,push,stop",
                    help="the kinds of case to run")
 
-    p = sub.add_parser("bench", help="benchmarks (lasa)", add_help=False)
-    p.add_argument("suite", help="benchmark suite: lasa")
+    p = sub.add_parser("bench", help="benchmarks (lasa); bench --help", add_help=False)
+    p.add_argument("suite", nargs="?", help="benchmark suite: lasa")
     return parser
+
+
+def _remove_created_if_empty():
+    """Remove the output folders this command created and left empty."""
+    while _CREATED:
+        folder = _CREATED.pop()
+        try:
+            folder.rmdir()              # only if empty
+        except OSError:
+            pass
 
 
 def main(argv=None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     parser = build_parser()
-    args, rest = parser.parse_known_args(argv)
-    if rest and args.command != "bench":
-        parser.error(f"unrecognized arguments: {' '.join(rest)}")
+    try:
+        args, rest = parser.parse_known_args(argv)
+        if rest and args.command != "bench":
+            parser.error(f"unrecognized arguments: {' '.join(rest)}")
+    except SystemExit as exit_:         # --help, --version (0) or a refused argument (2)
+        return exit_.code if isinstance(exit_.code, int) else 2
     commands = {"learn": cmd_learn, "demo": cmd_demo, "run": cmd_run,
                 "robustness": cmd_robustness,
                 "bench": lambda a: cmd_bench(a, rest)}
+    status = 1
     try:
-        return commands[args.command](args)
+        status = commands[args.command](args)
+        return status
     except USER_ERRORS as err:
         print(f"drake-flowfield: error: {err}", file=sys.stderr)
+        status = 2
         return 2
     except KeyboardInterrupt:
         print("drake-flowfield: interrupted", file=sys.stderr)
+        status = 130
         return 130
+    finally:
+        if status != 0:
+            _remove_created_if_empty()
+        _CREATED.clear()
 
 
 if __name__ == "__main__":

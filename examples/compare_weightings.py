@@ -28,12 +28,14 @@ Run::
 from __future__ import annotations
 
 import argparse
+import sys
 import json
 from pathlib import Path
 
 import numpy as np
 
 from drake_flowfield import WEIGHTINGS, FlowField, InputError, demonstrations_to_xy, load_letter
+from drake_flowfield._validate import writable_folder
 from drake_flowfield.bench.metrics import direction_error, far_field_speed, velocity_rmse
 from drake_flowfield.data.demos import load_demonstrations
 
@@ -117,18 +119,32 @@ def _figure(demos, times, n_components, path):
     plt.close(fig)
 
 
+class _OneLineErrors(argparse.ArgumentParser):
+    """User errors as one line ``<prog>: error: ...`` and exit status 2 (no usage block)."""
+
+    def error(self, message):
+        print(f"{self.prog}: error: {message}", file=sys.stderr)
+        raise SystemExit(2)
+
+
 def main(argv=None) -> dict:
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p = _OneLineErrors(description=__doc__.splitlines()[0])
     src = p.add_mutually_exclusive_group()
     src.add_argument("--demos", type=Path, help="your demonstrations (.npz or .csv)")
-    src.add_argument("--letter", default="A", choices=["A", "B"], help="a built-in letter")
+    src.add_argument("--letter", default="A", type=str.upper, choices=["A", "B"],
+                     help="a built-in letter")
     src.add_argument("--lasa", metavar="MOTION", help="a LASA motion (needs the lasa extra)")
     p.add_argument("--components", default="8", help="K, or 'bic' (default 8)")
     p.add_argument("--folds", type=int, help="hold out only the first N demonstrations")
     p.add_argument("--out", type=Path, required=True, help="output folder (created)")
     args = p.parse_args(argv)
     try:
-        K = args.components if args.components == "bic" else int(args.components)
+        writable_folder(args.out)
+    except InputError as err:
+        p.error(str(err))
+    try:
+        K = args.components.lower() if args.components.lower() == "bic" else \
+            int(args.components) if args.components == "bic" else int(args.components)
     except ValueError:
         p.error(f"--components: expected an int or 'bic', got {args.components!r}")
     if args.folds is not None and args.folds < 1:

@@ -26,6 +26,7 @@ Run::
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -35,6 +36,7 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput
 
 from drake_flowfield import FlowField, InputError, demonstrations_to_xy
+from drake_flowfield._validate import writable_folder
 from drake_flowfield.robot.arm import (
     ARM7_DRAWING_POSTURE,
     ARM7_MODEL_URL,
@@ -115,17 +117,30 @@ def build(model, tip_frame, q0, field, grasp_start, grasp_end, away_W, time_step
     return builder.Build(), plant, frame, logs
 
 
+class _OneLineErrors(argparse.ArgumentParser):
+    """User errors as one line ``<prog>: error: ...`` and exit status 2 (no usage block)."""
+
+    def error(self, message):
+        print(f"{self.prog}: error: {message}", file=sys.stderr)
+        raise SystemExit(2)
+
+
 def main(argv=None) -> dict:
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p = _OneLineErrors(description=__doc__.splitlines()[0])
     p.add_argument("--out", type=Path, required=True, help="output folder (created)")
-    p.add_argument("--arm", choices=sorted(ARMS), default="wam")
+    p.add_argument("--arm", type=str.lower, choices=sorted(ARMS), default="wam")
     p.add_argument("--model", help="any arm model file (URDF/SDFormat); overrides --arm")
     p.add_argument("--tip-frame", help="the model's tip frame (with --model)")
     p.add_argument("--q0", help="initial posture, comma-separated [rad] (with --model)")
     p.add_argument("--demos", type=Path, help="your demonstrations (.npz or .csv), 3-D [m]")
-    p.add_argument("--weighting", default="gated", choices=["independent", "gmm", "gated"])
+    p.add_argument("--weighting", default="gated", type=str.lower,
+                   choices=["independent", "gmm", "gated"])
     p.add_argument("--duration", type=float, default=12.0, help="simulated time [s]")
     args = p.parse_args(argv)
+    try:
+        writable_folder(args.out)
+    except InputError as err:
+        p.error(str(err))
     if not args.duration > 4.0:
         p.error("--duration: needs more than 4 s (the hand grasps the tip 2 s before half-time)")
     model, tip_frame, q0 = ARMS[args.arm]

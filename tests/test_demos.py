@@ -79,9 +79,9 @@ def test_npz_and_csv_round_trip(tmp_path):
 @pytest.mark.parametrize("name, content, match", [
     ("a.txt", "x", "unknown demonstration format"),
     ("a.csv", "demo,x,y\n0,1,2\n", "header must start"),
-    ("a.csv", "demo,t,x\n0,0,1\n0,0.1,nan\n0,0.2,1\n", "NaN or inf"),
+    ("a.csv", "demo,t,x\n0,0,1\n0,0.1,nan\n0,0.2,1\n", "line 3, column .x.: nan"),
     ("a.csv", "demo,t,x\n0,0,1\n0,0,2\n0,0.2,1\n", "strictly increasing"),
-    ("a.csv", "demo,t,x\n0,0,1\n0,0.1,abc\n", "not numeric"),
+    ("a.csv", "demo,t,x\n0,0,1\n0,0.1,abc\n", "line 3, column .x.: .abc. is not a number"),
     ("a.npz", b"PK\x03\x04garbage", "not a readable .npz"),
 ])
 def test_bad_demonstration_files(tmp_path, name, content, match):

@@ -82,7 +82,7 @@ from pathlib import Path
 
 import numpy as np
 
-from drake_flowfield._validate import InputError, integer
+from drake_flowfield._validate import InputError, OneLineArgumentParser, integer, jobs_argument
 from drake_flowfield.bench import metrics as M
 from drake_flowfield.bench.lasa_protocol import (
     CHAINED_METHODS,
@@ -433,12 +433,18 @@ def run_lasa_benchmark(out_dir, motions=None, seeds=(0, 1, 2), quick: bool = Fal
     else:
         pool = ProcessPoolExecutor(max_workers=min(jobs, len(tasks)))
         iterator = pool.map(_evaluate_job, tasks)
+    from drake_flowfield.experiments._jobs import progress_bar
+
+    bar = progress_bar(len(tasks), "LASA", "task") if verbose else None
     try:
         for name, seed, res in iterator:
             results[name, seed] = res
-            if verbose:
-                print(f"{name} seed {seed}: {res['time_s']:.1f} s", flush=True)
+            if bar is not None:
+                bar.set_postfix_str(f"{name} seed {seed}: {res['time_s']:.1f} s")
+                bar.update()
     finally:
+        if bar is not None:
+            bar.close()
         if pool is not None:
             pool.shutdown()
     wall = time.perf_counter() - t0
@@ -459,7 +465,7 @@ def run_lasa_benchmark(out_dir, motions=None, seeds=(0, 1, 2), quick: bool = Fal
 
 
 def _parse(argv):
-    p = argparse.ArgumentParser(prog="drake-flowfield bench lasa",
+    p = OneLineArgumentParser(prog="drake-flowfield bench lasa",
                                 description="LASA handwriting benchmark of the flow-field schemes (free and "
                                             "chained local systems) and GMR.")
     p.add_argument("--out", required=True, type=Path, help="output directory")
@@ -467,7 +473,8 @@ def _parse(argv):
     p.add_argument("--motions", nargs="+", metavar="NAME",
                    help="LASA motion names (comma- or space-separated); default all 30")
     p.add_argument("--seeds", type=int, default=3, metavar="N", help="number of seeds 0..N-1 (default 3)")
-    p.add_argument("--jobs", type=int, default=2, metavar="N", help="worker processes (default 2)")
+    p.add_argument("--jobs", type=jobs_argument, default=2, metavar="N",
+                   help="worker processes (default 2)")
     p.add_argument("--fixed-k", type=int, default=8, metavar="K", help="K of the fixed mode (default 8)")
     p.add_argument("--methods", nargs="+", metavar="NAME", dest="methods",
                    help=f"methods (comma- or space-separated); default all: {', '.join(METHODS)}")
@@ -492,6 +499,8 @@ def main(argv: list[str] | None = None) -> int:
     """
     args = _parse(argv)
     motions, methods, k_modes = _listed(args.motions), _listed(args.methods), _listed(args.k_modes)
+    methods = [m.lower() for m in methods] if methods else methods      # case-insensitive
+    k_modes = [m.lower() for m in k_modes] if k_modes else k_modes
     try:
         if args.seeds < 1:
             raise InputError("--seeds: need at least 1")
@@ -507,6 +516,7 @@ def main(argv: list[str] | None = None) -> int:
     except InputError as err:
         print(f"drake-flowfield: error: {err}", file=sys.stderr)
         return 2
+    print(res["summary"])
     print(f"wrote {', '.join(str(p) for p in res['paths'].values())} in {res['wall_time_s']:.0f} s")
     return 0
 

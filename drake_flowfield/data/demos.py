@@ -221,21 +221,33 @@ def _load_csv(path):
         text = path.read_text(encoding="utf-8")
     except UnicodeDecodeError:
         raise InputError(f"{path}: not a text CSV file") from None
-    lines = [ln for ln in text.splitlines() if ln.strip() and not ln.lstrip().startswith("#")]
-    if len(lines) < 2:
+    numbered = [(i + 1, ln) for i, ln in enumerate(text.splitlines())
+                if ln.strip() and not ln.lstrip().startswith("#")]
+    if len(numbered) < 2:
         raise InputError(f"{path}: needs a header line 'demo,t,x,...' and at least one row")
-    header = [h.strip() for h in lines[0].split(",")]
+    header = [h.strip() for h in numbered[0][1].split(",")]
     if len(header) < 3 or header[0] != "demo" or header[1] != "t":
         raise InputError(f"{path}: the header must start with 'demo,t,' and name >= 1 coordinate, "
-                         f"got {lines[0]!r}")
-    try:
-        table = np.array([[float(v) for v in ln.split(",")] for ln in lines[1:]])
-    except ValueError as err:
-        raise InputError(f"{path}: a row is not numeric ({err})") from None
-    if table.ndim != 2 or table.shape[1] != len(header):
-        raise InputError(f"{path}: every row needs {len(header)} values")
-    if not np.all(np.isfinite(table)):
-        raise InputError(f"{path}: contains NaN or inf")
+                         f"got {numbered[0][1]!r}")
+    rows = []
+    for line_no, ln in numbered[1:]:
+        cells = ln.split(",")
+        if len(cells) != len(header):
+            raise InputError(f"{path}: line {line_no}: {len(cells)} values, the header names "
+                             f"{len(header)}")
+        row = []
+        for name, cell in zip(header, cells):
+            try:
+                value = float(cell)
+            except ValueError:
+                raise InputError(f"{path}: line {line_no}, column {name!r}: {cell.strip()!r} "
+                                 "is not a number") from None
+            if not np.isfinite(value):
+                raise InputError(f"{path}: line {line_no}, column {name!r}: {cell.strip()} "
+                                 "(values must be finite)")
+            row.append(value)
+        rows.append(row)
+    table = np.array(rows)
     ids = table[:, 0]
     if np.any(ids != np.round(ids)):
         raise InputError(f"{path}: the demo column must hold integers")

@@ -7,7 +7,7 @@ import time
 from concurrent.futures import ProcessPoolExecutor
 from multiprocessing import get_context
 
-__all__ = ["Progress", "process_pool"]
+__all__ = ["Progress", "process_pool", "progress_bar"]
 
 
 class Progress:
@@ -24,3 +24,11 @@ class Progress:
 def process_pool(jobs: int) -> ProcessPoolExecutor:
     """A pool of ``jobs`` worker processes, each a fresh interpreter (spawned, not forked)."""
     return ProcessPoolExecutor(max_workers=jobs, mp_context=get_context("spawn"))
+
+
+def progress_bar(total: int, desc: str, unit: str = "it"):
+    """A tqdm bar of ``total`` steps on a terminal (stderr); disabled, and silent, when
+    stderr is not a terminal (a pipe, a file, a test)."""
+    from tqdm import tqdm
+
+    return tqdm(total=total, desc=desc, unit=unit, disable=None, leave=False)
