@@ -39,6 +39,7 @@ def arm7_run(demo_out, tmp_path_factory):
                            str(tmp / "s.yaml"), "--out", str(tmp / "out")],
                           capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr[-3000:]
+    assert "%|" not in proc.stderr            # no progress bar in a pipe
     return tmp / "out", proc.stdout
 
 
@@ -117,3 +118,37 @@ def test_a_relative_model_file_is_relative_to_the_scenario(tmp_path):
     cfg = load_scenario(tmp_path / "s.yaml")
     assert cfg.arm.resolved() == (str(tmp_path / "robots" / "mine.urdf"), "tool_tip")
     assert cfg.arm.label() == "mine.urdf"
+
+
+def test_progress_bars_show_on_a_terminal_only(monkeypatch):
+    import io
+    import sys
+
+    from drake_flowfield.experiments._jobs import progress_bar
+
+    class Terminal(io.StringIO):
+        def isatty(self):
+            return True
+
+    for stream, shown in ((Terminal(), True), (io.StringIO(), False)):
+        monkeypatch.setattr(sys, "stderr", stream)
+        bar = progress_bar(4, "teaching", "demo")
+        for _ in range(4):
+            bar.update()
+        bar.close()
+        assert ("teaching" in stream.getvalue()) == shown
+
+
+def test_simulate_reports_its_progress_without_changing_the_run():
+    from drake_flowfield.learning.fields import CircleField
+    from drake_flowfield.robot.arm import WAM_BOARD
+    from drake_flowfield.robot.diagram import MakeArmDiagram, simulate
+
+    center = np.array([WAM_BOARD.drawing_x, 0.0, WAM_BOARD.center[2]])
+    built = MakeArmDiagram(CircleField(center, [1.0, 0.0, 0.0], 0.1, 0.1, gain=5.0),
+                           log_period=0.01)
+    seen = []
+    with_bar = simulate(built, 1.2, on_advance=seen.append)
+    without = simulate(built, 1.2)
+    assert seen == [0.5, 1.0, 1.2]
+    np.testing.assert_array_equal(with_bar["p_WT"], without["p_WT"])

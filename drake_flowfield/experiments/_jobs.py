@@ -18,7 +18,11 @@ class Progress:
         self.stream = stream or sys.stdout
 
     def __call__(self, message: str):
-        print(f"[{time.perf_counter() - self.t0:6.1f} s] {message}", file=self.stream, flush=True)
+        from tqdm import tqdm
+
+        # Through tqdm, so that a progress bar on the terminal is redrawn below the line.
+        tqdm.write(f"[{time.perf_counter() - self.t0:6.1f} s] {message}", file=self.stream)
+        self.stream.flush()
 
 
 def process_pool(jobs: int) -> ProcessPoolExecutor:

@@ -22,7 +22,7 @@ from drake_flowfield._files import atomic_write_text
 from drake_flowfield.data.demos import demonstrations_to_xy
 from drake_flowfield.data.letters import load_letter
 from drake_flowfield.experiments import metrics as M
-from drake_flowfield.experiments._jobs import Progress, process_pool
+from drake_flowfield.experiments._jobs import Progress, process_pool, progress_bar
 from drake_flowfield.experiments.config import ScenarioConfig, load_scenario
 from drake_flowfield.experiments.runs import RUN_KEYS, run_scenario, write_replay, write_run
 from drake_flowfield.experiments.teaching import teach_and_learn
@@ -54,13 +54,16 @@ def _run_job(args):
 def _simulate_all(cfgs, per_scheme, demos_by_skill, out, progress, jobs):
     """Run one scenario per scheme in parallel and write each run file as it ends."""
     results, fields, walls = {}, {}, {}
+    bar = progress_bar(len(cfgs), "simulating", "run")
     with process_pool(jobs) as pool:
         for w, logs, field, wall in pool.map(_run_job, [(c, per_scheme[c.weighting], demos_by_skill)
                                                          for c in cfgs]):
             results[w], fields[w], walls[w] = logs, field, wall
             cfg = next(c for c in cfgs if c.weighting == w)
             write_run(out, cfg, logs)
+            bar.update()
             progress(f"  {w}: simulated in {wall:.1f} s wall ({cfg.duration / wall:.2f}x real time)")
+    bar.close()
     return results, fields, walls
 
 

@@ -123,7 +123,8 @@ def _initial_posture(cfg: ScenarioConfig, demos_by_skill) -> np.ndarray:
                          "arm.q0") from None
 
 
-def run_scenario(cfg: ScenarioConfig, skills: dict, demos_by_skill: dict):
+def run_scenario(cfg: ScenarioConfig, skills: dict, demos_by_skill: dict, *,
+                 show_progress: bool = False):
     """Simulate one scenario.
 
     Parameters
@@ -133,6 +134,8 @@ def run_scenario(cfg: ScenarioConfig, skills: dict, demos_by_skill: dict):
         One fitted field per skill (pooled here under ``cfg.weighting``).
     demos_by_skill : dict of str -> list of ndarray (T_i, 3)
         The demonstrations [m] (for the start point, the away point and metrics).
+    show_progress : bool
+        A progress bar of the simulated time on a terminal (quiet in a pipe).
 
     Returns
     -------
@@ -167,7 +170,15 @@ def run_scenario(cfg: ScenarioConfig, skills: dict, demos_by_skill: dict):
                            time_step=cfg.time_step, field_period=cfg.field_period,
                            controller=controller, log_period=LOG_PERIOD,
                            covariance_gains=gains)
-    logs = simulate(built, cfg.duration)
+    if show_progress:
+        from drake_flowfield.experiments._jobs import progress_bar
+
+        bar = progress_bar(cfg.duration, f"simulating {cfg.name}", "s")
+        bar.bar_format = "{l_bar}{bar}| {n:.1f}/{total:.1f} s simulated [{elapsed}<{remaining}]"
+        logs = simulate(built, cfg.duration, on_advance=lambda t: bar.update(t - bar.n))
+        bar.close()
+    else:
+        logs = simulate(built, cfg.duration)
     if "grasping" not in logs:
         logs["grasping"] = np.zeros((len(logs["t"]), 1))
     return logs, field, built
@@ -203,7 +214,8 @@ def main_run(cfg: ScenarioConfig, out: Path, html: bool = False) -> int:
         if name in {s.name for s in cfg.skills if not s.file}:
             f.save(out / f"skill_{name}_{cfg.weighting}.json")
     progress(f"simulating {cfg.name} with {cfg.weighting} weights for {cfg.duration:.1f} s")
-    logs, field, _ = run_scenario(cfg, per_scheme[cfg.weighting], demos_by_skill)
+    logs, field, _ = run_scenario(cfg, per_scheme[cfg.weighting], demos_by_skill,
+                                  show_progress=True)
     path = write_run(out, cfg, logs)
     summary = M.scenario_metrics(cfg, logs, demos_by_skill)
     atomic_write_text(out / f"summary_{cfg.name}_{cfg.weighting}.json",

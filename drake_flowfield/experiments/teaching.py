@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from drake_flowfield.data.demos import demonstrations_to_xy, save_demonstrations
-from drake_flowfield.experiments._jobs import process_pool
+from drake_flowfield.experiments._jobs import process_pool, progress_bar
 from drake_flowfield.experiments.letters import letter_paths
 from drake_flowfield.learning.defaults import POLYORDER, SKILL_DEFAULTS, SMOOTHING_TIME, smoothing_window
 from drake_flowfield.learning.flowfield import WEIGHTINGS, FlowField
@@ -24,6 +24,8 @@ __all__ = ["LOG_PERIOD", "TEACH_LEAD", "teach_letter", "learn_skill", "teach_and
 LOG_PERIOD = 0.01
 #: Settling time before the hand starts a demonstration [s].
 TEACH_LEAD = 0.3
+#: The teaching hand's stiffness [N/m] and damping [N s/m].
+HAND_K, HAND_D = 2000.0, 60.0
 
 
 def _teach_one(path, dt_path, hand_K, hand_D, arm=None):
@@ -49,7 +51,7 @@ def _teach_one(path, dt_path, hand_K, hand_D, arm=None):
 
 
 def teach_letter(name: str, n: int = 5, height: float = 0.19, time_scale: float = 4.0,
-                 hand_K: float = 2000.0, hand_D: float = 60.0, arm=None, progress=None):
+                 hand_K: float = HAND_K, hand_D: float = HAND_D, arm=None, progress=None):
     """Kinesthetic teaching of a built-in letter in simulation (on the WAM, or ``arm``).
 
     Parameters
@@ -102,9 +104,11 @@ def learn_skill(demos, weighting: str, n_components="auto", *, name="skill",
 
 
 def _teach_job(args):
-    name, teaching, arm = args
-    return name, teach_letter(name, teaching.demonstrations, teaching.letter_height,
-                              teaching.time_scale, arm=arm)
+    """One demonstration: ``(name, index, teaching, arm)`` -> ``(name, index, demo, peak)``."""
+    name, index, teaching, arm = args
+    paths, dt = letter_paths(name, teaching.demonstrations, teaching.letter_height)
+    demo, peak = _teach_one(paths[index], dt * teaching.time_scale, HAND_K, HAND_D, arm)
+    return name, index, demo, peak
 
 
 def _stand_in_demos(field: FlowField):
@@ -143,14 +147,26 @@ def teach_and_learn(cfg, out, progress, jobs=2):
     if builtin:
         progress(f"kinesthetic teaching in gravity compensation: {', '.join(builtin)} "
                  f"({cfg.teaching.demonstrations} demonstrations each)")
-        with process_pool(min(jobs, len(builtin))) as pool:
-            for name, (demos, info) in pool.map(_teach_job, [(n, cfg.teaching, cfg.arm)
-                                                                for n in builtin]):
-                demos_by_skill[name] = demos
-                save_demonstrations(out / f"demos_{name}.npz", demos, dt=LOG_PERIOD)
-                progress(f"  taught {name}: {len(demos)} demonstrations, peak hand force "
-                         f"{max(info['peak_hand_force']):.1f} N")
+        n = cfg.teaching.demonstrations
+        # One job per demonstration, so that the bar moves and the workers stay balanced.
+        tasks = [(name, i, cfg.teaching, cfg.arm) for name in builtin for i in range(n)]
+        taught, peaks = {}, {name: [] for name in builtin}
+        bar = progress_bar(len(tasks), "teaching", "demo")
+        with process_pool(min(jobs, len(tasks))) as pool:
+            for name, i, demo, peak in pool.map(_teach_job, tasks):
+                taught[name, i] = demo
+                peaks[name].append(peak)
+                bar.update()
+                if len(peaks[name]) == n:
+                    demos_by_skill[name] = [taught[name, k] for k in range(n)]
+                    save_demonstrations(out / f"demos_{name}.npz", demos_by_skill[name],
+                                        dt=LOG_PERIOD)
+                    progress(f"  taught {name}: {n} demonstrations, peak hand force "
+                             f"{max(peaks[name]):.1f} N")
+        bar.close()
     per_scheme = {}
+    fits = [s for s in cfg.skills if not s.file]
+    bar = progress_bar(len(WEIGHTINGS) * len(fits), "learning", "fit")
     for weighting in WEIGHTINGS:
         skills = {}
         for s in cfg.skills:
@@ -159,7 +175,9 @@ def teach_and_learn(cfg, out, progress, jobs=2):
             else:
                 skills[s.name] = learn_skill(demos_by_skill[s.name], weighting,
                                              cfg.teaching.n_components, name=s.name)
+                bar.update()
         per_scheme[weighting] = skills
+    bar.close()
     for s in cfg.skills:
         if s.file and s.name not in demos_by_skill:
             demos_by_skill[s.name] = _stand_in_demos(per_scheme[cfg.weighting][s.name])

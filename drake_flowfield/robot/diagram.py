@@ -483,7 +483,8 @@ def read_logs(built: ArmDiagram, context) -> dict:
     return out
 
 
-def simulate(built: ArmDiagram, duration, q0=None, v0=None, *, context=None, initialize=None):
+def simulate(built: ArmDiagram, duration, q0=None, v0=None, *, context=None, initialize=None,
+             on_advance=None):
     """Simulate a built diagram from rest (or ``v0``) and return the logs.
 
     Parameters
@@ -511,6 +512,9 @@ def simulate(built: ArmDiagram, duration, q0=None, v0=None, *, context=None, ini
         original would, its held orientation and anchor kept. Pass
         ``initialize=True`` for a fresh context whose time was set later
         than 0, ``False`` to keep a context at time 0 as it is.
+    on_advance : callable, optional
+        Called with the simulated time [s] after each 0.5 s of it (for a
+        progress display); the simulation is the same with or without it.
 
     Returns
     -------
@@ -535,7 +539,14 @@ def simulate(built: ArmDiagram, duration, q0=None, v0=None, *, context=None, ini
         logger.FindMutableLog(context).Clear()
     simulator = Simulator(built.diagram, context)
     simulator.Initialize(InitializeParams(suppress_initialization_events=not initialize))
-    simulator.AdvanceTo(context.get_time() + duration)
+    t_end = context.get_time() + duration
+    if on_advance is not None:
+        t = context.get_time()
+        while t < t_end - 1e-12:
+            t = min(t + 0.5, t_end)
+            simulator.AdvanceTo(t)
+            on_advance(t)
+    simulator.AdvanceTo(t_end)
     return read_logs(built, simulator.get_context())
 
 
