@@ -101,19 +101,27 @@ def _figure(demos, times, n_components, path):
     gx, gy = np.meshgrid(np.linspace(lo[0] - pad[0], hi[0] + pad[0], 120),
                          np.linspace(lo[1] - pad[1], hi[1] + pad[1], 120))
     G = np.column_stack([gx.ravel(), gy.ravel()])
-    fig, axes = plt.subplots(1, 3, figsize=(13, 4.2), sharex=True, sharey=True)
+    # Each panel keeps the frame of the data: a rollout that diverges (gmm's may) leaves
+    # it rather than squeezing the fields into a corner.
+    fig, axes = plt.subplots(1, 3, figsize=(15, 4.6), layout="constrained")
     duration = float(times[0][-1] - times[0][0])
     for ax, w in zip(axes, WEIGHTINGS):
         f = FlowField(n_components, w).fit(X, Xdot)
         speed = np.linalg.norm(f.velocity(G), axis=1).reshape(gx.shape)
         im = ax.pcolormesh(gx, gy, speed, shading="auto", cmap="viridis")
+        left = 0
         for d in demos:
             ax.plot(d[:, 0], d[:, 1], color="0.85", lw=0.8)
             r = f.rollout(d[0], duration / 1000.0, 1000)
             ax.plot(r[:, 0], r[:, 1], color="tab:red", lw=1.0)
-        ax.set_title(f"{w} weights")
+            left += bool(np.any((r < lo - pad) | (r > hi + pad)))
+        ax.set_title(f"{w} weights" + (f" ({left} rollouts leave the frame)" if left else ""))
+        ax.set_xlim(gx[0, 0], gx[0, -1])
+        ax.set_ylim(gy[0, 0], gy[-1, 0])
+        ax.set_xlabel("x [data units]")
+        ax.set_ylabel("y [data units]")
         ax.set_aspect("equal")
-        fig.colorbar(im, ax=ax, shrink=0.8, label="commanded speed")
+        fig.colorbar(im, ax=ax, shrink=0.8, label="commanded speed [data units/s]")
     fig.suptitle("fields (colour: speed), demonstrations (light grey), rollouts (red)")
     fig.savefig(path, dpi=110, bbox_inches="tight")
     plt.close(fig)
