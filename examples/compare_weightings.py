@@ -28,12 +28,14 @@ Run::
 from __future__ import annotations
 
 import argparse
+import sys
 import json
 from pathlib import Path
 
 import numpy as np
 
 from drake_flowfield import WEIGHTINGS, FlowField, InputError, demonstrations_to_xy, load_letter
+from drake_flowfield._validate import writable_folder
 from drake_flowfield.bench.metrics import direction_error, far_field_speed, velocity_rmse
 from drake_flowfield.data.demos import load_demonstrations
 
@@ -99,36 +101,58 @@ def _figure(demos, times, n_components, path):
     gx, gy = np.meshgrid(np.linspace(lo[0] - pad[0], hi[0] + pad[0], 120),
                          np.linspace(lo[1] - pad[1], hi[1] + pad[1], 120))
     G = np.column_stack([gx.ravel(), gy.ravel()])
-    fig, axes = plt.subplots(1, 3, figsize=(13, 4.2), sharex=True, sharey=True)
+    # Each panel keeps the frame of the data: a rollout that diverges (gmm's may) leaves
+    # it rather than squeezing the fields into a corner.
+    fig, axes = plt.subplots(1, 3, figsize=(15, 4.6), layout="constrained")
     duration = float(times[0][-1] - times[0][0])
     for ax, w in zip(axes, WEIGHTINGS):
         f = FlowField(n_components, w).fit(X, Xdot)
         speed = np.linalg.norm(f.velocity(G), axis=1).reshape(gx.shape)
         im = ax.pcolormesh(gx, gy, speed, shading="auto", cmap="viridis")
+        left = 0
         for d in demos:
             ax.plot(d[:, 0], d[:, 1], color="0.85", lw=0.8)
             r = f.rollout(d[0], duration / 1000.0, 1000)
             ax.plot(r[:, 0], r[:, 1], color="tab:red", lw=1.0)
-        ax.set_title(f"{w} weights")
+            left += bool(np.any((r < lo - pad) | (r > hi + pad)))
+        ax.set_title(f"{w} weights" + (f" ({left} rollouts leave the frame)" if left else ""))
+        ax.set_xlim(gx[0, 0], gx[0, -1])
+        ax.set_ylim(gy[0, 0], gy[-1, 0])
+        ax.set_xlabel("x [data units]")
+        ax.set_ylabel("y [data units]")
         ax.set_aspect("equal")
-        fig.colorbar(im, ax=ax, shrink=0.8, label="commanded speed")
+        fig.colorbar(im, ax=ax, shrink=0.8, label="commanded speed [data units/s]")
     fig.suptitle("fields (colour: speed), demonstrations (light grey), rollouts (red)")
     fig.savefig(path, dpi=110, bbox_inches="tight")
     plt.close(fig)
 
 
+class _OneLineErrors(argparse.ArgumentParser):
+    """User errors as one line ``<prog>: error: ...`` and exit status 2 (no usage block)."""
+
+    def error(self, message):
+        print(f"{self.prog}: error: {message}", file=sys.stderr)
+        raise SystemExit(2)
+
+
 def main(argv=None) -> dict:
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p = _OneLineErrors(description=__doc__.splitlines()[0])
     src = p.add_mutually_exclusive_group()
     src.add_argument("--demos", type=Path, help="your demonstrations (.npz or .csv)")
-    src.add_argument("--letter", default="A", choices=["A", "B"], help="a built-in letter")
+    src.add_argument("--letter", default="A", type=str.upper, choices=["A", "B"],
+                     help="a built-in letter")
     src.add_argument("--lasa", metavar="MOTION", help="a LASA motion (needs the lasa extra)")
     p.add_argument("--components", default="8", help="K, or 'bic' (default 8)")
     p.add_argument("--folds", type=int, help="hold out only the first N demonstrations")
     p.add_argument("--out", type=Path, required=True, help="output folder (created)")
     args = p.parse_args(argv)
     try:
-        K = args.components if args.components == "bic" else int(args.components)
+        writable_folder(args.out)
+    except InputError as err:
+        p.error(str(err))
+    try:
+        K = args.components.lower() if args.components.lower() == "bic" else \
+            int(args.components) if args.components == "bic" else int(args.components)
     except ValueError:
         p.error(f"--components: expected an int or 'bic', got {args.components!r}")
     if args.folds is not None and args.folds < 1:
