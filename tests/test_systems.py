@@ -13,10 +13,12 @@ from drake_flowfield.robot.systems import (
     GraspSegment,
     HumanForceScript,
     ImpedanceController,
+    LiveHand,
     PushSegment,
     TipStateSource,
     TipVelocityEstimator,
     damped_task_inertia,
+    hand_force,
     min_jerk,
     rotation_error,
 )
@@ -588,6 +590,65 @@ def test_human_force_law_and_segments(wam):
         ctx = _human_context(human, t, p, v)
         np.testing.assert_array_equal(human.GetOutputPort("f_human_W").Eval(ctx), np.zeros(3))
         assert human.GetOutputPort("grasping").Eval(ctx)[0] == 0.0
+
+
+def _live_hand_at(hand, context, command, p_WH, v_WH=np.zeros(3)):
+    """Fix a LiveHand's inputs in ``context``."""
+    hand.GetInputPort("command").FixValue(context, command)
+    hand.GetInputPort("p_WH").FixValue(context, p_WH)
+    hand.GetInputPort("v_WH").FixValue(context, v_WH)
+
+
+def test_live_hand_moves_at_a_bounded_speed_and_holds_the_point_with_the_hand_law(wam):
+    plant, _, frame = wam
+    hand = LiveHand(plant, frame, K_h=400.0, D_h=20.0, max_speed=0.3, period=0.01)
+    target0 = np.array([0.6, 0.0, 0.5])
+    P, V = np.array([0.75, 0.05, 0.45]), np.array([0.0, 0.1, 0.0])
+    simulator = Simulator(hand)
+    context = simulator.get_mutable_context()
+    _live_hand_at(hand, context, np.r_[target0, 0.0], P, V)
+    simulator.Initialize()
+    # Open hand: at its target, no force at all.
+    np.testing.assert_array_equal(hand.GetOutputPort("p_hand").Eval(context), target0)
+    assert hand.GetOutputPort("spatial_force").Eval(context) == []
+    assert hand.GetOutputPort("grasping").Eval(context)[0] == 0.0
+    # Grasp with a target 10 cm from the point: the hand closes on the point, then heads
+    # for the target at 0.3 m/s, its position continuous between updates.
+    target1 = P + [-0.1, 0.0, 0.0]
+    hand.GetInputPort("command").FixValue(context, np.r_[target1, 1.0])
+    simulator.AdvanceTo(0.105)           # updates at 0 (the grasp), 0.01, ..., 0.10
+    t_grasp = 0.0
+    p_hand = hand.GetOutputPort("p_hand").Eval(context)
+    np.testing.assert_allclose(p_hand, P + [-0.3 * (0.105 - t_grasp), 0.0, 0.0], atol=1e-12)
+    expected = hand_force(p_hand, [-0.3, 0.0, 0.0], P, V, 400.0, 20.0)
+    np.testing.assert_allclose(hand.GetOutputPort("f_human_W").Eval(context), expected,
+                               atol=1e-12)
+    forces = hand.GetOutputPort("spatial_force").Eval(context)
+    assert len(forces) == 1 and forces[0].body_index == frame.body().index()
+    np.testing.assert_allclose(forces[0].F_Bq_W.translational(), expected, atol=1e-12)
+    assert hand.GetOutputPort("grasping").Eval(context)[0] == 1.0
+    # Arrived: at the target, at rest.
+    simulator.AdvanceTo(0.5)
+    np.testing.assert_allclose(hand.GetOutputPort("p_hand").Eval(context), target1, atol=1e-12)
+    np.testing.assert_allclose(hand.GetOutputPort("f_human_W").Eval(context),
+                               400.0 * (target1 - P) - 20.0 * V, atol=1e-9)
+    # A target that is not finite holds the hand; a release drops the force at once.
+    hand.GetInputPort("command").FixValue(context, [np.nan, 0.0, 0.0, 1.0])
+    simulator.AdvanceTo(0.6)
+    np.testing.assert_allclose(hand.GetOutputPort("p_hand").Eval(context), target1, atol=1e-12)
+    hand.GetInputPort("command").FixValue(context, np.r_[target1, 0.0])
+    simulator.AdvanceTo(0.615)
+    assert hand.GetOutputPort("spatial_force").Eval(context) == []
+    np.testing.assert_array_equal(hand.GetOutputPort("f_human_W").Eval(context), np.zeros(3))
+    # A bounded hand.
+    bounded = LiveHand(plant, frame, K_h=400.0, D_h=0.0, f_max=5.0)
+    simulator = Simulator(bounded)
+    context = simulator.get_mutable_context()
+    _live_hand_at(bounded, context, np.r_[P + [0.0, 0.5, 0.0], 1.0], P)
+    simulator.AdvanceTo(0.5)
+    assert np.linalg.norm(bounded.GetOutputPort("f_human_W").Eval(context)) == pytest.approx(5.0)
+    with pytest.raises(ValueError, match="max_speed"):
+        LiveHand(plant, frame, max_speed=0.0)
 
 
 def test_human_validation(wam):

@@ -15,6 +15,7 @@ from drake_flowfield.robot.systems import (
     FlowFieldSource,
     HumanForceScript,
     ImpedanceController,
+    LiveHand,
     TipStateSource,
 )
 from drake_flowfield.robot.systems.human import deprecated_point_keyword
@@ -24,6 +25,7 @@ __all__ = [
     "AddFlowFieldSource",
     "AddImpedanceController",
     "AddHumanForceScript",
+    "AddLiveHand",
 ]
 
 #: The controller's three desired inputs (and a FlowFieldSource's outputs).
@@ -157,9 +159,30 @@ def AddHumanForceScript(builder, plant, segments, frame, p_FH=None, *, name=None
         spatial force input.
     """
     p_FH = deprecated_point_keyword(p_FH, p_FT, "AddHumanForceScript")
-    name = name or "human"
+    return _AddHand(builder, plant, HumanForceScript(segments, plant, frame, p_FH), frame, p_FH,
+                    name or "human")
+
+
+def AddLiveHand(builder, plant, frame, p_FH=(0.0, 0.0, 0.0), *, name=None, **kwargs):
+    """Add a :class:`LiveHand` on a point H of ``frame`` and its own point source.
+
+    Wired as :func:`AddHumanForceScript` wires the scripted hand; its
+    ``command`` input (target and grasp) is left for the caller to connect.
+    ``kwargs`` go to :class:`LiveHand` (``K_h``, ``D_h``, ``f_max``,
+    ``max_speed``, ``period``, ``p_hand_initial``).
+
+    Returns
+    -------
+    LiveHand
+    """
+    return _AddHand(builder, plant, LiveHand(plant, frame, p_FH, **kwargs), frame, p_FH,
+                    name or "human")
+
+
+def _AddHand(builder, plant, human, frame, p_FH, name):
+    """Add a hand system with its point source (``<name>_point``, the plant's true state)."""
     point = AddTipStateSource(builder, plant, frame, p_FH, name=name + "_point", point="H")
-    human = builder.AddSystem(HumanForceScript(segments, plant, frame, p_FH))
+    human = builder.AddSystem(human)
     human.set_name(name)
     builder.Connect(point.GetOutputPort("p_WH"), human.GetInputPort("p_WH"))
     builder.Connect(point.GetOutputPort("v_WH"), human.GetInputPort("v_WH"))

@@ -1,11 +1,13 @@
 """Drake systems of drake_flowfield: the flow-field source, the impedance controller,
-the scripted human hand and the tip-state systems. Each keeps its state in its Context."""
+the scripted and the live human hand and the tip-state systems. Each keeps its state in its Context."""
 
 from drake_flowfield.robot.systems.flow_source import FlowFieldSource
 from drake_flowfield.robot.systems.human import (
     GraspSegment,
     HumanForceScript,
+    LiveHand,
     PushSegment,
+    hand_force,
     min_jerk,
 )
 from drake_flowfield.robot.systems.impedance import (
@@ -22,10 +24,12 @@ __all__ = [
     "HumanForceScript",
     "ImpedanceController",
     "ImpedanceGains",
+    "LiveHand",
     "PushSegment",
     "TipStateSource",
     "TipVelocityEstimator",
     "damped_task_inertia",
+    "hand_force",
     "min_jerk",
     "rotation_error",
 ]
