@@ -59,7 +59,8 @@ def test_exported_outputs_are_named_system_dot_port(both_forms):
     assert set(built.exported) == {"plant.state", "tip.p_WT", "tip.v_WT", "tip_true.p_WT",
                                    "tip_true.v_WT", "controller.actuation",
                                    "controller.fault", "source.weights", "source.fault",
-                                   "source.desired_WT", "human.f_human_W", "human.p_WH"}
+                                   "source.desired_WT", "human.f_human_W", "human.grasping",
+                                   "human.p_WH", "scene_graph.query"}
     context = initial_context(built)
     p_WT = built.diagram.GetOutputPort("tip.p_WT").Eval(context)
     np.testing.assert_allclose(p_WT, built.tip_frame.CalcPoseInWorld(

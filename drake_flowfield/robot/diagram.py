@@ -5,7 +5,7 @@ The diagram (all headless, no Meshcat)::
     plant --state--> [measurement] --> TipStateSource --p_WT, v_WT--> FlowFieldSource
     FlowFieldSource --desired_WT (, K_trans, D_trans)--> ImpedanceController
     [measurement] --estimated_state--> ImpedanceController --actuation--> plant
-    plant --state--> TipStateSource(point H) --p_WH, v_WH--> HumanForceScript
+    plant --state--> TipStateSource(point H) --p_WH, v_WH--> HumanForceScript (or LiveHand)
     HumanForceScript --spatial_force--> plant
 
 In the manner of the manipulation course's ``MakeHardwareStation``: an
@@ -55,6 +55,7 @@ from drake_flowfield.robot.builders import (
     AddFlowFieldSource,
     AddHumanForceScript,
     AddImpedanceController,
+    AddLiveHand,
     AddTipStateSource,
 )
 from drake_flowfield.robot.systems import FlowFieldSource, TipVelocityEstimator
@@ -140,21 +141,27 @@ class ControlConfig:
 
 @dataclasses.dataclass
 class HumanConfig:
-    """The scripted human hand.
+    """The human hand: scripted, or live (driven through an input of the diagram).
 
     Attributes
     ----------
     segments : sequence of GraspSegment / PushSegment
-        None by default (no human system then).
+        The scripted hand's; none by default (no human system then).
     frame : str, optional
         Frame of the grasped or pushed point H; default the tip frame.
     p_FH : array, shape (3,)
         The point H in ``frame`` [m].
+    live : dict, optional
+        A :class:`~drake_flowfield.robot.systems.LiveHand` instead of a
+        scripted hand, with these keyword arguments (``{}``: its defaults);
+        its ``command`` input (target (3) [m], grasp) is exported as the
+        diagram's input ``human.command``. Not with ``segments``.
     """
 
     segments: typing.Sequence = ()
     frame: typing.Optional[str] = None
     p_FH: typing.Sequence[float] = (0.0, 0.0, 0.0)
+    live: typing.Optional[dict] = None
 
 
 @dataclasses.dataclass
@@ -213,9 +220,12 @@ class ArmDiagram:
         measured tip, what the source and the controller see);
         ``tip_true.p_WT``, ``tip_true.v_WT`` (the plant's own tip, what the
         logs hold: the same signal as ``tip.*`` without a measurement model);
-        ``controller.actuation``, ``controller.fault`` and, where present,
-        ``source.desired_WT``, ``source.weights``, ``source.fault``,
-        ``human.f_human_W``, ``human.p_WH``.
+        ``controller.actuation``, ``controller.fault``, ``scene_graph.query``
+        (for a visualizer) and, where present, ``source.desired_WT``,
+        ``source.weights``, ``source.fault``, ``human.f_human_W``,
+        ``human.grasping``, ``human.p_WH`` and, for a live hand,
+        ``human.p_hand``. A live hand's ``human.command`` is the diagram's
+        input.
     """
 
     diagram: object
@@ -333,10 +343,12 @@ def _AddLogsAndExports(builder, built: ArmDiagram, log_period):
     ports["fault"] = ("controller.fault", ctrl.GetOutputPort("fault"))
     if human is not None:
         ports["f_human"] = ("human.f_human_W", human.GetOutputPort("f_human_W"))
-        ports["grasping"] = (None, human.GetOutputPort("grasping"))
+        ports["grasping"] = ("human.grasping", human.GetOutputPort("grasping"))
         ports["p_WH"] = ("human.p_WH",
                          builder.GetSubsystemByName(human.get_name() + "_point")
                          .GetOutputPort("p_WH"))
+        if human.HasOutputPort("p_hand"):
+            ports["p_hand"] = ("human.p_hand", human.GetOutputPort("p_hand"))
     if "estimator" in systems:
         ports["v_WT_estimated"] = (None, systems["estimator"].get_output_port(0))
     exported = []
@@ -348,7 +360,8 @@ def _AddLogsAndExports(builder, built: ArmDiagram, log_period):
             builder.ExportOutput(port, export)
             exported.append(export)
     unlogged = [("tip.p_WT", systems["tip"].GetOutputPort("p_WT")),     # the measured tip
-                ("tip.v_WT", systems["tip"].GetOutputPort("v_WT"))]
+                ("tip.v_WT", systems["tip"].GetOutputPort("v_WT")),
+                ("scene_graph.query", built.scene_graph.get_query_output_port())]
     if source is not None:
         unlogged.append(("source.desired_WT", source.GetOutputPort("desired_WT")))
     for export, port in unlogged:
@@ -401,10 +414,16 @@ def BuildArmDiagram(config: ArmDiagramConfig = None, field=None, *,
     systems = _AddControl(builder, {"plant": plant, "instance": instance, "frame": frame},
                           config.control, field, measured, source_factory)
     segments = list(config.human.segments)
-    if segments:
-        systems["human"] = AddHumanForceScript(
-            builder, plant, segments,
-            config.human.frame if config.human.frame is not None else frame, config.human.p_FH)
+    hand_frame = config.human.frame if config.human.frame is not None else frame
+    if config.human.live is not None:
+        if segments:
+            raise _validate.InputError("human: give segments (a scripted hand) or live, not both")
+        systems["human"] = AddLiveHand(builder, plant, hand_frame, config.human.p_FH,
+                                       **dict(config.human.live))
+        builder.ExportInput(systems["human"].GetInputPort("command"), "human.command")
+    elif segments:
+        systems["human"] = AddHumanForceScript(builder, plant, segments, hand_frame,
+                                               config.human.p_FH)
     if config.estimator_cutoff_hz is not None:
         est = builder.AddSystem(TipVelocityEstimator(plant.time_step(),
                                                      config.estimator_cutoff_hz))
@@ -423,14 +442,16 @@ def MakeArmDiagram(field=None, model=WAM_MODEL_URL, tip_frame=WAM_TIP_FRAME, *,
                    time_step=1e-3, q0=None, segments=(), human_frame=None,
                    p_FH=(0.0, 0.0, 0.0), p_WT_hold=None, controller=None,
                    field_period=0.01, source=None, log_period=None, with_board=True,
-                   board=WAM_BOARD, estimator_cutoff_hz=None, covariance_gains=None):
+                   board=WAM_BOARD, estimator_cutoff_hz=None, covariance_gains=None,
+                   live_hand=None):
     """:func:`BuildArmDiagram` with the configuration given as keywords.
 
     Each keyword is the attribute of the same name of :class:`ArmConfig`
     (``model``, ``tip_frame``, ``time_step``, ``q0``, ``with_board``,
     ``board``), :class:`ControlConfig` (``field_period``, ``source``,
     ``controller``, ``p_WT_hold``, ``covariance_gains``), :class:`HumanConfig`
-    (``segments``, ``human_frame`` for its ``frame``, ``p_FH``) or
+    (``segments``, ``human_frame`` for its ``frame``, ``p_FH``, ``live_hand`` for
+    its ``live``) or
     :class:`ArmDiagramConfig` (``log_period``, ``estimator_cutoff_hz``).
 
     Returns
@@ -443,7 +464,8 @@ def MakeArmDiagram(field=None, model=WAM_MODEL_URL, tip_frame=WAM_TIP_FRAME, *,
         control=ControlConfig(field_period=field_period, source=dict(source or {}),
                               controller=dict(controller or {}), p_WT_hold=p_WT_hold,
                               covariance_gains=covariance_gains),
-        human=HumanConfig(segments=tuple(segments), frame=human_frame, p_FH=p_FH),
+        human=HumanConfig(segments=tuple(segments), frame=human_frame, p_FH=p_FH,
+                          live=live_hand),
         log_period=log_period, estimator_cutoff_hz=estimator_cutoff_hz)
     return BuildArmDiagram(config, field)
 
