@@ -22,8 +22,8 @@ from drake_flowfield.experiments.config import ScenarioConfig, parse_target
 from drake_flowfield.experiments.teaching import LOG_PERIOD, teach_and_learn
 from drake_flowfield.learning.flowfield import FlowField
 
-__all__ = ["RUN_KEYS", "away_point", "path_point", "human_segments", "run_scenario",
-           "write_run", "write_replay", "main_run"]
+__all__ = ["RUN_KEYS", "away_point", "path_point", "human_segments", "scenario_diagram",
+           "run_scenario", "write_run", "write_replay", "main_run"]
 
 #: The arrays of a run file (see the README's file formats).
 RUN_KEYS = ("t", "q", "p_WT", "v_WT", "p_WT_desired", "v_WT_desired", "a_WT_desired",
@@ -115,6 +115,57 @@ def _initial_posture(cfg: ScenarioConfig, demos_by_skill) -> np.ndarray:
     return WamPenIK(p0)
 
 
+def scenario_diagram(cfg: ScenarioConfig, skills: dict, demos_by_skill: dict, *,
+                     live_hand=None):
+    """The closed loop of one scenario, built but not simulated.
+
+    Parameters
+    ----------
+    cfg : ScenarioConfig
+    skills : dict of str -> FlowField
+        One fitted field per skill (pooled here under ``cfg.weighting``).
+    demos_by_skill : dict of str -> list of ndarray (T_i, 3)
+        The demonstrations [m] (for the start point and the away point).
+    live_hand : dict, optional
+        A live hand with these :class:`~drake_flowfield.robot.systems.LiveHand`
+        keyword arguments instead of the scenario's scripted grasps and pushes
+        (the diagram's input ``human.command`` then drives it).
+
+    Returns
+    -------
+    built
+        What :func:`~drake_flowfield.robot.diagram.MakeArmDiagram` returned.
+    field : FlowField
+        The pooled field.
+    q0 : ndarray, shape (nq,)
+        The initial posture [rad].
+    """
+    from drake_flowfield.robot.diagram import MakeArmDiagram
+
+    field = FlowField.union([skills[s.name] for s in cfg.skills],
+                            names=[s.name for s in cfg.skills], weighting=cfg.weighting)
+    q0 = _initial_posture(cfg, demos_by_skill)
+    g = cfg.gains
+    controller = dict(period=cfg.torque_period, K_trans=g.K_trans, D_trans=g.D_trans,
+                      K_rot=tuple(g.K_rot), D_rot=tuple(g.D_rot), null_damping=g.null_damping)
+    commanded = field
+    if cfg.max_speed > 0:
+        from drake_flowfield.learning.safety import BoundedField
+        commanded = BoundedField(field, max_speed=cfg.max_speed,
+                                 max_acceleration=cfg.max_acceleration or 2.0)
+    gains = None
+    if g.from_covariances:
+        from drake_flowfield.learning.stiffness import CovarianceGains
+        gains = CovarianceGains(field, g.k_min, g.k_max, K_default=g.K_trans,
+                                D_default=g.D_trans)
+    segments = human_segments(cfg, demos_by_skill) if live_hand is None else ()
+    built = MakeArmDiagram(commanded, q0=q0, segments=segments,
+                           time_step=cfg.time_step, field_period=cfg.field_period,
+                           controller=controller, log_period=LOG_PERIOD,
+                           covariance_gains=gains, live_hand=live_hand)
+    return built, field, q0
+
+
 def run_scenario(cfg: ScenarioConfig, skills: dict, demos_by_skill: dict):
     """Simulate one scenario.
 
@@ -135,38 +186,20 @@ def run_scenario(cfg: ScenarioConfig, skills: dict, demos_by_skill: dict):
     built
         What :func:`~drake_flowfield.robot.diagram.MakeArmDiagram` returned.
     """
-    from drake_flowfield.robot.diagram import MakeArmDiagram, simulate
+    from drake_flowfield.robot.diagram import simulate
 
-    field = FlowField.union([skills[s.name] for s in cfg.skills],
-                            names=[s.name for s in cfg.skills], weighting=cfg.weighting)
-    q0 = _initial_posture(cfg, demos_by_skill)
-    g = cfg.gains
-    controller = dict(period=cfg.torque_period, K_trans=g.K_trans, D_trans=g.D_trans,
-                      K_rot=tuple(g.K_rot), D_rot=tuple(g.D_rot), null_damping=g.null_damping)
-    commanded = field
-    if cfg.max_speed > 0:
-        from drake_flowfield.learning.safety import BoundedField
-        commanded = BoundedField(field, max_speed=cfg.max_speed,
-                                 max_acceleration=cfg.max_acceleration or 2.0)
-    gains = None
-    if g.from_covariances:
-        from drake_flowfield.learning.stiffness import CovarianceGains
-        gains = CovarianceGains(field, g.k_min, g.k_max, K_default=g.K_trans,
-                                D_default=g.D_trans)
-    built = MakeArmDiagram(commanded, q0=q0, segments=human_segments(cfg, demos_by_skill),
-                           time_step=cfg.time_step, field_period=cfg.field_period,
-                           controller=controller, log_period=LOG_PERIOD,
-                           covariance_gains=gains)
+    built, field, _ = scenario_diagram(cfg, skills, demos_by_skill)
     logs = simulate(built, cfg.duration)
     if "grasping" not in logs:
         logs["grasping"] = np.zeros((len(logs["t"]), 1))
     return logs, field, built
 
 
-def write_run(out: Path, cfg: ScenarioConfig, logs) -> Path:
-    """Write ``<scenario>_<weighting>.npz`` with the README's arrays."""
+def write_run(out: Path, cfg: ScenarioConfig, logs, extra=()) -> Path:
+    """Write ``<scenario>_<weighting>.npz`` with the README's arrays (and the logs named in
+    ``extra``)."""
     path = out / f"{cfg.name}_{cfg.weighting}.npz"
-    arrays = {k: np.asarray(logs[k]) for k in RUN_KEYS}
+    arrays = {k: np.asarray(logs[k]) for k in (*RUN_KEYS, *extra)}
     arrays["t"] = arrays["t"].reshape(-1)
     atomic_savez(path, **arrays)
     return path
