@@ -5,6 +5,8 @@ Subcommands:
 - ``demo --out DIR``: the paper's experiments end to end (teaching, learning,
   the stop-and-switch script under every weighting scheme, metrics, figures).
 - ``run SCENARIO.yaml --out DIR``: one scenario described in YAML.
+- ``live [SCENARIO.yaml]``: the closed loop in real time in the browser (Meshcat);
+  you are the hand.
 - ``learn DEMOS --out SKILL``: fit a skill from a demonstration file (by default
   the chained fit, K automatic, velocities smoothed over 0.3 s; ``learn --help``).
 - ``bench lasa --out DIR``: the LASA handwriting benchmark.
@@ -271,6 +273,22 @@ def cmd_run(args) -> int:
     return main_run(scenario, _out_dir(args.out), html=args.html)
 
 
+def cmd_live(args) -> int:
+    from drake_flowfield.experiments.config import load_scenario
+    from drake_flowfield.experiments.live import default_live_scenario, main_live, open_meshcat
+
+    if not (args.realtime_rate >= 0 and args.realtime_rate < float("inf")):
+        raise UserError(f"--realtime-rate: expected a finite number >= 0, got "
+                        f"{args.realtime_rate}")
+    cfg = load_scenario(args.scenario) if args.scenario else default_live_scenario()
+    meshcat = open_meshcat(args.port)           # a port in use is refused before any work
+    _draw_to_files()
+    return main_live(cfg, _out_dir(args.out), meshcat, duration=args.duration,
+                     wait=not args.no_wait, realtime_rate=args.realtime_rate, html=args.html,
+                     open_browser=args.open, weighting=args.weighting,
+                     torque_period=args.torque_period)
+
+
 def cmd_robustness(args) -> int:
     from drake_flowfield.experiments.campaign import main_robustness
     from drake_flowfield.experiments.robustness import KINDS
@@ -308,6 +326,41 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", required=True, help="output folder (created)")
     p.add_argument("--html", action="store_true",
                    help="also write replay_<scenario>_<weighting>.html (Meshcat, opens offline)")
+
+    p = sub.add_parser(
+        "live", help="the arm in the browser (Meshcat) in real time; you grasp and guide it",
+        description="Run the closed loop of a scenario's skills paced to real time, drawn in "
+                    "Meshcat (headless: open the printed address in a browser). Sliders and "
+                    "keys move a hand's target, Grasp closes it on the pen tip (the scripted "
+                    "grasps' spring-damper), Release lets go, Stop ends and writes the run "
+                    "file; with no browser connected the hand lets go; Ctrl-C ends as Stop.")
+    p.add_argument("scenario", nargs="?", default="",
+                   help="scenario YAML file (its skills, weighting, gains, periods; its grasps "
+                        "and pushes are left out). Default: the demo's letters A and B, "
+                        "taught in simulation first (about 30 s), gated weights")
+    p.add_argument("--out", default="live",
+                   help="output folder (created): the run file live_<scenario>_<weighting>.npz, "
+                        "the taught skills (default: ./live)")
+    p.add_argument("--port", type=int, default=None,
+                   help="Meshcat's port (default: the first free one from 7000; 0: any)")
+    p.add_argument("--weighting", default=None, choices=["independent", "gmm", "gated"],
+                   help="weighting scheme (default: the scenario's)")
+    p.add_argument("--torque-period", type=_positive_seconds, default=None, metavar="SECONDS",
+                   help="the impedance controller's period [s] (default: the scenario's, "
+                        "0.001)")
+    p.add_argument("--duration", type=_positive_seconds, default=None, metavar="SECONDS",
+                   help="stop after this much simulated time (default: run until Stop or "
+                        "Ctrl-C)")
+    p.add_argument("--no-wait", action="store_true",
+                   help="start at once instead of when the first browser connects")
+    p.add_argument("--realtime-rate", type=float, default=1.0, metavar="RATE",
+                   help="the Simulator's target realtime rate (default 1; 0: as fast as it "
+                        "goes)")
+    p.add_argument("--html", action="store_true",
+                   help="also write replay_live_<scenario>_<weighting>.html (opens offline)")
+    p.add_argument("--open", action="store_true",
+                   help="open the page in this machine's web browser (default: only print "
+                        "its address)")
 
     p = sub.add_parser(
         "learn", help="fit a skill from a demonstration file (.npz or .csv)",
@@ -379,7 +432,7 @@ def main(argv=None) -> int:
     args, rest = parser.parse_known_args(argv)
     if rest and args.command != "bench":
         parser.error(f"unrecognized arguments: {' '.join(rest)}")
-    commands = {"learn": cmd_learn, "demo": cmd_demo, "run": cmd_run,
+    commands = {"learn": cmd_learn, "demo": cmd_demo, "run": cmd_run, "live": cmd_live,
                 "robustness": cmd_robustness,
                 "bench": lambda a: cmd_bench(a, rest)}
     try:

@@ -1,0 +1,365 @@
+"""The ``live`` command: the closed loop in real time in the browser, a person as the hand.
+
+The scenario's skills are taught and learned as for ``run`` (or loaded from
+its skill files); its scripted grasps and pushes are left out: a
+:class:`~drake_flowfield.robot.systems.LiveHand` takes their place, driven
+from Meshcat's controls by a :class:`~drake_flowfield.robot.live.MeshcatHandTeleop`
+(:mod:`drake_flowfield.robot.live`). The closed loop is the scenario's own
+(:func:`~drake_flowfield.experiments.runs.scenario_diagram`, so every
+controller option of a scenario applies), with the speed bound on: a scenario
+without ``max_speed`` gets :data:`LIVE_MAX_SPEED`. The diagram::
+
+    [arm diagram of the scenario] --human.p_WH--> MeshcatHandTeleop --command--> human.command
+    [arm diagram] --scene_graph.query--> MeshcatVisualizer
+    [arm diagram] --tip, desired, weights, hand--> LiveDisplay
+
+It runs paced to real time (Drake's ``Simulator`` with a target realtime
+rate) from the moment a browser connects, in chunks of :data:`CHUNK`
+simulated seconds, until Stop, Ctrl-C (SIGINT or SIGTERM) or ``duration``;
+then the run's log is written as ``run`` writes it
+(:func:`~drake_flowfield.experiments.runs.write_run`), with the hand's
+position and grasp flag added (:data:`LIVE_EXTRA_KEYS`).
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import signal
+import time
+from pathlib import Path
+
+import numpy as np
+
+from drake_flowfield._validate import InputError
+from drake_flowfield.experiments._jobs import Progress
+from drake_flowfield.experiments.config import ScenarioConfig, load_scenario
+from drake_flowfield.experiments.teaching import LOG_PERIOD
+from drake_flowfield.learning.safety import DEFAULT_MAX_SPEED
+
+__all__ = ["CHUNK", "LIVE_EXTRA_KEYS", "LIVE_HAND", "LIVE_MAX_SPEED", "LiveLoop",
+           "build_live_loop", "default_live_scenario", "live_scenario", "main_live",
+           "open_meshcat", "run_live", "slider_box"]
+
+#: The speed bound [m/s] where the scenario sets none (ISO 10218-1's reduced speed).
+LIVE_MAX_SPEED = DEFAULT_MAX_SPEED
+#: The live hand (:class:`~drake_flowfield.robot.systems.LiveHand`): the scripted
+#: grasps' stiffness [N/m] and damping [N s/m], a bound on its force [N], a person's
+#: top speed [m/s] and the update period of its motion [s].
+LIVE_HAND = dict(K_h=500.0, D_h=30.0, f_max=80.0, max_speed=0.3, period=0.01)
+#: The arrays a live run file holds beyond ``run``'s: ``p_hand`` (N, 3) [m], ``grasping`` (N, 1).
+LIVE_EXTRA_KEYS = ("p_hand", "grasping")
+#: Simulated time per call of ``Simulator.AdvanceTo`` [s]: how often Stop and Ctrl-C are seen.
+CHUNK = 0.1
+#: How often the achieved realtime rate is printed [simulated s].
+REPORT_PERIOD = 5.0
+#: The target sliders reach this far beyond the demonstrations [m].
+SLIDER_MARGIN = 0.35
+#: Meshcat's arm drawing period [s].
+VISUALIZER_PERIOD = 1.0 / 30.0
+#: The camera and the point it looks at, from the demonstrations' centre [m], world frame.
+CAMERA_FROM_CENTER = np.array([-0.77, -0.6, 0.28])
+CAMERA_TARGET_FROM_CENTER = np.array([-0.07, 0.0, 0.0])
+
+
+def default_live_scenario() -> ScenarioConfig:
+    """The demo's letters A and B (``examples/stop_and_switch.yaml``), gated weights."""
+    from drake_flowfield.resources import examples_dir
+
+    cfg = load_scenario(examples_dir() / "stop_and_switch.yaml")
+    cfg.name = "letters"
+    cfg.weighting = "gated"
+    return cfg
+
+
+def live_scenario(cfg: ScenarioConfig, *, weighting=None, torque_period=None) -> ScenarioConfig:
+    """A copy of ``cfg`` for a live run: named ``live_<name>``, no scripted grasps or
+    pushes, the speed bound on (:data:`LIVE_MAX_SPEED` unless ``max_speed`` is set), and
+    ``weighting`` and ``torque_period`` [s] if given."""
+    cfg = copy.deepcopy(cfg)
+    cfg.name = f"live_{cfg.name}"
+    cfg.grasps, cfg.pushes = [], []
+    if cfg.max_speed <= 0:
+        cfg.max_speed = LIVE_MAX_SPEED
+    if weighting is not None:
+        cfg.weighting = weighting
+    if torque_period is not None:
+        cfg.torque_period = torque_period
+    return cfg.validate(cfg.name)
+
+
+def open_meshcat(port=None):
+    """Drake's Meshcat on ``port`` (None: the first free port from 7000); InputError if the
+    port cannot be had."""
+    from pydrake.geometry import Meshcat
+
+    if port is not None and not (port == 0 or 1024 <= port <= 65535):
+        raise InputError(f"--port: expected 0 (any free port) or a port in 1024..65535, "
+                         f"got {port}")
+    try:
+        return Meshcat(port)
+    except RuntimeError as err:
+        where = f"port {port} is in use" if port is not None else "no free port in 7000-7999"
+        raise InputError(f"--port: Meshcat cannot listen: {where} ({err})") from None
+
+
+def slider_box(demos_by_skill: dict, p_start, board=None, margin: float = SLIDER_MARGIN):
+    """The target sliders' ranges, lower and upper (3,) [m]: the demonstrations and the
+    start ``margin`` wide, and on the writer's side of a board's drawing plane."""
+    points = np.vstack([np.vstack(d) for d in demos_by_skill.values()] + [np.reshape(p_start,
+                                                                                     (1, 3))])
+    lower, upper = points.min(axis=0) - margin, points.max(axis=0) + margin
+    if board is not None:
+        upper[0] = min(upper[0], board.drawing_x + 0.01)
+    return lower, upper
+
+
+@dataclasses.dataclass
+class LiveLoop:
+    """What :func:`build_live_loop` built.
+
+    Attributes
+    ----------
+    diagram : Diagram
+        The arm's diagram with the teleop, the display and the visualizer.
+    built : ArmDiagram
+        The arm's diagram (its loggers read from ``context``).
+    context : Context
+        The root context, the arm at ``q0``.
+    teleop : MeshcatHandTeleop
+    display : LiveDisplay
+    field : FlowField
+        The pooled field (unbounded).
+    meshcat : Meshcat
+    p_start : ndarray, shape (3,)
+        The tip's initial position [m].
+    """
+
+    diagram: object
+    built: object
+    context: object
+    teleop: object
+    display: object
+    field: object
+    meshcat: object
+    p_start: np.ndarray
+
+
+def build_live_loop(cfg: ScenarioConfig, skills: dict, demos_by_skill: dict, meshcat, *,
+                    on_message=None) -> LiveLoop:
+    """The scenario's closed loop with a live hand, driven and drawn in ``meshcat``.
+
+    Parameters
+    ----------
+    cfg : ScenarioConfig
+        As :func:`live_scenario` made it.
+    skills : dict of str -> FlowField
+    demos_by_skill : dict of str -> list of ndarray (T_i, 3)
+    meshcat : Meshcat
+    on_message : callable, optional
+        Told of grasps, releases, a lost connection, Stop (one line each).
+    """
+    from pydrake.geometry import MeshcatVisualizer, MeshcatVisualizerParams
+    from pydrake.systems.framework import DiagramBuilder
+
+    from drake_flowfield.experiments.runs import scenario_diagram
+    from drake_flowfield.robot.arm import WAM_BOARD
+    from drake_flowfield.robot.live import LiveDisplay, MeshcatHandTeleop, draw_skills
+
+    built, field, q0 = scenario_diagram(cfg, skills, demos_by_skill, live_hand=dict(LIVE_HAND))
+    plant = built.plant
+    default = plant.CreateDefaultContext()
+    plant.SetPositions(default, built.instance, q0)
+    p_start = built.tip_frame.CalcPoseInWorld(default).translation().copy()
+    lower, upper = slider_box(demos_by_skill, p_start, WAM_BOARD)
+
+    builder = DiagramBuilder()
+    arm = builder.AddSystem(built.diagram)
+    teleop = builder.AddSystem(MeshcatHandTeleop(meshcat, p_start, lower, upper,
+                                                 on_message=on_message))
+    teleop.set_name("meshcat_hand_teleop")
+    builder.Connect(arm.GetOutputPort("human.p_WH"), teleop.GetInputPort("p_WH"))
+    builder.Connect(teleop.GetOutputPort("command"), arm.GetInputPort("human.command"))
+    display = builder.AddSystem(LiveDisplay(meshcat, field.n_components_))
+    display.set_name("live_display")
+    for name, export in (("p_WT", "tip_true.p_WT"), ("desired_WT", "source.desired_WT"),
+                         ("weights", "source.weights"), ("p_hand", "human.p_hand"),
+                         ("grasping", "human.grasping")):
+        builder.Connect(arm.GetOutputPort(export), display.GetInputPort(name))
+    builder.Connect(teleop.GetOutputPort("command"), display.GetInputPort("command"))
+    MeshcatVisualizer.AddToBuilder(builder, arm.GetOutputPort("scene_graph.query"), meshcat,
+                                   MeshcatVisualizerParams(publish_period=VISUALIZER_PERIOD))
+    diagram = builder.Build()
+    diagram.set_name("live")
+    context = diagram.CreateDefaultContext()
+    plant_context = plant.GetMyMutableContextFromRoot(context)
+    plant.SetPositions(plant_context, built.instance, q0)
+    plant.SetVelocities(plant_context, built.instance, np.zeros(plant.num_velocities(
+        built.instance)))
+    draw_skills(meshcat, field, demos_by_skill)
+    # Look at the board and the arm from the arm's right, above the shoulder.
+    center = np.mean(np.vstack([np.vstack(d) for d in demos_by_skill.values()]), axis=0)
+    meshcat.SetCameraPose(center + CAMERA_FROM_CENTER, center + CAMERA_TARGET_FROM_CENTER)
+    return LiveLoop(diagram=diagram, built=built, context=context, teleop=teleop,
+                    display=display, field=field, meshcat=meshcat, p_start=p_start)
+
+
+@dataclasses.dataclass
+class LiveResult:
+    """How a live run ended: ``logs`` (as :func:`~drake_flowfield.robot.diagram.read_logs`),
+    ``reason`` (``"stop"``, ``"interrupt"``, ``"duration"``), the simulated time [s] and
+    the achieved realtime rate over the run."""
+
+    logs: dict
+    reason: str
+    sim_time: float
+    realtime_rate: float
+
+
+def run_live(loop: LiveLoop, *, realtime_rate=1.0, duration=None, wait=True,
+             interrupted=lambda: False, report=print) -> LiveResult:
+    """Run the live loop paced to real time until Stop, ``interrupted()`` or ``duration``.
+
+    Parameters
+    ----------
+    loop : LiveLoop
+    realtime_rate : float, default=1.0
+        The Simulator's target realtime rate (0: as fast as it goes).
+    duration : float, optional
+        Stop after this much simulated time [s].
+    wait : bool, default=True
+        Start when a browser connects (the arm is drawn and still until then).
+    interrupted : callable
+        Polled between chunks (and while waiting); True ends the run.
+    report : callable
+        Gets one line of text: the start and the realtime rate every
+        :data:`REPORT_PERIOD` simulated seconds.
+    """
+    from pydrake.systems.analysis import Simulator
+
+    from drake_flowfield.robot.diagram import read_logs
+
+    simulator = Simulator(loop.diagram, loop.context)
+    simulator.set_target_realtime_rate(realtime_rate)
+    simulator.Initialize()
+    if wait:
+        report("waiting for a browser to connect (the simulation starts then)")
+        while loop.meshcat.GetNumActiveConnections() == 0 and not interrupted():
+            time.sleep(0.05)
+    context = simulator.get_context()
+    stop = loop.teleop.GetOutputPort("stop")
+    teleop_context = loop.teleop.GetMyContextFromRoot(context)
+    reason = "interrupt" if interrupted() else None
+    if reason is None:
+        report(f"running, paced to {realtime_rate:g}x real time" if realtime_rate > 0 else
+               "running as fast as it goes")
+    simulator.ResetStatistics()
+    window = (context.get_time(), time.perf_counter())
+    t_end = np.inf if duration is None else context.get_time() + duration
+    while reason is None:
+        t = context.get_time()
+        simulator.AdvanceTo(min(t + CHUNK, t_end))
+        t = context.get_time()
+        if stop.Eval(teleop_context)[0] > 0.5:
+            reason = "stop"
+        elif interrupted():
+            reason = "interrupt"
+        elif t >= t_end - 1e-9:
+            reason = "duration"
+        if t - window[0] >= REPORT_PERIOD - 1e-9:
+            now = time.perf_counter()
+            report(f"t = {t:7.1f} s, realtime rate {(t - window[0]) / (now - window[1]):.2f} "
+                   f"(last {t - window[0]:.0f} s)")
+            window = (t, now)
+    rate = simulator.get_actual_realtime_rate()
+    return LiveResult(logs=read_logs(loop.built, context), reason=reason,
+                      sim_time=context.get_time(), realtime_rate=rate)
+
+
+class _Interrupts:
+    """SIGINT and SIGTERM set a flag while inside (a second one raises KeyboardInterrupt)."""
+
+    def __init__(self):
+        self.flag = False
+        self._previous = {}
+
+    def _handler(self, signum, frame):
+        if self.flag:
+            raise KeyboardInterrupt
+        self.flag = True
+
+    def __enter__(self):
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            self._previous[sig] = signal.signal(sig, self._handler)
+        return self
+
+    def __exit__(self, *exc):
+        for sig, handler in self._previous.items():
+            signal.signal(sig, handler)
+        return False
+
+
+def _summary(logs) -> str:
+    """One line on a live run's log: the grasps, the hand force, the commanded speed."""
+    grasping = logs["grasping"][:, 0] > 0.5
+    grasps = int(np.sum(np.diff(grasping.astype(int)) > 0) + grasping[0])
+    held = float(np.sum(grasping)) * LOG_PERIOD
+    force = float(np.max(np.linalg.norm(logs["f_human"], axis=1)))
+    speed = float(np.max(np.linalg.norm(logs["v_WT_desired"], axis=1)))
+    return (f"{grasps} grasps, {held:.1f} s held, peak hand force {force:.1f} N, peak commanded "
+            f"speed {speed:.3f} m/s")
+
+
+def main_live(cfg: ScenarioConfig, out: Path, meshcat=None, *, duration=None, wait=True,
+              realtime_rate=1.0, html=False, open_browser=False, weighting=None,
+              torque_period=None) -> int:
+    """``drake-flowfield live [SCENARIO.yaml]``: see the module's docstring and the README.
+
+    ``meshcat`` defaults to :func:`open_meshcat`'s; ``cfg`` is made live by
+    :func:`live_scenario` (with ``weighting`` and ``torque_period``); the other
+    keywords are :func:`run_live`'s, ``html`` (write a replay) and
+    ``open_browser``.
+    """
+    from drake_flowfield.experiments.runs import write_replay, write_run
+    from drake_flowfield.experiments.teaching import teach_and_learn
+
+    progress = Progress()
+    cfg = live_scenario(cfg, weighting=weighting, torque_period=torque_period)
+    meshcat = open_meshcat() if meshcat is None else meshcat
+    url = meshcat.web_url()
+    progress(f"Meshcat: open {url} in a browser")
+    if open_browser:
+        import webbrowser
+
+        webbrowser.open(url)
+    demos_by_skill, per_scheme = teach_and_learn(cfg, out, progress, jobs=2)
+    skills = per_scheme[cfg.weighting]
+    for s in cfg.skills:
+        if not s.file:
+            skills[s.name].save(out / f"skill_{s.name}_{cfg.weighting}.json")
+    loop = build_live_loop(cfg, skills, demos_by_skill, meshcat, on_message=progress)
+    progress(f"skills {', '.join(s.name for s in cfg.skills)}, {cfg.weighting} weights, "
+             f"{loop.field.n_components_} regions; speed bound {cfg.max_speed:g} m/s; torque "
+             f"loop {cfg.torque_period * 1e3:g} ms, field {cfg.field_period * 1e3:g} ms, "
+             f"plant step {cfg.time_step * 1e3:g} ms")
+    progress(f"ready at {url}: sliders and keys move the hand's target (S/W: x, arrows: y "
+             "and z), G grasps, R releases, Stop ends; Ctrl-C here ends too")
+    with _Interrupts() as interrupts:
+        result = run_live(loop, realtime_rate=realtime_rate, duration=duration, wait=wait,
+                          interrupted=lambda: interrupts.flag, report=progress)
+    how = {"stop": "Stop pressed", "interrupt": "interrupted", "duration": "duration reached"}
+    progress(f"{how[result.reason]} at t = {result.sim_time:.2f} s; achieved realtime rate "
+             f"{result.realtime_rate:.2f} over the run")
+    logs = result.logs
+    if len(logs["t"]) == 0:
+        progress("nothing was simulated; no run file written")
+        return 0
+    path = write_run(out, cfg, logs, extra=LIVE_EXTRA_KEYS)
+    progress(f"wrote {path}")
+    progress(_summary(logs))
+    if html:
+        replay = write_replay(out, f"{cfg.name}_{cfg.weighting}", logs, demos_by_skill,
+                              cfg.weighting)
+        progress(f"wrote {replay}")
+    meshcat.DeleteAddedControls()
+    return 0
