@@ -40,3 +40,27 @@ def demo_out(tmp_path_factory):
     print(proc.stdout[-3000:])
     assert proc.returncode == 0, proc.stderr[-3000:]
     return out
+
+
+@pytest.fixture(scope="session")
+def line_scenario(tmp_path_factory):
+    """A scenario of one small learned skill, no teaching: an arch 12 cm wide and 4 cm high
+    on the WAM's board, drawn left to right (+y) in about 1.5 s, gated weights. Returns the
+    YAML file's path (the skill file L.json beside it)."""
+    import numpy as np
+
+    from drake_flowfield.experiments.teaching import LOG_PERIOD, learn_skill
+    from drake_flowfield.robot.arm import WAM_BOARD
+
+    out = tmp_path_factory.mktemp("line")
+    rng = np.random.default_rng(0)
+    s = np.linspace(0.0, 1.0, int(round(1.5 / LOG_PERIOD)) + 1)
+    s = s * s * (3.0 - 2.0 * s)                                     # at rest at both ends
+    demos = [np.column_stack([np.full_like(s, WAM_BOARD.drawing_x), -0.06 + 0.12 * s,
+                              WAM_BOARD.center[2] + 0.04 * np.sin(np.pi * s)
+                              + 0.002 * rng.standard_normal()]) for _ in range(4)]
+    learn_skill(demos, "gated", name="L").save(out / "L.json")
+    path = out / "line.yaml"
+    path.write_text("name: line\nweighting: gated\nskills:\n  - name: L\n    file: L.json\n"
+                    "start_skill: L\n")
+    return path

@@ -1,0 +1,362 @@
+"""In a real browser: ``drake-flowfield live`` driven from headless Chromium, and the
+``--html`` replays opened offline.
+
+Chromium and ChromeDriver are the distribution's (Debian's ``chromium`` and
+``chromium-driver``, which ``.ci/run`` installs), driven by Selenium; nothing is
+downloaded. Headless Chromium draws WebGL only with software rendering
+(SwiftShader), switched on below. The tests are skipped, saying why, only where no
+Chromium is installed.
+"""
+
+import io
+import queue
+import shutil
+import socket
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from drake_flowfield.experiments.live import LIVE_EXTRA_KEYS
+from drake_flowfield.experiments.runs import RUN_KEYS
+
+#: Flags that work on these machines (the machine notes): no network chatter, a fresh
+#: profile (added per browser), software WebGL.
+CHROMIUM_FLAGS = ("--headless", "--no-sandbox", "--disable-gpu", "--disable-quic",
+                  "--no-first-run", "--disable-background-networking",
+                  "--disable-component-update", "--disable-sync",
+                  "--enable-unsafe-swiftshader", "--use-angle=swiftshader",
+                  "--window-size=900,700")
+
+
+def _executable(*candidates):
+    for c in candidates:
+        found = shutil.which(c) if "/" not in c else (c if Path(c).is_file() else None)
+        if found:
+            return found
+    return None
+
+
+@pytest.fixture(scope="module")
+def chromium():
+    """(chromium, chromedriver) paths; the test is skipped where either is missing."""
+    browser = _executable("/usr/bin/chromium", "chromium", "chromium-browser")
+    driver = _executable("/usr/bin/chromedriver", "chromedriver")
+    if browser is None or driver is None:
+        pytest.skip("no Chromium and ChromeDriver installed (Debian: apt-get install chromium "
+                    "chromium-driver; .ci/run does)")
+    return browser, driver
+
+
+@pytest.fixture
+def browser(chromium, tmp_path):
+    """``browser()`` starts a headless Chromium (a Selenium driver); all are quit after."""
+    from selenium import webdriver
+    from selenium.webdriver.chrome.service import Service
+
+    drivers = []
+
+    def start():
+        options = webdriver.ChromeOptions()
+        options.binary_location = chromium[0]
+        for flag in CHROMIUM_FLAGS:
+            options.add_argument(flag)
+        options.add_argument(f"--user-data-dir={tmp_path / f'profile{len(drivers)}'}")
+        options.page_load_strategy = "eager"
+        driver = webdriver.Chrome(service=Service(chromium[1]), options=options)
+        driver.set_script_timeout(30)
+        drivers.append(driver)
+        return driver
+
+    yield start
+    for driver in drivers:
+        try:
+            driver.quit()
+        except Exception:                       # already quit by the test
+            pass
+
+
+# ------------------------------------------------------------------ the page
+#: The Meshcat page's three.js scene, as a summary: the objects under /drake/visualizer
+#: (the arm and the board, from MeshcatVisualizer), under /live, and what the renderer
+#: drew in its last frame.
+SCENE_SUMMARY = """
+const find = (path) => { let o = viewer.scene; for (const n of path) {
+    o = o && o.children.find(c => c.name === n); } return o; };
+const meshes = (o) => { let n = 0; if (o) o.traverse(c => { if (c.isMesh) n++; }); return n; };
+const names = (o) => o ? o.children.map(c => c.name) : [];
+const live = find(["live"]);
+return {
+  arm_meshes: meshes(find(["drake", "visualizer", "wam7"])),
+  board_meshes: meshes(find(["drake", "visualizer", "writing_board"])),
+  live: names(live),
+  regions: meshes(find(["live", "regions"])),
+  demos: names(find(["live", "demos", "L"])).length,
+  triangles: viewer.renderer.info.render.triangles,
+  webgl: !!viewer.renderer.getContext(),
+};
+"""
+
+
+def _wait(what, condition, timeout=60.0, period=0.2):
+    """Poll ``condition()`` until it returns a true value (returned) or fail after ``timeout``."""
+    end = time.monotonic() + timeout
+    while True:
+        value = condition()
+        if value:
+            return value
+        if time.monotonic() > end:
+            pytest.fail(f"timed out after {timeout:.0f} s waiting for {what}")
+        time.sleep(period)
+
+
+def _scene(driver, *required):
+    """The scene summary once the page holds the arm (and the /live objects ``required``)."""
+    def ready():
+        try:
+            s = driver.execute_script("if (typeof viewer === 'undefined') return null;"
+                                      + SCENE_SUMMARY)
+        except Exception:                       # the page is (re)loading
+            return None
+        return s if s and s["arm_meshes"] and s["triangles"] and \
+            set(required) <= set(s["live"]) else None
+    return _wait("the arm in the page", ready)
+
+
+def _assert_not_blank(png: bytes):
+    """A screenshot that shows a scene: many colours, not one flat background."""
+    from PIL import Image
+
+    image = np.asarray(Image.open(io.BytesIO(png)).convert("RGB")).astype(float)
+    colours = len(np.unique(image.reshape(-1, 3), axis=0))
+    background = np.median(image.reshape(-1, 3), axis=0)
+    differs = np.mean(np.abs(image - background).sum(axis=2) > 40)
+    print(f"screenshot {image.shape[1]}x{image.shape[0]}: {colours} colours, "
+          f"{differs:.0%} of the pixels away from the background")
+    assert colours > 500 and differs > 0.05
+
+
+# ------------------------------------------------------------------ live
+class _Live:
+    """``drake-flowfield live`` in a subprocess; its output lines read in a thread."""
+
+    def __init__(self, *argv):
+        with socket.socket() as s:
+            s.bind(("localhost", 0))
+            self.port = s.getsockname()[1]
+        self.proc = subprocess.Popen(
+            [sys.executable, "-m", "drake_flowfield.cli", "live", *argv, "--port",
+             str(self.port)], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        self.lines, self._queue = [], queue.Queue()
+        threading.Thread(target=self._read, daemon=True).start()
+
+    def _read(self):
+        for line in self.proc.stdout:
+            self._queue.put(line)
+
+    def expect(self, text, timeout=60.0):
+        """The next output line that holds ``text``."""
+        end = time.monotonic() + timeout
+        while True:
+            try:
+                line = self._queue.get(timeout=max(end - time.monotonic(), 0.01))
+            except queue.Empty:
+                pytest.fail(f"live printed no line with {text!r} in {timeout:.0f} s; it "
+                            f"printed:\n{''.join(self.lines)}")
+            self.lines.append(line)
+            if text in line:
+                return line
+
+    def sim_time(self, line) -> float:
+        """The simulated time ``t = X s`` of a line."""
+        return float(line.split("t = ")[1].split()[0])
+
+    def close(self):
+        if self.proc.poll() is None:
+            self.proc.kill()
+        self.proc.wait(timeout=10)
+
+
+def _keys(driver, keys):
+    """Key presses, as a person types them (Meshcat's key bindings of the controls)."""
+    from selenium.webdriver.common.action_chains import ActionChains
+
+    ActionChains(driver).send_keys(keys).perform()
+
+
+#: JavaScript: the dat.gui row (a Meshcat control) labelled arguments[0].
+CONTROL = """
+const label = [...document.querySelectorAll('span.property-name')]
+    .find(s => s.textContent === arguments[0]);
+if (!label) throw new Error('no control ' + arguments[0]);
+const row = label.closest('li');
+"""
+
+
+def _press(driver, name):
+    """Click the Meshcat button ``name`` (a click on its row, as dat.gui takes it)."""
+    driver.execute_script(CONTROL + "row.click();", name)
+
+
+def _move_slider(driver, name, delta) -> float:
+    """Type the slider ``name``'s value plus ``delta`` into its number box (a change event,
+    as on Enter); the value typed."""
+    return float(driver.execute_script(CONTROL + """
+        const box = row.querySelector('input');
+        box.value = (parseFloat(box.value) + arguments[1]).toFixed(3);
+        box.dispatchEvent(new Event('change'));
+        return box.value;""", name, delta))
+
+
+def _gamepad(driver, buttons, axes):
+    """Plug in a gamepad with these button values and axes (standard mapping) as far as the
+    page sees it: Meshcat's page polls ``navigator.getGamepads()`` every frame."""
+    driver.execute_script("""
+        const pad = {index: 0, connected: true, buttons: arguments[0].map(v => ({value: v})),
+                     axes: arguments[1]};
+        Object.defineProperty(navigator, 'getGamepads', {value: () => [pad],
+                                                          configurable: true});""",
+                          buttons, axes)
+
+
+def _open_controls(driver):
+    """Open Meshcat's control panel and give the page the keyboard (a click on the scene)."""
+    from selenium.webdriver.common.action_chains import ActionChains
+    from selenium.webdriver.common.by import By
+
+    ActionChains(driver).click(driver.find_element(By.CLASS_NAME, "close-button")) \
+        .click(driver.find_element(By.TAG_NAME, "canvas")).perform()
+
+
+def _at(log, t):
+    return int(np.searchsorted(log["t"], t))
+
+
+def test_live_in_a_browser_grasp_guide_release_disconnect_stop(browser, line_scenario,
+                                                                tmp_path):
+    from selenium.webdriver.common.keys import Keys
+
+    out = tmp_path / "out"
+    live = _Live(str(line_scenario), "--out", str(out))
+    t0 = time.monotonic()
+
+    def step(what):
+        print(f"[{time.monotonic() - t0:5.1f} s] {what}")
+    try:
+        live.expect("waiting for a browser", timeout=120)
+        driver = browser()
+        driver.get(f"http://localhost:{live.port}")
+        scene = _scene(driver, "demos", "regions", "hand", "target")
+        step("scene")
+        live.expect("running, paced to 1x real time")
+        print(scene)
+        assert scene["webgl"] and scene["arm_meshes"] >= 10 and scene["board_meshes"] >= 1
+        assert scene["regions"] >= 5 and scene["demos"] == 1 and scene["triangles"] > 1000
+        _assert_not_blank(driver.get_screenshot_as_png())
+        _open_controls(driver)
+        step("controls")
+        live.expect("t =     5.0 s")                   # the arch is drawn; the arm rests
+        # Grasp (its key), then guide: 10 cm up with the keys, 15 cm towards the robot on
+        # the x slider's number box.
+        _keys(driver, "g")
+        t_grasp = live.sim_time(live.expect("grasp at"))
+        step("grasp")
+        _keys(driver, Keys.ARROW_UP * 20)
+        _move_slider(driver, "hand x [m]", -0.15)
+        step("moved")
+        time.sleep(2.0)
+        # Release (its button), wait; grasp again with a gamepad (button 0) and lift with its
+        # left stick; lose the connection.
+        _press(driver, "Release (R)")
+        t_release = live.sim_time(live.expect("release at"))
+        step("release")
+        time.sleep(2.0)
+        _gamepad(driver, [1.0, 0.0], [0.0, -1.0, 0.0, 0.0])
+        t_grasp2 = live.sim_time(live.expect("grasp at"))
+        time.sleep(0.5)
+        driver.quit()
+        t_lost = live.sim_time(live.expect("no browser connected"))
+        step("lost")
+        # A new browser stops it.
+        driver = browser()
+        driver.get(f"http://localhost:{live.port}")
+        _scene(driver, "trail", "hand")
+        _press(driver, "Stop")
+        line = live.expect("Stop pressed")
+        step("stop")
+        live.expect("wrote")
+        assert live.proc.wait(timeout=60) == 0
+    finally:
+        live.close()
+    text = "".join(live.lines)
+    print(text)
+    rate = float(line.split("realtime rate ")[1].split()[0])
+    assert 0.25 < rate <= 1.02, "paced to real time: never faster, not far slower"
+
+    log = np.load(out / "live_line_gated.npz")
+    assert set(log.files) == set(RUN_KEYS) | set(LIVE_EXTRA_KEYS)
+    t, p, hand, grasping = log["t"], log["p_WT"], log["p_hand"], log["grasping"][:, 0]
+    i_grasp, i_release = _at(log, t_grasp + 0.05), _at(log, t_release - 0.05)
+    assert np.all(grasping[i_grasp:i_release] == 1.0) and grasping[i_grasp - 10] == 0.0
+    # The tip followed the hand: 10 cm up and 15 cm towards the robot, and was at the
+    # hand when released.
+    moved_tip, moved_hand = p[i_release] - p[i_grasp], hand[i_release] - hand[i_grasp]
+    print(f"hand moved {np.round(moved_hand, 4)} m, tip {np.round(moved_tip, 4)} m")
+    np.testing.assert_allclose(moved_hand, [-0.15, 0.0, 0.10], atol=0.006)
+    np.testing.assert_allclose(moved_tip, moved_hand, atol=0.015)
+    assert np.linalg.norm(p[i_release] - hand[i_release]) < 0.01
+    # Released outside the regions, it stayed still.
+    after = slice(_at(log, t_release + 0.1), _at(log, t_grasp2 - 0.05))
+    assert t[after.stop] - t[after.start] > 1.5
+    assert np.all(grasping[after] == 0.0) and np.all(log["f_human"][after] == 0.0)
+    assert np.max(np.sum(log["weights"][after], axis=1)) < 1e-6
+    drift = np.max(np.linalg.norm(p[after] - p[after.start], axis=1))
+    print(f"after the release: the tip moved {drift * 1e3:.3f} mm in "
+          f"{t[after.stop] - t[after.start]:.1f} s")
+    assert drift < 1e-3
+    # The gamepad grasped and its stick lifted the hand (up to 0.2 m/s); the lost
+    # connection let go.
+    held, lost = _at(log, t_grasp2 + 0.05), _at(log, t_lost + 0.05)
+    assert np.all(grasping[held:lost - 10] == 1.0) and np.all(grasping[lost:] == 0.0)
+    lift = hand[lost, 2] - hand[held, 2]
+    print(f"the gamepad lifted the hand {lift * 1e3:.0f} mm in {t[lost] - t[held]:.2f} s")
+    assert 0.02 < lift <= 0.2 * (t[lost] - t[held]) + 0.01
+    assert np.all(log["f_human"][lost:] == 0.0)
+
+
+# ------------------------------------------------------------------ replays
+def test_an_html_replay_opens_offline_and_draws_the_arm(browser, tmp_path):
+    from drake_flowfield.robot.arm import WAM_DRAWING_POSTURE
+    from drake_flowfield.robot.replay import write_html_replay
+
+    t = np.arange(0.0, 1.0, 0.02)
+    q = np.array(WAM_DRAWING_POSTURE) + 0.3 * np.sin(2 * np.pi * t)[:, None]
+    path_W = np.column_stack([0.8 + 0 * t, 0.1 * np.sin(t), 0.4 + 0.05 * t])
+    page = write_html_replay(tmp_path / "replay.html", t, q, fps=10.0,
+                             lines={"tip_path": (path_W, (0.2, 0.6, 0.2, 1.0))})
+    driver = browser()
+    driver.execute_cdp_cmd("Network.enable", {})
+    driver.execute_cdp_cmd("Network.emulateNetworkConditions", {
+        "offline": True, "latency": 0, "downloadThroughput": -1, "uploadThroughput": -1})
+    driver.get(page.as_uri())
+
+    def drawn():
+        s = driver.execute_script("""
+            if (typeof viewer === 'undefined') return null;
+            const find = (path) => { let o = viewer.scene; for (const n of path) {
+                o = o && o.children.find(c => c.name === n); } return o; };
+            let meshes = 0; const arm = find(["drake", "visualizer", "wam7"]);
+            if (arm) arm.traverse(c => { if (c.isMesh) meshes++; });
+            return {meshes: meshes, line: !!find(["lines", "tip_path"]),
+                    triangles: viewer.renderer.info.render.triangles,
+                    clips: viewer.animator.actions.length, duration: viewer.animator.duration};""")
+        return s if s and s["meshes"] and s["triangles"] else None
+    scene = _wait("the replayed arm", drawn)
+    print(scene)
+    assert scene["meshes"] >= 10 and scene["line"] and scene["triangles"] > 1000
+    assert scene["clips"] >= 8                          # one animation clip per moving body
+    _assert_not_blank(driver.get_screenshot_as_png())

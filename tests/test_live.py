@@ -1,0 +1,119 @@
+"""``drake-flowfield live`` without a browser: the live scenario, the teleop's sliders,
+bad input (one line, exit 2), Ctrl-C. The browser itself: tests/test_browser.py."""
+
+import signal
+import socket
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from drake_flowfield.cli import main
+from drake_flowfield.experiments.config import load_scenario
+from drake_flowfield.experiments.live import LIVE_EXTRA_KEYS, LIVE_MAX_SPEED, live_scenario
+from drake_flowfield.experiments.runs import RUN_KEYS
+from drake_flowfield.resources import examples_dir
+
+
+def test_a_live_scenario_has_no_script_and_the_speed_bound():
+    cfg = load_scenario(examples_dir() / "stop_and_switch.yaml")
+    assert cfg.grasps and cfg.max_speed == 0
+    live = live_scenario(cfg, weighting="gated", torque_period=0.01)
+    assert live.name == "live_stop_and_switch" and live.weighting == "gated"
+    assert live.grasps == [] and live.pushes == [] and live.torque_period == 0.01
+    assert live.max_speed == LIVE_MAX_SPEED == 0.25
+    assert cfg.grasps and cfg.max_speed == 0                    # the given one is unchanged
+    cfg.max_speed = 0.1
+    assert live_scenario(cfg).max_speed == 0.1                 # a scenario's own bound stays
+
+
+def test_the_teleop_reads_the_sliders_into_its_command():
+    from pydrake.systems.analysis import Simulator
+
+    from drake_flowfield.experiments.live import open_meshcat
+    from drake_flowfield.robot.live import SLIDERS, MeshcatHandTeleop
+
+    meshcat = open_meshcat(0)
+    teleop = MeshcatHandTeleop(meshcat, [0.6, 0.0, 0.5], [0.3, -0.4, 0.1], [0.8, 0.4, 0.9])
+    simulator = Simulator(teleop)
+    context = simulator.get_mutable_context()
+    teleop.GetInputPort("p_WH").FixValue(context, [0.7, 0.1, 0.45])
+    simulator.Initialize()
+    np.testing.assert_allclose(teleop.GetOutputPort("command").Eval(context), [0.6, 0, 0.5, 0])
+    meshcat.SetSliderValue(SLIDERS[2][0], 0.62)            # as a browser's drag would
+    simulator.AdvanceTo(0.05)
+    np.testing.assert_allclose(teleop.GetOutputPort("command").Eval(context), [0.6, 0, 0.62, 0])
+    assert teleop.GetOutputPort("stop").Eval(context)[0] == 0.0
+
+
+def test_a_port_in_use_is_one_line_and_exit_2(tmp_path, capsys):
+    with socket.socket() as busy:
+        busy.bind(("localhost", 0))
+        busy.listen()
+        port = busy.getsockname()[1]
+        assert main(["live", "--port", str(port), "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("drake-flowfield: error: --port: ") and f"port {port} is in use" in err
+    assert len(err.strip().splitlines()) == 1 and "Traceback" not in err
+    assert not (tmp_path / "o").exists()            # refused before anything was done
+
+
+@pytest.mark.parametrize("text, message", [
+    (None, "no file"),
+    ("name: x\nweighting: nope\n", "unknown scheme"),
+    ("skills: [{name: Z}]\n", "unknown skill"),
+    ("name: [unclosed\n", "invalid scenario"),
+])
+def test_a_scenario_that_does_not_load_is_one_line_and_exit_2(tmp_path, capsys, text, message):
+    path = tmp_path / "s.yaml"
+    if text is not None:
+        path.write_text(text)
+    assert main(["live", str(path), "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("drake-flowfield: error: ") and message in err
+    assert len(err.strip().splitlines()) == 1 and "Traceback" not in err
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--port", "80"], "--port"),
+    (["--realtime-rate", "-1"], "--realtime-rate"),
+])
+def test_bad_live_options_are_one_line_and_exit_2(tmp_path, capsys, argv, message):
+    assert main(["live", *argv, "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("drake-flowfield: error: ") and message in err
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("localhost", 0))
+        return s.getsockname()[1]
+
+
+def test_ctrl_c_ends_a_live_run_cleanly_and_writes_its_log(line_scenario, tmp_path):
+    out = tmp_path / "out"
+    proc = subprocess.Popen([sys.executable, "-m", "drake_flowfield.cli", "live",
+                             str(line_scenario), "--out", str(out), "--no-wait",
+                             "--port", str(_free_port())],
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    lines = []
+    try:
+        for line in proc.stdout:
+            lines.append(line)
+            if "running, paced" in line:
+                break
+        time.sleep(2.0)
+        proc.send_signal(signal.SIGINT)
+        rest, _ = proc.communicate(timeout=60)
+    finally:
+        proc.kill()
+    text = "".join(lines) + rest
+    print(text)
+    assert proc.returncode == 0, text
+    assert "interrupted at t = " in text and "Traceback" not in text
+    log = np.load(out / "live_line_gated.npz")
+    assert set(log.files) == set(RUN_KEYS) | set(LIVE_EXTRA_KEYS)
+    assert log["t"][-1] > 1.0 and log["q"].shape == (len(log["t"]), 7)
+    assert not np.any(log["grasping"])                  # no browser: no grasp
