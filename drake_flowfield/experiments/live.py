@@ -57,9 +57,11 @@ REPORT_PERIOD = 5.0
 SLIDER_MARGIN = 0.35
 #: Meshcat's arm drawing period [s].
 VISUALIZER_PERIOD = 1.0 / 30.0
-#: The camera and the point it looks at, from the demonstrations' centre [m], world frame.
-CAMERA_FROM_CENTER = np.array([-0.77, -0.6, 0.28])
-CAMERA_TARGET_FROM_CENTER = np.array([-0.07, 0.0, 0.0])
+#: The camera and the point it looks at, from the demonstrations' centre [m], world frame:
+#: from the arm's right (-y), above and in front of the board, so that the letters read
+#: left to right beside the arm.
+CAMERA_FROM_CENTER = np.array([-0.62, -0.85, 0.35])
+CAMERA_TARGET_FROM_CENTER = np.array([-0.02, 0.0, -0.05])
 
 
 def default_live_scenario() -> ScenarioConfig:
@@ -197,7 +199,6 @@ def build_live_loop(cfg: ScenarioConfig, skills: dict, demos_by_skill: dict, mes
     plant.SetVelocities(plant_context, built.instance, np.zeros(plant.num_velocities(
         built.instance)))
     draw_skills(meshcat, field, demos_by_skill)
-    # Look at the board and the arm from the arm's right, above the shoulder.
     center = np.mean(np.vstack([np.vstack(d) for d in demos_by_skill.values()]), axis=0)
     meshcat.SetCameraPose(center + CAMERA_FROM_CENTER, center + CAMERA_TARGET_FROM_CENTER)
     return LiveLoop(diagram=diagram, built=built, context=context, teleop=teleop,

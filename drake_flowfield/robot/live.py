@@ -205,9 +205,9 @@ HAND_OPEN = Rgba(0.95, 0.75, 0.6, 0.5)
 HAND_CLOSED = Rgba(0.95, 0.45, 0.1, 1.0)
 TARGET = Rgba(0.2, 0.2, 0.2, 0.6)
 TRAIL = Rgba(0.1, 0.4, 0.9, 1.0)
-SKILL_COLORS = (Rgba(0.85, 0.2, 0.2, 0.18), Rgba(0.2, 0.65, 0.25, 0.18),
-                Rgba(0.55, 0.3, 0.8, 0.18), Rgba(0.9, 0.6, 0.1, 0.18))
-DEMO = Rgba(0.45, 0.45, 0.45, 1.0)
+SKILL_COLORS = (Rgba(0.85, 0.2, 0.2, 0.25), Rgba(0.2, 0.65, 0.25, 0.25),
+                Rgba(0.55, 0.3, 0.8, 0.25), Rgba(0.9, 0.6, 0.1, 0.25))
+DEMO = Rgba(0.55, 0.55, 0.55, 0.8)
 
 
 class LiveDisplay(LeafSystem):
@@ -363,7 +363,7 @@ def draw_skills(meshcat: Meshcat, field, demos_by_skill: dict, *, sd: float = 2.
             d = np.asarray(d, dtype=float)
             d = d[np.all(np.isfinite(d), axis=1)]
             if len(d) >= 2:
-                meshcat.SetLine(f"{prefix}/demos/{skill}/{i}", np.ascontiguousarray(d.T), 2.0,
+                meshcat.SetLine(f"{prefix}/demos/{skill}/{i}", np.ascontiguousarray(d.T), 1.0,
                                 DEMO)
     owner = getattr(field, "component_skill_", np.zeros(field.n_components_, dtype=int))
     names = list(getattr(field, "skill_names_", [])) or ["skill"]
