@@ -286,7 +286,7 @@ def cmd_live(args) -> int:
     return main_live(cfg, _out_dir(args.out), meshcat, duration=args.duration,
                      wait=not args.no_wait, realtime_rate=args.realtime_rate, html=args.html,
                      open_browser=args.open, weighting=args.weighting,
-                     torque_period=args.torque_period)
+                     torque_period=args.torque_period, report_period=args.report_period)
 
 
 def cmd_robustness(args) -> int:
@@ -305,6 +305,7 @@ def cmd_robustness(args) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from drake_flowfield.experiments.live import REPORT_PERIOD
     from drake_flowfield.learning.chain import AUTO_SPACING_FRACTION, AUTO_WIDTH_FRACTION
 
     parser = argparse.ArgumentParser(
@@ -356,6 +357,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--realtime-rate", type=float, default=1.0, metavar="RATE",
                    help="the Simulator's target realtime rate (default 1; 0: as fast as it "
                         "goes)")
+    p.add_argument("--report-period", type=_positive_seconds, default=REPORT_PERIOD,
+                   metavar="SECONDS",
+                   help=f"print the simulated time and the achieved realtime rate this often "
+                        f"[simulated s] (default {REPORT_PERIOD:g})")
     p.add_argument("--html", action="store_true",
                    help="also write replay_live_<scenario>_<weighting>.html (opens offline)")
     p.add_argument("--open", action="store_true",

@@ -175,6 +175,24 @@ class _Live:
         """The simulated time ``t = X s`` of a line."""
         return float(line.split("t = ")[1].split()[0])
 
+    def now(self, timeout=60.0) -> float:
+        """The simulated time [s] of live's next time report after everything printed so far
+        (so at least the simulated time when this was called)."""
+        while True:
+            try:
+                self.lines.append(self._queue.get_nowait())
+            except queue.Empty:
+                break
+        return self.sim_time(self.expect("realtime rate", timeout))
+
+    def until(self, t, timeout=60.0) -> float:
+        """Wait until live reports a simulated time of at least ``t`` [s] (returned): waits
+        measured in the simulation's time, whatever the machine's speed."""
+        while True:
+            now = self.sim_time(self.expect("realtime rate", timeout))
+            if now >= t - 1e-9:
+                return now
+
     def close(self):
         if self.proc.poll() is None:
             self.proc.kill()
@@ -236,12 +254,21 @@ def _at(log, t):
     return int(np.searchsorted(log["t"], t))
 
 
+def _readout(driver, name) -> float:
+    """The value a read-only Meshcat slider (a readout) shows."""
+    return float(driver.execute_script(CONTROL + "return row.querySelector('input').value;",
+                                       name))
+
+
 def test_live_in_a_browser_grasp_guide_release_disconnect_stop(browser, line_scenario,
                                                                 tmp_path):
     from selenium.webdriver.common.keys import Keys
 
+    from drake_flowfield.robot.live import READOUTS
+
     out = tmp_path / "out"
-    live = _Live(str(line_scenario), "--out", str(out))
+    # Time reports every 0.5 simulated s: the test waits in simulated time.
+    live = _Live(str(line_scenario), "--out", str(out), "--report-period", "0.5")
     t0 = time.monotonic()
 
     def step(what):
@@ -259,7 +286,11 @@ def test_live_in_a_browser_grasp_guide_release_disconnect_stop(browser, line_sce
         _assert_not_blank(driver.get_screenshot_as_png())
         _open_controls(driver)
         step("controls")
-        live.expect("t =     5.0 s")                   # the arch is drawn; the arm rests
+        live.until(5.0)                                 # the arch is drawn; the arm rests
+        # At rest at the end of the skill, in its region: the weights' sum shows 1.
+        weights_name, speed_name = READOUTS["weights"][0], READOUTS["speed"][0]
+        at_rest = _wait("the weights' sum shown", lambda: (
+            v := _readout(driver, weights_name)) > 0.5 and v)
         # Grasp (its key), then guide: 10 cm up with the keys, 15 cm towards the robot on
         # the x slider's number box.
         _keys(driver, "g")
@@ -267,17 +298,20 @@ def test_live_in_a_browser_grasp_guide_release_disconnect_stop(browser, line_sce
         step("grasp")
         _keys(driver, Keys.ARROW_UP * 20)
         _move_slider(driver, "hand x [m]", -0.15)
+        live.until(live.now() + 2.0)                    # 0.18 m at the hand's 0.3 m/s: 0.6 s
         step("moved")
-        time.sleep(2.0)
         # Release (its button), wait; grasp again with a gamepad (button 0) and lift with its
         # left stick; lose the connection.
         _press(driver, "Release (R)")
         t_release = live.sim_time(live.expect("release at"))
         step("release")
-        time.sleep(2.0)
+        live.until(t_release + 2.0)
+        outside = _wait("the weights' sum and the speed shown outside the regions", lambda: (
+            v := (_readout(driver, weights_name), _readout(driver, speed_name))) < (0.002,)
+            and v)
         _gamepad(driver, [1.0, 0.0], [0.0, -1.0, 0.0, 0.0])
         t_grasp2 = live.sim_time(live.expect("grasp at"))
-        time.sleep(0.5)
+        live.until(t_grasp2 + 0.5)
         driver.quit()
         t_lost = live.sim_time(live.expect("no browser connected"))
         step("lost")
@@ -295,20 +329,28 @@ def test_live_in_a_browser_grasp_guide_release_disconnect_stop(browser, line_sce
     text = "".join(live.lines)
     print(text)
     rate = float(line.split("realtime rate ")[1].split()[0])
-    assert 0.25 < rate <= 1.02, "paced to real time: never faster, not far slower"
+    print(f"achieved realtime rate {rate:.2f}; readouts: weights' sum {at_rest:.3f} at rest in "
+          f"the region, (sum, speed) {outside} outside")
+    # Paced to real time: never ahead of it (how far behind depends on the machine).
+    assert rate <= 1.05
 
     log = np.load(out / "live_line_gated.npz")
     assert set(log.files) == set(RUN_KEYS) | set(LIVE_EXTRA_KEYS)
     t, p, hand, grasping = log["t"], log["p_WT"], log["p_hand"], log["grasping"][:, 0]
     i_grasp, i_release = _at(log, t_grasp + 0.05), _at(log, t_release - 0.05)
     assert np.all(grasping[i_grasp:i_release] == 1.0) and grasping[i_grasp - 10] == 0.0
+    np.testing.assert_allclose(np.sum(log["weights"][i_grasp - 10]), at_rest, atol=0.01)
     # The tip followed the hand: 10 cm up and 15 cm towards the robot, and was at the
     # hand when released.
     moved_tip, moved_hand = p[i_release] - p[i_grasp], hand[i_release] - hand[i_grasp]
-    print(f"hand moved {np.round(moved_hand, 4)} m, tip {np.round(moved_tip, 4)} m")
+    follow = np.max(np.linalg.norm(p[i_grasp:i_release] - hand[i_grasp:i_release], axis=1))
+    print(f"hand moved {np.round(moved_hand, 4)} m, tip {np.round(moved_tip, 4)} m; tip to "
+          f"hand at most {follow * 1e3:.1f} mm while held, "
+          f"{np.linalg.norm(p[i_release] - hand[i_release]) * 1e3:.2f} mm at the release")
     np.testing.assert_allclose(moved_hand, [-0.15, 0.0, 0.10], atol=0.006)
     np.testing.assert_allclose(moved_tip, moved_hand, atol=0.015)
-    assert np.linalg.norm(p[i_release] - hand[i_release]) < 0.01
+    # (while the hand moves at its 0.3 m/s the spring-damper stretches: a lag of cm)
+    assert np.linalg.norm(p[i_release] - hand[i_release]) < 0.01 and follow < 0.15
     # Released outside the regions, it stayed still.
     after = slice(_at(log, t_release + 0.1), _at(log, t_grasp2 - 0.05))
     assert t[after.stop] - t[after.start] > 1.5

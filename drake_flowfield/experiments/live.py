@@ -31,13 +31,14 @@ from pathlib import Path
 
 import numpy as np
 
+from drake_flowfield import _numba
 from drake_flowfield._validate import InputError
 from drake_flowfield.experiments._jobs import Progress
 from drake_flowfield.experiments.config import ScenarioConfig, load_scenario
 from drake_flowfield.experiments.teaching import LOG_PERIOD
 from drake_flowfield.learning.safety import DEFAULT_MAX_SPEED
 
-__all__ = ["CHUNK", "LIVE_EXTRA_KEYS", "LIVE_HAND", "LIVE_MAX_SPEED", "LiveLoop",
+__all__ = ["CHUNK", "LIVE_EXTRA_KEYS", "LIVE_HAND", "LIVE_MAX_SPEED", "MAX_LAG", "LiveLoop",
            "build_live_loop", "default_live_scenario", "live_scenario", "main_live",
            "open_meshcat", "run_live", "slider_box"]
 
@@ -51,8 +52,10 @@ LIVE_HAND = dict(K_h=500.0, D_h=30.0, f_max=80.0, max_speed=0.3, period=0.01)
 LIVE_EXTRA_KEYS = ("p_hand", "grasping")
 #: Simulated time per call of ``Simulator.AdvanceTo`` [s]: how often Stop and Ctrl-C are seen.
 CHUNK = 0.1
-#: How often the achieved realtime rate is printed [simulated s].
+#: How often the achieved realtime rate is printed by default [simulated s].
 REPORT_PERIOD = 5.0
+#: A lag behind real time [s] beyond which the pacing restarts from now (no catching up).
+MAX_LAG = 0.2
 #: The target sliders reach this far beyond the demonstrations [m].
 SLIDER_MARGIN = 0.35
 #: Meshcat's arm drawing period [s].
@@ -199,6 +202,7 @@ def build_live_loop(cfg: ScenarioConfig, skills: dict, demos_by_skill: dict, mes
     plant.SetVelocities(plant_context, built.instance, np.zeros(plant.num_velocities(
         built.instance)))
     draw_skills(meshcat, field, demos_by_skill)
+    _numba.ready()          # compile the kernels now (a fresh install: ~30 s), not in real time
     center = np.mean(np.vstack([np.vstack(d) for d in demos_by_skill.values()]), axis=0)
     meshcat.SetCameraPose(center + CAMERA_FROM_CENTER, center + CAMERA_TARGET_FROM_CENTER)
     return LiveLoop(diagram=diagram, built=built, context=context, teleop=teleop,
@@ -218,7 +222,8 @@ class LiveResult:
 
 
 def run_live(loop: LiveLoop, *, realtime_rate=1.0, duration=None, wait=True,
-             interrupted=lambda: False, report=print) -> LiveResult:
+             interrupted=lambda: False, report=print,
+             report_period=REPORT_PERIOD) -> LiveResult:
     """Run the live loop paced to real time until Stop, ``interrupted()`` or ``duration``.
 
     Parameters
@@ -233,8 +238,10 @@ def run_live(loop: LiveLoop, *, realtime_rate=1.0, duration=None, wait=True,
     interrupted : callable
         Polled between chunks (and while waiting); True ends the run.
     report : callable
-        Gets one line of text: the start and the realtime rate every
-        :data:`REPORT_PERIOD` simulated seconds.
+        Gets one line of text: the start, and the simulated time and the realtime rate
+        every ``report_period``.
+    report_period : float, default=REPORT_PERIOD
+        [simulated s] (at the end of the first :data:`CHUNK` past it).
     """
     from pydrake.systems.analysis import Simulator
 
@@ -255,10 +262,20 @@ def run_live(loop: LiveLoop, *, realtime_rate=1.0, duration=None, wait=True,
         report(f"running, paced to {realtime_rate:g}x real time" if realtime_rate > 0 else
                "running as fast as it goes")
     simulator.ResetStatistics()
-    window = (context.get_time(), time.perf_counter())
+    # (simulated, wall-clock) times [s] of the run's start, of the report window's start
+    # and of the Simulator's pacing reference (its statistics' reset).
+    start = window = pace = (context.get_time(), time.perf_counter())
+    lags = 0
     t_end = np.inf if duration is None else context.get_time() + duration
     while reason is None:
         t = context.get_time()
+        now = time.perf_counter()
+        # Drake's Simulator paces from its statistics' reset: after a stall of the machine
+        # it would catch up, faster than real time, which a person guiding the arm must not
+        # see. A lag beyond MAX_LAG is forgotten instead.
+        if realtime_rate > 0 and (now - pace[1]) * realtime_rate - (t - pace[0]) > MAX_LAG:
+            simulator.ResetStatistics()
+            pace, lags = (t, now), lags + 1
         simulator.AdvanceTo(min(t + CHUNK, t_end))
         t = context.get_time()
         if stop.Eval(teleop_context)[0] > 0.5:
@@ -267,12 +284,13 @@ def run_live(loop: LiveLoop, *, realtime_rate=1.0, duration=None, wait=True,
             reason = "interrupt"
         elif t >= t_end - 1e-9:
             reason = "duration"
-        if t - window[0] >= REPORT_PERIOD - 1e-9:
+        if t - window[0] >= report_period - 1e-9:
             now = time.perf_counter()
             report(f"t = {t:7.1f} s, realtime rate {(t - window[0]) / (now - window[1]):.2f} "
-                   f"(last {t - window[0]:.0f} s)")
-            window = (t, now)
-    rate = simulator.get_actual_realtime_rate()
+                   f"(last {t - window[0]:.1f} s)" + (f", {lags} lags of more than "
+                                                      f"{MAX_LAG:g} s forgotten" if lags else ""))
+            window, lags = (t, now), 0
+    rate = (context.get_time() - start[0]) / max(time.perf_counter() - start[1], 1e-9)
     return LiveResult(logs=read_logs(loop.built, context), reason=reason,
                       sim_time=context.get_time(), realtime_rate=rate)
 
@@ -313,12 +331,12 @@ def _summary(logs) -> str:
 
 def main_live(cfg: ScenarioConfig, out: Path, meshcat=None, *, duration=None, wait=True,
               realtime_rate=1.0, html=False, open_browser=False, weighting=None,
-              torque_period=None) -> int:
+              torque_period=None, report_period=REPORT_PERIOD) -> int:
     """``drake-flowfield live [SCENARIO.yaml]``: see the module's docstring and the README.
 
     ``meshcat`` defaults to :func:`open_meshcat`'s; ``cfg`` is made live by
     :func:`live_scenario` (with ``weighting`` and ``torque_period``); the other
-    keywords are :func:`run_live`'s, ``html`` (write a replay) and
+    keywords are :func:`run_live`'s (``report_period`` too), ``html`` (write a replay) and
     ``open_browser``.
     """
     from drake_flowfield.experiments.runs import write_replay, write_run
@@ -347,7 +365,8 @@ def main_live(cfg: ScenarioConfig, out: Path, meshcat=None, *, duration=None, wa
              "and z), G grasps, R releases, Stop ends; Ctrl-C here ends too")
     with _Interrupts() as interrupts:
         result = run_live(loop, realtime_rate=realtime_rate, duration=duration, wait=wait,
-                          interrupted=lambda: interrupts.flag, report=progress)
+                          interrupted=lambda: interrupts.flag, report=progress,
+                          report_period=report_period)
     how = {"stop": "Stop pressed", "interrupt": "interrupted", "duration": "duration reached"}
     progress(f"{how[result.reason]} at t = {result.sim_time:.2f} s; achieved realtime rate "
              f"{result.realtime_rate:.2f} over the run")
