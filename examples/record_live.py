@@ -41,7 +41,10 @@ def main():
     parser.add_argument("--out", default="out_live", help="live's output folder")
     parser.add_argument("--gif", default="examples/figures/live.gif")
     parser.add_argument("--port", type=int, default=7350)
-    parser.add_argument("--width", type=int, default=720, help="GIF width [px]")
+    parser.add_argument("--width", type=int, default=640, help="GIF width [px]")
+    parser.add_argument("--colors", type=int, default=64, help="GIF palette size")
+    parser.add_argument("--frame-period", type=float, default=0.2,
+                        help="simulated time between frames [s]")
     parser.add_argument("--rate", type=float, default=0.1,
                         help="the recorded run's realtime rate (the GIF plays at 1)")
     args = parser.parse_args()
@@ -82,10 +85,14 @@ def main():
     frames, stamps = [], []
 
     def shoot(until):
-        """Screenshots until the simulated time ``until`` [s] (from the wall clock)."""
+        """Screenshots every ``--frame-period`` until the simulated time ``until`` [s] (from
+        the wall clock)."""
         while (time.monotonic() - started[0]) * args.rate < until:
-            frames.append(Image.open(io.BytesIO(driver.get_screenshot_as_png())).convert("RGB"))
+            if stamps and (time.monotonic() - stamps[-1]) * args.rate < args.frame_period:
+                time.sleep(0.05)
+                continue
             stamps.append(time.monotonic())
+            frames.append(Image.open(io.BytesIO(driver.get_screenshot_as_png())).convert("RGB"))
 
     def keys(text):
         ActionChains(driver).send_keys(text).perform()
@@ -121,7 +128,7 @@ def main():
         proc.terminate()
         proc.wait(timeout=60)
     height = round(frames[0].height * args.width / frames[0].width)
-    small = [f.resize((args.width, height), Image.LANCZOS).quantize(96) for f in frames]
+    small = [f.resize((args.width, height), Image.LANCZOS).quantize(args.colors) for f in frames]
     # Each frame for the simulated time until the next [ms].
     durations = [max(20, int(1000 * args.rate * (b - a))) for a, b in zip(stamps, stamps[1:])]
     durations.append(1500)

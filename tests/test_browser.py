@@ -368,6 +368,28 @@ def test_live_in_a_browser_grasp_guide_release_disconnect_stop(browser, line_sce
     print(f"the gamepad lifted the hand {lift * 1e3:.0f} mm in {t[lost] - t[held]:.2f} s")
     assert 0.02 < lift <= 0.2 * (t[lost] - t[held]) + 0.01
     assert np.all(log["f_human"][lost:] == 0.0)
+    # run's figures draw from the live run file as the demo draws them from a run's.
+    _draw_run_figures(log, out, [(t_grasp, t_release, "guided"), (t_grasp2, t_lost, "lifted")],
+                      tmp_path)
+
+
+def _draw_run_figures(log, out, phases, where):
+    """The demo's tip-path and tracking figures (Fig. 4, 5) from a live run file."""
+    from drake_flowfield.data.demos import load_demonstrations
+    from drake_flowfield.experiments import figures
+    from drake_flowfield.experiments import metrics as M
+
+    # (the taught skills' demonstrations are in out; a file skill, as here, has none)
+    demos = {f.stem[len("demos_"):]: load_demonstrations(f)[0] for f in out.glob("demos_*.npz")}
+    releases = [log["p_WT"][_at(log, t1)] for _, t1, _ in phases]
+    paths = [figures.plot_tip_paths({"gated": log["p_WT"]}, demos, where / "fig4.png",
+                                    release_points={"gated": releases}),
+             figures.plot_tracking(log["t"], log["v_WT_desired"], log["v_WT"],
+                                   log["a_WT_desired"], M.actual_acceleration(log["t"],
+                                                                              log["v_WT"]),
+                                   where / "fig5.png", phases=phases)]
+    for path in paths:
+        assert Path(path).stat().st_size > 10_000
 
 
 # ------------------------------------------------------------------ replays

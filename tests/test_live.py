@@ -5,14 +5,14 @@ import signal
 import socket
 import subprocess
 import sys
-import time
 
 import numpy as np
 import pytest
 
 from drake_flowfield.cli import main
 from drake_flowfield.experiments.config import load_scenario
-from drake_flowfield.experiments.live import LIVE_EXTRA_KEYS, LIVE_MAX_SPEED, live_scenario
+from drake_flowfield.experiments.live import (LIVE_EXTRA_KEYS, LIVE_MAX_SPEED, MAX_LAG,
+                                              live_scenario)
 from drake_flowfield.experiments.runs import RUN_KEYS
 from drake_flowfield.resources import examples_dir
 
@@ -96,15 +96,14 @@ def test_ctrl_c_ends_a_live_run_cleanly_and_writes_its_log(line_scenario, tmp_pa
     out = tmp_path / "out"
     proc = subprocess.Popen([sys.executable, "-m", "drake_flowfield.cli", "live",
                              str(line_scenario), "--out", str(out), "--no-wait",
-                             "--port", str(_free_port())],
+                             "--port", str(_free_port()), "--report-period", "0.5"],
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     lines = []
     try:
-        for line in proc.stdout:
+        for line in proc.stdout:               # 1.5 s simulated, whatever the machine's speed
             lines.append(line)
-            if "running, paced" in line:
+            if "realtime rate" in line and float(line.split("t = ")[1].split()[0]) >= 1.5:
                 break
-        time.sleep(2.0)
         proc.send_signal(signal.SIGINT)
         rest, _ = proc.communicate(timeout=60)
     finally:
@@ -117,3 +116,37 @@ def test_ctrl_c_ends_a_live_run_cleanly_and_writes_its_log(line_scenario, tmp_pa
     assert set(log.files) == set(RUN_KEYS) | set(LIVE_EXTRA_KEYS)
     assert log["t"][-1] > 1.0 and log["q"].shape == (len(log["t"]), 7)
     assert not np.any(log["grasping"])                  # no browser: no grasp
+
+
+def test_after_a_stall_the_pacing_does_not_catch_up(line_scenario, tmp_path):
+    """A stall of the machine (here 0.6 s inside the loop) is not made up by running faster
+    than real time afterwards; the report says a lag was forgotten."""
+    import time
+
+    from drake_flowfield.experiments._jobs import Progress
+    from drake_flowfield.experiments.live import build_live_loop, open_meshcat, run_live
+    from drake_flowfield.experiments.teaching import teach_and_learn
+
+    cfg = live_scenario(load_scenario(line_scenario))
+    demos, per_scheme = teach_and_learn(cfg, tmp_path, Progress(), jobs=1)
+    loop = build_live_loop(cfg, per_scheme[cfg.weighting], demos, open_meshcat(0))
+    polls, lines = [], []
+
+    def stall_once():
+        polls.append(None)
+        if len(polls) == 5:                     # after 0.5 s simulated
+            time.sleep(0.6)
+        return False
+    result = run_live(loop, duration=2.0, wait=False, interrupted=stall_once,
+                      report=lines.append, report_period=0.5)
+    print("\n".join(lines))
+    rates = [float(line.split("realtime rate ")[1].split()[0]) for line in lines
+             if "realtime rate" in line]
+    assert result.reason == "duration" and len(rates) == 4
+    assert any("lags of more than 0.2 s forgotten" in line for line in lines)
+    # After the stall (in the first 0.5 s report window) the loop got ahead of the wall
+    # clock by at most MAX_LAG (a lag it may make up), not by the 0.6 s lost: an upper
+    # bound, whatever the machine's speed.
+    walls = [0.5 / rate for rate in rates[1:]]              # [s] per window
+    assert 0.5 * len(walls) - sum(walls) <= MAX_LAG + 0.05
+    assert result.realtime_rate <= 1.0
