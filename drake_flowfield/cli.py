@@ -304,29 +304,9 @@ def cmd_robustness(args) -> int:
                            prepare_out=_out_dir)
 
 
-def build_parser() -> argparse.ArgumentParser:
+def _add_live_parser(sub):
+    """The ``live`` subcommand's arguments."""
     from drake_flowfield.experiments.live import REPORT_PERIOD
-    from drake_flowfield.learning.chain import AUTO_SPACING_FRACTION, AUTO_WIDTH_FRACTION
-
-    parser = argparse.ArgumentParser(
-        prog="drake-flowfield",
-        description="Flow fields with independent weights for safe physical human-robot "
-                    "interaction (Pistillo, Calinon, Caldwell, IROS 2011), in Drake.")
-    parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
-    sub = parser.add_subparsers(dest="command", required=True)
-
-    p = sub.add_parser("demo", help="teach, learn, stop and switch under every weighting scheme")
-    p.add_argument("--out", required=True, help="output folder (created)")
-    p.add_argument("--jobs", type=int, default=2, help="parallel processes (default 2)")
-    p.add_argument("--quick", action="store_true", help="fewer demonstrations, shorter runs")
-    p.add_argument("--html", action="store_true",
-                   help="also write replay_<scenario>_<weighting>.html (Meshcat, opens offline)")
-
-    p = sub.add_parser("run", help="run one scenario described in YAML")
-    p.add_argument("scenario", help="scenario YAML file (see examples/)")
-    p.add_argument("--out", required=True, help="output folder (created)")
-    p.add_argument("--html", action="store_true",
-                   help="also write replay_<scenario>_<weighting>.html (Meshcat, opens offline)")
 
     p = sub.add_parser(
         "live", help="the arm in the browser (Meshcat) in real time; you grasp and guide it",
@@ -338,7 +318,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("scenario", nargs="?", default="",
                    help="scenario YAML file (its skills, weighting, gains, periods; its grasps "
                         "and pushes are left out). Default: the demo's letters A and B, "
-                        "taught in simulation first (about 30 s), gated weights")
+                        "taught in simulation first (about 45 s), gated weights")
     p.add_argument("--out", default="live",
                    help="output folder (created): the run file live_<scenario>_<weighting>.npz, "
                         "the taught skills (default: ./live)")
@@ -366,6 +346,32 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--open", action="store_true",
                    help="open the page in this machine's web browser (default: only print "
                         "its address)")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    from drake_flowfield.learning.chain import AUTO_SPACING_FRACTION, AUTO_WIDTH_FRACTION
+
+    parser = argparse.ArgumentParser(
+        prog="drake-flowfield",
+        description="Flow fields with independent weights for safe physical human-robot "
+                    "interaction (Pistillo, Calinon, Caldwell, IROS 2011), in Drake.")
+    parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    p = sub.add_parser("demo", help="teach, learn, stop and switch under every weighting scheme")
+    p.add_argument("--out", required=True, help="output folder (created)")
+    p.add_argument("--jobs", type=int, default=2, help="parallel processes (default 2)")
+    p.add_argument("--quick", action="store_true", help="fewer demonstrations, shorter runs")
+    p.add_argument("--html", action="store_true",
+                   help="also write replay_<scenario>_<weighting>.html (Meshcat, opens offline)")
+
+    p = sub.add_parser("run", help="run one scenario described in YAML")
+    p.add_argument("scenario", help="scenario YAML file (see examples/)")
+    p.add_argument("--out", required=True, help="output folder (created)")
+    p.add_argument("--html", action="store_true",
+                   help="also write replay_<scenario>_<weighting>.html (Meshcat, opens offline)")
+
+    _add_live_parser(sub)
 
     p = sub.add_parser(
         "learn", help="fit a skill from a demonstration file (.npz or .csv)",
