@@ -9,7 +9,6 @@ import json
 import numpy as np
 import pytest
 
-from drake_flowfield.cli import main
 
 ARM7_SCENARIO = """
 name: arm7_switch

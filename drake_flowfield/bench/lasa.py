@@ -73,7 +73,6 @@ Command line: ``--methods`` and ``--k-modes`` run a subset (e.g.
 
 from __future__ import annotations
 
-import argparse
 import sys
 import time
 from concurrent.futures import ProcessPoolExecutor
