@@ -57,3 +57,48 @@ def impedance_law(M, Cv, X34, J, Jdot_v, v, tau_g, p_d, v_d, a_d, R_WD, KD, null
     Jbar = Minv @ J.T @ Lam                                    # dynamically consistent inverse
     null_projector = np.eye(nv) - J.T @ Jbar.T
     return -tau_g + J.T @ F - null_damping * null_projector @ (M @ v)
+
+
+def sampled_damping(D, Lambda_inv, period):
+    """(D^-1 + period Lambda_inv)^-1: the damping in series with one held period's admittance."""
+    if period <= 0.0:
+        return D
+    return np.linalg.inv(np.linalg.inv(D) + period * Lambda_inv)
+
+
+def impedance_terms(M, Cv, X34, J, Jdot_v, v, p_d, v_d, a_d, R_WD, KD, null_damping,
+                    singular_damping, damping_ratio, activation, free_damping, free_friction,
+                    friction_speed, period):
+    """(driving, dissipative) (2, nv): the arguments of
+    :func:`drake_flowfield.robot._law_kernel.impedance_terms`, written out."""
+    m, nv = J.shape
+    pose = m == 6
+    R_WT, p_WT = X34[:, :3], X34[:, 3]
+    Minv = np.linalg.inv(M)
+    Lambda_inv = J @ Minv @ J.T
+    Lam = damped_task_inertia(Lambda_inv, singular_damping)
+    T = block_diag(R_WT, np.eye(3)) if pose else np.eye(3)
+    a = float(np.clip(activation, 0.0, 1.0))
+    translational = np.zeros((m, m), dtype=bool)        # the rows and columns scheduled by a
+    translational[m - 3:, :] = translational[:, m - 3:] = True
+    K = np.where(translational, a, 1.0) * (T @ KD[:, :m] @ T.T)
+    if damping_ratio > 0.0:
+        D = critical_damping(Lam, K, damping_ratio)
+    else:
+        D = np.where(translational, a, 1.0) * (T @ KD[:, m:] @ T.T)
+    if pose:
+        e = np.concatenate([rotation_vector(R_WT @ R_WD.T), p_WT - p_d])
+        V_d, A_d = np.concatenate([np.zeros(3), v_d]), np.concatenate([np.zeros(3), a_d])
+    else:
+        e, V_d, A_d = p_WT - p_d, v_d, a_d
+    V = J @ v
+    s = np.linalg.norm((V - V_d)[m - 3:])
+    friction = free_friction * np.tanh(s / friction_speed) / s if s > 0 else \
+        free_friction / friction_speed
+    D = D + (1.0 - a) * (free_damping + friction) * np.diag([0.0] * (m - 3) + [1.0] * 3)
+    D = sampled_damping(D, Lambda_inv, period)
+    Jbar = Minv @ J.T @ Lam
+    null_projector = np.eye(nv) - J.T @ Jbar.T
+    drive = J.T @ (Lam @ (A_d + J @ Minv @ Cv - Jdot_v) - K @ e + D @ V_d)
+    dissipative = -J.T @ D @ V - null_damping * null_projector @ (M @ v)
+    return np.array([drive, dissipative])

@@ -3,7 +3,9 @@
 Everything :class:`drake_flowfield.robot.systems.ImpedanceController` computes
 from M, C v, X_WT, J and Jdot v (docs/method.md, section 6): the damped task
 inertia, the rotation vector of the orientation error, the feedback with
-constant or critical damping, the null-space damping. The functions are plain
+constant or critical damping, the gains scheduled by the field's activation,
+the damping a sample-and-hold can apply, the null-space damping, and the
+energy tank's gate (docs/method.md, section 11). The functions are plain
 Python loops that numba compiles (:mod:`drake_flowfield._numba`);
 :func:`call` runs the compiled version, or, where numba is switched off or
 fails, the same functions' pure-Python ``py_func`` (one RuntimeWarning on a
@@ -22,7 +24,7 @@ from drake_flowfield._numba import jit as _jit
 from drake_flowfield._numba import register_warmup
 
 __all__ = ["call", "critical_damping", "damped_task_inertia", "impedance_law",
-           "rotation_vector"]
+           "impedance_terms", "rotation_vector", "sampled_damping", "tank_gate"]
 
 
 @_jit
@@ -208,28 +210,128 @@ def critical_damping(Lam, K, zeta):
 
 
 @_jit
-def _gains_times(KD, e, dV):
-    """[K D] @ [e; dV] for KD (m, 2m)."""
-    m = e.shape[0]
-    out = np.zeros(m)
-    for i in range(m):
-        acc = 0.0
-        for j in range(m):
-            acc += KD[i, j] * e[j] + KD[i, m + j] * dV[j]
-        out[i] = acc
-    return out
+def _smoothstep(u):
+    """The C2 step of u: 0 for u <= 0, 1 for u >= 1, ``u^3 (10 - 15 u + 6 u^2)`` between."""
+    if u <= 0.0:
+        return 0.0
+    if u >= 1.0:
+        return 1.0
+    return u * u * u * (10.0 + u * (-15.0 + 6.0 * u))
 
 
 @_jit
-def _critically_damped_feedback(KD, R_WT, Lam, e, dV, zeta):
-    """K e + D dV with K = T K_T T^T in the world frame and D = critical_damping(Lam, K, zeta)."""
-    m = e.shape[0]
-    K = np.ascontiguousarray(KD[:, :m])
-    if m == 6:                                  # T = diag(R_WT, I)
+def _world_gains(KD, R_WT):
+    """K, D (m, m) in the world frame from ``[K_T D_T]``: ``T K_T T^T`` with T = diag(R_WT, I)."""
+    m = KD.shape[0]
+    K = np.ascontiguousarray(KD[:, :m]).copy()
+    D = np.ascontiguousarray(KD[:, m:]).copy()
+    if m == 6:
         T = np.eye(6)
         T[:3, :3] = R_WT
-        K = T @ K @ np.ascontiguousarray(T.T)
-    return K @ e + critical_damping(Lam, K, zeta) @ dV
+        TT = np.ascontiguousarray(T.T)
+        K = T @ K @ TT
+        D = T @ D @ TT
+    return K, D
+
+
+@_jit
+def sampled_damping(D, Linv, period):
+    """The damping (m, m) a sample-and-hold of ``period`` can apply without overshoot.
+
+    ``D_h = (I + h D Linv)^-1 D = (D^-1 + h Linv)^-1`` for ``h = period``: the
+    damping D in series with the arm's one-step admittance ``h Linv`` (``Linv =
+    J M^-1 J^T``). Held for one period from the velocity V, D_h changes the
+    task velocity by ``-(I + h Linv D)^-1 h Linv D V``, the implicit Euler step
+    of ``Lambda Vdot = -D V``: every mode decays by ``1 / (1 + h d / lambda)``
+    in (0, 1], never overshooting zero. The explicit step of D itself scales
+    a mode by ``1 - h d / lambda``, which flips its sign every period once
+    ``h d / lambda > 1`` (light directions of the wrist) and diverges beyond 2.
+    ``D_h`` is symmetric, positive semi-definite, at most D and at most
+    ``Lambda / h``; ``period = 0`` returns D.
+    """
+    m = D.shape[0]
+    if period <= 0.0:
+        return D.copy()
+    A = np.eye(m) + period * (D @ Linv)
+    Dh = np.linalg.solve(A, D)
+    return 0.5 * (Dh + Dh.T)
+
+
+@_jit
+def impedance_terms(M, Cv, X34, J, Jdot_v, v, p_d, v_d, a_d, R_WD, KD, null_damping,
+                    singular_damping, damping_ratio, activation, free_damping, free_friction,
+                    friction_speed, period):
+    """The law's driving and dissipative generalized forces, (2, nv) [N m].
+
+    Row 0 is ``J^T (Lambda (a_d + (M^-1 J^T)^T C v - Jdot v) - K e + D V_d)``,
+    row 1 ``-J^T D V - d_null (M v - J^T Lambda V)`` (the damping and the
+    null-space damping, ``v^T row1 <= 0``); ``row0 + row1 - tau_g`` is
+    :func:`impedance_law`'s tau. The gains are first scheduled by the field's
+    ``activation`` a in [0, 1] (docs/method.md, section 11): the translational
+    stiffness becomes ``a K_t`` and the translational damping
+    ``a D_t + (1 - a) (d_free + f_free tanh(s / v_f) / s) I`` with
+    ``s = |v_WT - v_d|`` (``d_free`` [N s/m], a friction of at most ``f_free``
+    [N] that is a damping ``f_free / v_f`` at rest); with ``damping_ratio > 0``
+    ``D_t`` is :func:`critical_damping` of the scheduled K. Then the whole
+    damping D (rotational rows too) becomes :func:`sampled_damping` (D, J M^-1
+    J^T, ``period``). ``activation = 1`` and ``period = 0`` give the law of
+    eq. (8)-(12) unchanged.
+
+    Returns NaN (2, nv) if M is not positive definite.
+    """
+    J = np.ascontiguousarray(J)
+    M = np.ascontiguousarray(M)
+    m, nv = J.shape
+    t0 = m - 3                                                    # first translational row
+    JT = np.ascontiguousarray(J.T)
+    Minv_JT = _cholesky_solve(M, JT)                              # (nv, m)
+    if math.isnan(Minv_JT[0, 0]):
+        return np.full((2, nv), np.nan)
+    Linv = J @ Minv_JT
+    Lam = damped_task_inertia(Linv, singular_damping)
+    V = J @ v
+    r = Cv @ Minv_JT - Jdot_v
+    e = np.empty(m)
+    V_d = np.zeros(m)
+    R_WT = np.ascontiguousarray(X34[:, :3])
+    if m == 6:
+        R_err = np.zeros((3, 3))                                  # R_WT R_WD^T
+        for i in range(3):
+            for j in range(3):
+                for k in range(3):
+                    R_err[i, j] += R_WT[i, k] * R_WD[j, k]
+        e[:3] = rotation_vector(R_err)
+    for i in range(3):
+        e[t0 + i] = X34[i, 3] - p_d[i]
+        V_d[t0 + i] = v_d[i]
+        r[t0 + i] += a_d[i]
+    a = min(max(activation, 0.0), 1.0)
+    K, D = _world_gains(KD, R_WT)
+    if a < 1.0:                                   # the translational rows and columns
+        for i in range(m):
+            for j in range(m):
+                if i >= t0 or j >= t0:
+                    K[i, j] *= a
+                    D[i, j] *= a
+    if damping_ratio > 0.0:
+        D = critical_damping(Lam, K, damping_ratio)
+    if a < 1.0:
+        d = free_damping
+        if free_friction > 0.0 and friction_speed > 0.0:
+            s = 0.0
+            for i in range(3):
+                s += (V[t0 + i] - V_d[t0 + i]) ** 2
+            s = math.sqrt(s) / friction_speed
+            d += free_friction / friction_speed * (math.tanh(s) / s if s > 1e-8 else 1.0)
+        for i in range(t0, m):
+            D[i, i] += (1.0 - a) * d
+    D = sampled_damping(D, Linv, period)
+    F_drive = Lam @ r - K @ e + D @ V_d
+    F_diss = null_damping * (Lam @ V) - D @ V
+    out = np.empty((2, nv))
+    out[0] = JT @ F_drive
+    out[1] = JT @ F_diss - null_damping * (M @ v)
+    return out
 
 
 @_jit
@@ -244,7 +346,9 @@ def impedance_law(M, Cv, X34, J, Jdot_v, v, tau_g, p_d, v_d, a_d, R_WD, KD, null
     ``V_d = [0; v_d]``. In the pose task ``K = T K_T T^T`` and
     ``D = T D_T T^T`` with ``T = diag(R_WT, I)`` (the rotational gains are
     expressed in the tip frame); with ``damping_ratio > 0`` the damping is
-    :func:`critical_damping` (Lambda, K, damping_ratio) instead of D_T.
+    :func:`critical_damping` (Lambda, K, damping_ratio) instead of D_T. It is
+    :func:`impedance_terms` at full activation and without the sampled
+    damping, summed, less tau_g.
 
     Parameters
     ----------
@@ -261,52 +365,56 @@ def impedance_law(M, Cv, X34, J, Jdot_v, v, tau_g, p_d, v_d, a_d, R_WD, KD, null
 
     Returns NaN if M is not positive definite.
     """
-    J = np.ascontiguousarray(J)
-    M = np.ascontiguousarray(M)
-    m, nv = J.shape
-    JT = np.ascontiguousarray(J.T)
-    Minv_JT = _cholesky_solve(M, JT)                              # (nv, m)
-    if math.isnan(Minv_JT[0, 0]):
-        return np.full(nv, np.nan)
-    Lam = damped_task_inertia(J @ Minv_JT, singular_damping)
-    V = J @ v
-    r = Cv @ Minv_JT - Jdot_v + null_damping * V
-    e = np.empty(m)
-    dV = V.copy()
-    R_WT = np.ascontiguousarray(X34[:, :3])
-    if m == 6:
-        R_err = np.zeros((3, 3))                                  # R_WT R_WD^T
-        for i in range(3):
-            for j in range(3):
-                for k in range(3):
-                    R_err[i, j] += R_WT[i, k] * R_WD[j, k]
-        e[:3] = rotation_vector(R_err)
-        for i in range(3):
-            e[3 + i] = X34[i, 3] - p_d[i]
-            dV[3 + i] -= v_d[i]
-            r[3 + i] += a_d[i]
-    else:
-        for i in range(3):
-            e[i] = X34[i, 3] - p_d[i]
-            dV[i] -= v_d[i]
-            r[i] += a_d[i]
-    if damping_ratio > 0.0:
-        F_fb = _critically_damped_feedback(KD, R_WT, Lam, e, dV, damping_ratio)
-    elif m == 6:
-        # K e + D dV = T (K_T T^T e + D_T T^T dV), T = diag(R_WT, I).
-        eT = e.copy()
-        dT = dV.copy()
-        for i in range(3):
-            eT[i] = R_WT[0, i] * e[0] + R_WT[1, i] * e[1] + R_WT[2, i] * e[2]
-            dT[i] = R_WT[0, i] * dV[0] + R_WT[1, i] * dV[1] + R_WT[2, i] * dV[2]
-        y = _gains_times(KD, eT, dT)
-        F_fb = y.copy()
-        for i in range(3):
-            F_fb[i] = R_WT[i, 0] * y[0] + R_WT[i, 1] * y[1] + R_WT[i, 2] * y[2]
-    else:
-        F_fb = _gains_times(KD, e, dV)
-    F = Lam @ r - F_fb
-    return JT @ F - tau_g - null_damping * (M @ v)
+    terms = impedance_terms(M, Cv, X34, J, Jdot_v, v, p_d, v_d, a_d, R_WD, KD, null_damping,
+                            singular_damping, damping_ratio, 1.0, 0.0, 0.0, 0.0, 0.0)
+    return terms[0] + terms[1] - tau_g
+
+
+@_jit
+def _tank_share(level, band):
+    """g(level) in [0, 1]: the share of the driving part a tank at ``level`` [J] lets
+    through, ``smoothstep(level / band)`` (a step at 0 for ``band = 0``)."""
+    if band > 0.0:
+        return _smoothstep(level / band)
+    return 1.0 if level > 0.0 else 0.0
+
+
+@_jit
+def tank_gate(level, power_drive, power_dissipated, period, level_band):
+    """The share beta in [0, 1] of the driving torque an energy tank lets through.
+
+    Kronander and Billard (RA-L 2016): the driving (non-conservative) part of
+    the command may inject energy only while the tank holds some. Here
+    ``beta = g(L+)``, ``g(L) = smoothstep(L / level_band)`` (:func:`_tank_share`),
+    taken at the level ``L+`` the tank will have after the held period
+    ``h``: ``L+ = level + h (power_dissipated - beta power_drive)`` [J, W],
+    solved for ``L+`` (the implicit step, a monotone scalar equation, by
+    bisection) while the driving part injects (``power_drive > 0``), and
+    ``L+ = level + h power_dissipated`` while it does not. So beta depends on
+    the arm's velocity only through ``h`` times the powers (no high-gain
+    feedback that a 1 ms sample-and-hold would turn into chatter), is
+    continuous, and the tank never overdraws: ``L+ >= 0`` (were it negative,
+    g would be 0 and ``L+ = level + h power_dissipated >= 0``).
+    """
+    c = max(level, 0.0) + period * max(power_dissipated, 0.0)
+    if not power_drive > 0.0:
+        return _tank_share(c, level_band)
+    hp = period * power_drive
+    if level_band <= 0.0:              # a switch: all of it, or what the tank holds
+        return min(1.0, c / hp)
+    lo, hi = max(c - hp, 0.0), c       # f(L) = L - c + hp g(L) is increasing: f(lo) <= 0 <= f(hi)
+    if lo + hp * _tank_share(lo, level_band) - c >= 0.0:
+        return _tank_share(lo, level_band)
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        if mid - c + hp * _tank_share(mid, level_band) > 0.0:
+            hi = mid
+        else:
+            lo = mid
+        if hi - lo <= 1e-15 * max(c, 1e-300):
+            break
+    # the share at the lower end: the tank's next level is never below zero
+    return _tank_share(lo, level_band)
 
 
 def _pure_python_twins() -> dict:
@@ -362,7 +470,10 @@ def _warmup():
     J6 = np.asfortranarray(np.ones((6, nv)))
     for J in (J6, J6[3:]):
         m = J.shape[0]
-        impedance_law(np.asfortranarray(np.eye(nv)), z(nv), np.asfortranarray(z((3, 4))),
-                      J, z(m), z(nv), z(nv), z(3), z(3), z(3), R,
+        M, X34 = np.asfortranarray(np.eye(nv)), np.asfortranarray(z((3, 4)))
+        impedance_law(M, z(nv), X34, J, z(m), z(nv), z(nv), z(3), z(3), z(3), R,
                       z((m, 2 * m)), 1.0, 1e-3, 0.0)
+        impedance_terms(M, z(nv), X34, J, z(m), z(nv), z(3), z(3), z(3), R,
+                        z((m, 2 * m)), 1.0, 1e-3, 0.0, 0.5, 20.0, 0.5, 5e-3, 1e-3)
     rotation_vector(np.eye(3))
+    tank_gate(1.0, 1.0, 0.0, 1e-3, 0.1)
