@@ -50,7 +50,8 @@ def test_keywords_and_config_build_the_same_loop(both_forms):
     for key in a:
         np.testing.assert_array_equal(a[key], b[key], err_msg=key)
     assert {"t", "q", "v", "p_WT", "v_WT", "p_WT_desired", "v_WT_desired", "a_WT_desired",
-            "weights", "source_fault", "tau", "fault", "f_human", "grasping", "p_WH"} <= a.keys()
+            "weights", "source_fault", "tau", "fault", "f_human", "grasping", "p_WH",
+            "activation", "power", "energy"} <= a.keys()
     assert np.abs(a["f_human"]).max() == pytest.approx(5.0)
 
 
@@ -58,8 +59,10 @@ def test_exported_outputs_are_named_system_dot_port(both_forms):
     built = both_forms[1]
     assert set(built.exported) == {"plant.state", "tip.p_WT", "tip.v_WT", "tip_true.p_WT",
                                    "tip_true.v_WT", "controller.actuation",
-                                   "controller.fault", "source.weights", "source.fault",
-                                   "source.desired_WT", "human.f_human_W", "human.p_WH"}
+                                   "controller.fault", "controller.power",
+                                   "controller.energy", "source.weights", "source.fault",
+                                   "source.activation", "source.desired_WT", "human.f_human_W",
+                                   "human.p_WH"}
     context = initial_context(built)
     p_WT = built.diagram.GetOutputPort("tip.p_WT").Eval(context)
     np.testing.assert_allclose(p_WT, built.tip_frame.CalcPoseInWorld(
@@ -77,8 +80,8 @@ def test_ports_use_drakes_names_and_one_name_per_signal(both_forms):
     ctrl, source = built.systems["controller"], built.systems["source"]
     inputs = {ctrl.get_input_port(i).get_name() for i in range(ctrl.num_input_ports())}
     outputs = {ctrl.get_output_port(i).get_name() for i in range(ctrl.num_output_ports())}
-    assert inputs == {"estimated_state", "desired_WT"}
-    assert outputs == {"actuation", "fault"}
+    assert inputs == {"estimated_state", "desired_WT", "activation"}
+    assert outputs == {"actuation", "fault", "power", "energy"}
     point = built.diagram.GetSubsystemByName("human_point")
     assert point.HasOutputPort("p_WH") and point.HasOutputPort("v_WH")
     assert built.systems["human"].HasInputPort("p_WH")

@@ -219,19 +219,28 @@ def wam_controllers(wam):
     from drake_flowfield.robot.systems import ImpedanceController
 
     plant, instance, tip = wam
+    # The tank off: these states are random, their driving power far beyond what a tank of
+    # 2 J lets through in 1 ms (the tank's own tests are in test_passivity.py).
     ctrls = {
-        "pose": ImpedanceController(plant, instance, tip),
-        "position": ImpedanceController(plant, instance, tip, task="position"),
-        "variable gains": ImpedanceController(plant, instance, tip, variable_gains=True),
-        "critical damping": ImpedanceController(plant, instance, tip, damping_ratio=0.9),
+        "pose": ImpedanceController(plant, instance, tip, energy_tank=False),
+        "position": ImpedanceController(plant, instance, tip, task="position",
+                                        energy_tank=False),
+        "variable gains": ImpedanceController(plant, instance, tip, variable_gains=True,
+                                              energy_tank=False),
+        "critical damping": ImpedanceController(plant, instance, tip, damping_ratio=0.9,
+                                                energy_tank=False),
+        "scheduled": ImpedanceController(plant, instance, tip, activation_input=True,
+                                         energy_tank=False),
     }
     return plant, np.asarray(WAM_DRAWING_POSTURE, float), ctrls, instance
 
 
-@pytest.mark.parametrize("name", ["pose", "position", "variable gains", "critical damping"])
+@pytest.mark.parametrize("name", ["pose", "position", "variable gains", "critical damping",
+                                  "scheduled"])
 def test_controller_law_compiled_and_python_agree_with_the_reference(kernels, wam_controllers,
                                                                      name):
-    """The controller's generalized forces: compiled kernel, pure-Python kernel, reference."""
+    """The controller's generalized forces: compiled kernel, pure-Python kernel, reference
+    (with the damping sampled at the controller's period)."""
     plant, q0, ctrls, _ = wam_controllers
     ctrl = ctrls[name]
     ctx = ctrl.CreateDefaultContext()
@@ -252,6 +261,10 @@ def test_controller_law_compiled_and_python_agree_with_the_reference(kernels, wa
                    RNG.normal(scale=1.0, size=3)]
         for port, value in zip(("p_WT_desired", "v_WT_desired", "a_WT_desired"), desired):
             ctrl.GetInputPort(port).FixValue(ctx, value)
+        a = 1.0
+        if name == "scheduled":
+            a = float(RNG.uniform(0.0, 1.0))
+            ctrl.GetInputPort("activation").FixValue(ctx, [a])
         kernels(True)
         fast, fault_fast = ctrl.CalcGeneralizedForces(ctx, R_WD)
         kernels(False)
@@ -260,8 +273,11 @@ def test_controller_law_compiled_and_python_agree_with_the_reference(kernels, wa
         M, Cv, X34, J, Jdot_v, v, tau_g = _drake_terms(plant, ctrl.tip_frame, x)
         if m == 3:
             J, Jdot_v = J[3:], Jdot_v[3:]
-        ref = reference.impedance_law(M, Cv, X34, J, Jdot_v, v, tau_g, *desired, R_WD, KD, 50.0,
-                                      1e-3, ctrl.gains.damping_ratio)
+        free = ctrl.free_space
+        terms = reference.impedance_terms(M, Cv, X34, J, Jdot_v, v, *desired, R_WD, KD, 50.0,
+                                          1e-3, ctrl.gains.damping_ratio, a, free.damping,
+                                          free.friction, free.friction_speed, ctrl.period)
+        ref = terms[0] + terms[1] - tau_g
         worst = max(worst, float(np.max(np.abs(fast - slow))))
         worst_ref = max(worst_ref, float(np.max(np.abs(fast - ref))))
         scale = max(scale, float(np.max(np.abs(ref))))
@@ -299,7 +315,7 @@ def test_law_kernel_that_is_not_finite_gives_the_fail_safe(kernels, wam_controll
     for port in ("p_WT_desired", "v_WT_desired", "a_WT_desired"):
         ctrl.GetInputPort(port).FixValue(ctx, np.full(3, 0.01))
     kernels(True)
-    monkeypatch.setattr(_law_kernel, "impedance_law", lambda *args: np.full(7, np.nan))
+    monkeypatch.setattr(_law_kernel, "impedance_terms", lambda *args: np.full((2, 7), np.nan))
     out, fault = ctrl.CalcGeneralizedForces(ctx, np.eye(3))
     assert fault
     tau_g = _drake_terms(plant, ctrl.tip_frame, x)[-1]

@@ -175,7 +175,13 @@ def test_controller_applies_the_given_stiffness_and_refuses_a_bad_one(wam):
 
 def test_wam_draws_with_covariance_gains_stiffer_normal_to_the_board():
     """Drawing A, a 20 N pull off the board for 0.3 s moves the pen less with covariance
-    gains (stiff and damped across the board, where the handwritings agree)."""
+    gains (stiff and damped across the board, where the handwritings agree).
+
+    The desired position is re-anchored on the measured tip every torque period (eq. 7 at
+    the torque period, docs/method.md, section 11), so a stiffness K acts on one period's
+    displacement only (as a damping K h, 1.5-4.5 N s/m here); the covariance gains resist
+    the pull through their damping, ``D = (D_0 / sqrt(K_0)) K^1/2``, up to 1.4 times the
+    constant one across the board."""
     from drake_flowfield.robot.arm import WamPenIK
     from drake_flowfield.experiments.letters import letters_field
     from drake_flowfield.robot.diagram import MakeArmDiagram, simulate
@@ -206,5 +212,6 @@ def test_wam_draws_with_covariance_gains_stiffer_normal_to_the_board():
           f"{deflection['constant'] * 1000:.1f} mm (constant) and "
           f"{deflection['covariance'] * 1000:.1f} mm (covariance)")
     assert rms["constant"] < 0.005 and rms["covariance"] < 0.005
-    # Measured 57 mm against 38 mm.
-    assert deflection["covariance"] < 0.8 * deflection["constant"]
+    # Measured 62.0 mm against 56.5 mm (57 mm against 38 mm while the desired position was
+    # re-anchored every 10 ms only, when K acted as a spring for up to a field period).
+    assert deflection["covariance"] < 0.95 * deflection["constant"]

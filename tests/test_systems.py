@@ -347,12 +347,13 @@ def test_nan_input_gives_finite_torque_and_fault(wam):
 
 
 def test_task_dynamics_are_those_of_the_impedance(wam):
-    """With the law's torque, the plant's task acceleration is a_d + Lambda^-1 (-K e - D edot)."""
+    """With the law's torque, the plant's task acceleration is a_d + Lambda^-1 (-K e - D edot)
+    (the printed law: D itself, not the sampled damping; the tank off)."""
     plant, instance, frame = wam
     q = np.array(WAM_DRAWING_POSTURE) + RNG.normal(size=7) * 0.05
     v = RNG.normal(size=7) * 0.2
     ctrl = ImpedanceController(plant, instance, frame, effort_limits=np.full(7, 1e6),
-                               null_damping=0.0)
+                               null_damping=0.0, sampled_damping=False, energy_tank=False)
     X_WT = _tip(plant, frame, q)
     p_d = X_WT.translation() + [0.003, -0.002, 0.001]
     v_d, a_d = np.array([0.05, 0.1, 0.0]), np.array([0.2, -0.3, 0.1])

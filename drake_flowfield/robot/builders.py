@@ -72,7 +72,8 @@ def AddImpedanceController(builder, plant, instance, tip_frame, *, desired=None,
         given; and whose ``K_trans``, ``D_trans`` feed the controller's with
         ``variable_gains=True``); or a fixed tip position p_WT [m] to hold
         (zero desired velocity and acceleration); or None for gravity
-        compensation only.
+        compensation only. A source with an ``activation`` output schedules
+        the controller's gains (``activation_input=True`` unless given).
     estimated_state : OutputPort, optional
         What the controller reads as the arm's state; default
         ``plant.get_state_output_port(instance)``.
@@ -84,6 +85,8 @@ def AddImpedanceController(builder, plant, instance, tip_frame, *, desired=None,
     is_system = hasattr(desired, "HasOutputPort")
     if is_system and desired.HasOutputPort("desired_WT"):  # one port read per step, not three
         kwargs.setdefault("desired_input", "stacked")
+    if is_system and desired.HasOutputPort("activation"):  # gains scheduled by the field
+        kwargs.setdefault("activation_input", True)
     controller = builder.AddSystem(ImpedanceController(plant, instance, tip_frame, **kwargs))
     controller.set_name("impedance_controller")
     builder.Connect(plant.get_state_output_port(instance) if estimated_state is None
@@ -109,6 +112,11 @@ def _ConnectDesired(builder, source, controller):
             raise _validate.InputError("variable_gains: needs a FlowFieldSource built with gains")
         for name in ("K_trans", "D_trans"):
             builder.Connect(source.GetOutputPort(name), controller.GetInputPort(name))
+    if controller.HasInputPort("activation"):
+        if not source.HasOutputPort("activation"):
+            raise _validate.InputError("activation_input: needs a source with an 'activation' "
+                                       "output (a FlowFieldSource)")
+        builder.Connect(source.GetOutputPort("activation"), controller.GetInputPort("activation"))
 
 
 def _AddHeldPosition(builder, p_WT_hold, controller):
@@ -124,6 +132,9 @@ def _AddHeldPosition(builder, p_WT_hold, controller):
                                    f"None, got {p_WT_hold!r}") from None
     if controller.HasInputPort("K_trans"):
         raise _validate.InputError("variable_gains: needs a FlowFieldSource built with gains")
+    if controller.HasInputPort("activation"):
+        raise _validate.InputError("activation_input: needs a FlowFieldSource (a held position "
+                                   "has no activation)")
     stacked = controller.HasInputPort("desired_WT")
     for name, value in zip(DESIRED_PORTS, (p, np.zeros(3), np.zeros(3))):
         src = builder.AddSystem(ConstantVectorSource(value))

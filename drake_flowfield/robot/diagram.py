@@ -295,6 +295,14 @@ def _source_and_controller_options(control: ControlConfig, field):
     return source, controller
 
 
+def _anchor_period(field_period, torque_period):
+    """The torque period if it divides the field period into whole steps, else the field
+    period (the desired position is then re-anchored at each field update only)."""
+    n = round(field_period / torque_period)
+    return field_period / n if n >= 1 and abs(n * torque_period - field_period) <= \
+        1e-9 * field_period else field_period
+
+
 def _AddControl(builder, parts, control: ControlConfig, field, measured, source_factory):
     """The tip state, the FlowFieldSource (or a held point) and the controller."""
     plant, instance, frame = parts["plant"], parts["instance"], parts["frame"]
@@ -303,6 +311,11 @@ def _AddControl(builder, parts, control: ControlConfig, field, measured, source_
     if measured is not None:
         systems["tip_true"] = AddTipStateSource(builder, plant, frame, name="tip_state_true")
     if field is not None:
+        # Eq. (7) at the torque period: the desired position re-anchored every control step.
+        torque_period = controller_options.get("period") or (
+            plant.time_step() if plant.time_step() > 0 else 1e-3)
+        source_options.setdefault("anchor_period", _anchor_period(control.field_period,
+                                                                  torque_period))
         desired = AddFlowFieldSource(builder, field, systems["tip"], period=control.field_period,
                                      factory=source_factory or FlowFieldSource,
                                      **source_options)
@@ -329,8 +342,12 @@ def _AddLogsAndExports(builder, built: ArmDiagram, log_period):
     if source is not None:
         ports["weights"] = ("source.weights", source.GetOutputPort("weights"))
         ports["source_fault"] = ("source.fault", source.GetOutputPort("fault"))
+        if source.HasOutputPort("activation"):
+            ports["activation"] = ("source.activation", source.GetOutputPort("activation"))
     ports["tau"] = ("controller.actuation", ctrl.GetOutputPort("actuation"))
     ports["fault"] = ("controller.fault", ctrl.GetOutputPort("fault"))
+    ports["power"] = ("controller.power", ctrl.GetOutputPort("power"))
+    ports["energy"] = ("controller.energy", ctrl.GetOutputPort("energy"))
     if human is not None:
         ports["f_human"] = ("human.f_human_W", human.GetOutputPort("f_human_W"))
         ports["grasping"] = (None, human.GetOutputPort("grasping"))

@@ -9,6 +9,8 @@ from drake_flowfield.robot.systems.human import (
     min_jerk,
 )
 from drake_flowfield.robot.systems.impedance import (
+    EnergyTank,
+    FreeSpace,
     ImpedanceController,
     ImpedanceGains,
     damped_task_inertia,
@@ -17,7 +19,9 @@ from drake_flowfield.robot.systems.impedance import (
 from drake_flowfield.robot.systems.tip import TipStateSource, TipVelocityEstimator
 
 __all__ = [
+    "EnergyTank",
     "FlowFieldSource",
+    "FreeSpace",
     "GraspSegment",
     "HumanForceScript",
     "ImpedanceController",

@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+import math
 import numbers
 
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from drake_flowfield import _validate
+from drake_flowfield.learning.activation import activation as field_activation
+from drake_flowfield.learning.activation import check_activation
 from drake_flowfield.robot.systems._checks import all_finite
 
 __all__ = ["FlowFieldSource", "PRESENTATIONS", "ACCELERATION_ALONG"]
@@ -53,34 +56,48 @@ class FlowFieldSource(LeafSystem):
         - a_WT_desired
         - desired_WT
         - weights
+        - activation
         - fault
         - K_trans (gains given)
         - D_trans (gains given)
 
-    At every update time ``t_k`` (a periodic discrete update, period ``dt``) it
-    reads the MEASURED tip position ``x = p_WT(t_k)`` and computes::
+    At every field update ``t_k`` (a periodic discrete update, period ``dt``)
+    it reads the MEASURED tip position ``x = p_WT(t_k)`` and computes::
 
-        v_d = field.velocity(x)                     # eq. (1)
-        a_d = field.acceleration(x, v_d)            # docs/method.md, section 4
-        p_d(t_k + dt) = x + dt v_d + 0.5 dt^2 a_d    # eq. (7)
+        v_k = field.velocity(x)                     # eq. (1)
+        a_k = field.acceleration(x, v_k)            # docs/method.md, section 4
+        a   = activation(field.weights(x))          # drake_flowfield.learning.activation
 
     Because the anchor is the measured position, no spring pulls the tip back
     to a stored path after a person has moved it (docs/method.md, section 5).
-    Everything an update computes (anchor, v_d, a_d, weights, fault flag,
-    update time and, with gains, the gains) is discrete state.
+    Everything an update computes (anchor, v_k, a_k, weights, activation,
+    fault flag, update time and, with gains, the gains) is discrete state.
 
-    Between two updates the desired position is presented as:
+    Between two field updates the desired motion is presented as:
 
-    - ``"polynomial"`` (default): the eq. (7) polynomial evaluated at the time
-      since the last update, ``tau = t - t_k`` in [0, dt):
-      ``p_d = x + tau v_d + 0.5 tau^2 a_d`` and ``v_d(tau) = v_d + tau a_d``.
-      It is continuous within a period and equals eq. (7) at ``tau = dt``; a
-      tip that moves with the field sees no position error, so the stiffness
-      adds no bias.
-    - ``"hold"``: eq. (7)'s ``p_d(t_k + dt)`` and ``v_d`` held for the whole
-      period, as printed in the paper. The position error then averages about
-      ``-dt v_d / 2``, a constant forward pull that makes the tip run slightly
-      faster than the field (by ``K dt / (2 D)`` relative, for gains K, D).
+    - ``"polynomial"`` (default): the held velocity advances with the held
+      acceleration, ``v_d(t) = v_k + (t - t_k) a_k``, and the desired position
+      follows eq. (7) at the anchor period ``h`` (``anchor_period``, default
+      ``dt``): at every anchor time ``t_j`` (a multiple of h) the source
+      re-anchors on the measured tip and presents
+      ``p_d(t) = p_WT(t_j) + (t - t_j) v_d(t_j) + 0.5 (t - t_j)^2 a_k``.
+      With ``h = dt`` this is the eq. (7) polynomial evaluated at the time
+      since the update (equal to eq. (7) at ``t - t_k = dt``); with h the
+      controller's period (what :func:`~drake_flowfield.robot.diagram.BuildArmDiagram`
+      sets) the position error the stiffness sees is at most one torque
+      period of velocity error, with no jump at the field updates
+      (docs/method.md, section 11).
+    - ``"hold"``: eq. (7)'s ``p_d(t_k + dt) = x + dt v_k + 0.5 dt^2 a_k`` and
+      ``v_k`` held for the whole period, as printed in the paper. The
+      position error then averages about ``-dt v_d / 2``, a constant forward
+      pull that makes the tip run slightly faster than the field (by
+      ``K dt / (2 D)`` relative, for gains K, D). Only with ``h = dt``.
+
+    The activation is presented continuous in time, one field period late:
+    ``a(t) = a_{k-1} + (t - t_k) / dt (a_k - a_{k-1})``. The presented
+    velocity is at most ``max_speed`` in magnitude (radially clipped: the
+    held acceleration would otherwise carry a bounded field's velocity over
+    its bound between updates).
 
     The acceleration is taken along the desired velocity by default (the
     consistent choice: the derivative of eq. (1) along the field's own flow);
@@ -90,9 +107,10 @@ class FlowFieldSource(LeafSystem):
     Fail-safe: if the measurement or a field output is not finite (or the field
     raises ArithmeticError, or a ValueError other than InputError), the update
     holds zero velocity and acceleration, anchors on the measured position if
-    it is finite (else on the last finite anchor), sets the weights to zero and
-    raises ``fault`` to 1 until the next good update. Outputs are never
-    non-finite. A field that refuses to evaluate (an
+    it is finite (else on the last finite anchor), sets the weights to zero,
+    the activation to 1 (the full gains: the arm is held damped while the
+    source is blind) and raises ``fault`` to 1 until the next good update.
+    Outputs are never non-finite. A field that refuses to evaluate (an
     :class:`~drake_flowfield._validate.InputError`, e.g. a FlowField whose
     weighting or gate radii were changed after its fit) is not a fault of the
     moment but of the set-up: the constructor evaluates the field once at
@@ -115,6 +133,8 @@ class FlowFieldSource(LeafSystem):
         ``desired_input="stacked"``: one port read per control step instead
         of three).
     weights : (K,) the field's weights at the anchor [-] (K may be 0).
+    activation : (1,) the field's activation in [0, 1] [-], for an
+        ImpedanceController built with ``activation_input=True``.
     fault : (1,) 1.0 while the last update was faulty, else 0.0.
     K_trans, D_trans : (9,) each, with ``gains``: see below.
 
@@ -126,7 +146,7 @@ class FlowFieldSource(LeafSystem):
         :class:`drake_flowfield.FlowField` or a field of
         :mod:`drake_flowfield.learning.fields`.
     period : float, default=0.01
-        Update period dt [s] (the paper's 10 ms).
+        Field update period dt [s] (the paper's 10 ms).
     presentation : {"polynomial", "hold"}, default="polynomial"
     acceleration_along : {"desired", "measured"}, default="desired"
     p_WT_initial : array, shape (3,), optional
@@ -139,10 +159,24 @@ class FlowFieldSource(LeafSystem):
         (:class:`drake_flowfield.learning.stiffness.CovarianceGains`), for the
         inputs of the same names of an :class:`ImpedanceController` built with
         ``variable_gains=True``.
+    anchor_period : float, optional
+        The period h [s] at which the desired position is re-anchored on the
+        measured tip; ``dt`` divided by a whole number (default ``dt``).
+    activation : {"smoothstep", "linear", "constant"}, default="smoothstep"
+        The activation function of the weights
+        (:mod:`drake_flowfield.learning.activation`).
+    activation_full : float, default=1.0
+        The sum of the weights at and above which the activation is 1.
+    max_speed : float, optional
+        Bound on the presented speed [m/s]; default the field's own
+        ``max_speed`` (a :class:`~drake_flowfield.learning.safety.BoundedField`),
+        else none.
     """
 
     def __init__(self, field, period=0.01, *, presentation="polynomial",
-                 acceleration_along="desired", p_WT_initial=None, gains=None):
+                 acceleration_along="desired", p_WT_initial=None, gains=None,
+                 anchor_period=None, activation="smoothstep", activation_full=1.0,
+                 max_speed=None):
         super().__init__()
         self._K = _check_field(field)
         if gains is not None:
@@ -159,25 +193,43 @@ class FlowFieldSource(LeafSystem):
         self._presentation = _validate.choice(presentation, "presentation", PRESENTATIONS)
         self._along = _validate.choice(acceleration_along, "acceleration_along",
                                        ACCELERATION_ALONG)
+        self._anchor_period, self._ticks_per_update = self._checked_anchor_period(anchor_period)
+        self._activation, self._activation_full = check_activation(activation, activation_full)
+        if max_speed is None:
+            max_speed = getattr(field, "max_speed", None)
+        self._max_speed = None if max_speed is None else \
+            _validate.positive_finite(max_speed, "max_speed")
         p_WT_initial = np.zeros(3) if p_WT_initial is None else \
             _validate.vector(p_WT_initial, "p_WT_initial", 3)
         K = self._K
         # A field that refuses to evaluate says so here, with its own message.
         self._FieldAt(p_WT_initial, np.zeros(3))
 
-        # Discrete state: [anchor p (3), v_d (3), a_d (3), weights (K), fault, t_k]
-        # (+ [K_trans (9), D_trans (9)] with gains).
+        # Discrete state: [field anchor p (3), v_k (3), a_k (3), weights (K), fault, t_k,
+        # activation, previous activation, position anchor p (3), the velocity (3) and
+        # acceleration (3) presented then, its time, the blend of the velocity (3) and
+        # of the acceleration (3), updated flag] (+ [K_trans (9), D_trans (9)] with gains).
         self._i_p = slice(0, 3)
         self._i_v = slice(3, 6)
         self._i_a = slice(6, 9)
         self._i_w = slice(9, 9 + K)
         self._i_fault = 9 + K
         self._i_t = 10 + K
+        self._i_act = 11 + K
+        self._i_act_prev = 12 + K
+        self._i_pa = slice(13 + K, 16 + K)
+        self._i_va = slice(16 + K, 19 + K)
+        self._i_aa = slice(19 + K, 22 + K)
+        self._i_ta = 22 + K
+        self._i_blend = slice(23 + K, 29 + K)          # [delta_v (3), delta_a (3)]
+        self._i_updated = 29 + K                       # 0 until the first update
         # With gains: [K_trans (9), D_trans (9)] of the weights, once per update.
         n_gains = 18 if gains is not None else 0
-        self._i_gains = slice(11 + K, 11 + K + n_gains)
-        x0 = np.zeros(11 + K + n_gains)
+        self._i_gains = slice(30 + K, 30 + K + n_gains)
+        x0 = np.zeros(30 + K + n_gains)
         x0[self._i_p] = p_WT_initial
+        x0[self._i_pa] = p_WT_initial
+        x0[self._i_act] = x0[self._i_act_prev] = 1.0
         if gains is not None:
             x0[self._i_gains] = self._Gains(np.zeros(K))
         self._state_index = self.DeclareDiscreteState(x0)
@@ -186,7 +238,7 @@ class FlowFieldSource(LeafSystem):
         self._v_port = self.DeclareVectorInputPort("v_WT", 3)
 
         self.DeclareInitializationDiscreteUpdateEvent(self.UpdateAnchor)
-        self.DeclarePeriodicDiscreteUpdateEvent(self._period, 0.0, self.UpdateAnchor)
+        self.DeclarePeriodicDiscreteUpdateEvent(self._anchor_period, 0.0, self._Tick)
 
         state_and_time = {self.xd_ticket(), self.time_ticket()}
         self._p_desired_port = self.DeclareVectorOutputPort(
@@ -194,12 +246,13 @@ class FlowFieldSource(LeafSystem):
         self._v_desired_port = self.DeclareVectorOutputPort(
             "v_WT_desired", 3, self.CalcDesiredVelocity, prerequisites_of_calc=state_and_time)
         self._a_desired_port = self.DeclareVectorOutputPort(
-            "a_WT_desired", 3, self.CalcDesiredAcceleration,
-            prerequisites_of_calc={self.xd_ticket()})
+            "a_WT_desired", 3, self.CalcDesiredAcceleration, prerequisites_of_calc=state_and_time)
         self._desired_port = self.DeclareVectorOutputPort(
             "desired_WT", 9, self.CalcDesired, prerequisites_of_calc=state_and_time)
         self._weights_port = self.DeclareVectorOutputPort(
             "weights", K, self.CalcWeights, prerequisites_of_calc={self.xd_ticket()})
+        self._activation_port = self.DeclareVectorOutputPort(
+            "activation", 1, self.CalcActivation, prerequisites_of_calc=state_and_time)
         self._fault_port = self.DeclareVectorOutputPort(
             "fault", 1, self.CalcFault, prerequisites_of_calc={self.xd_ticket()})
         if gains is not None:
@@ -208,16 +261,41 @@ class FlowFieldSource(LeafSystem):
             self.DeclareVectorOutputPort("D_trans", 9, self.CalcDamping,
                                          prerequisites_of_calc={self.xd_ticket()})
 
+    def _checked_anchor_period(self, anchor_period):
+        """(h [s], field periods per h) with h = dt / n for a whole number n >= 1."""
+        if anchor_period is None:
+            return self._period, 1
+        h = _validate.positive_finite(anchor_period, "anchor_period")
+        n = round(self._period / h)
+        if n < 1 or abs(n * h - self._period) > 1e-9 * self._period:
+            raise _validate.InputError(
+                f"anchor_period: {h} s must divide the field period {self._period} s into a "
+                "whole number of anchor periods")
+        if self._presentation == "hold" and n != 1:
+            raise _validate.InputError("anchor_period: the 'hold' presentation re-anchors at "
+                                       "the field period only")
+        return self._period / n, int(n)
+
     # ----------------------------------------------------------------- info
     @property
     def period(self) -> float:
-        """The update period dt [s]."""
+        """The field update period dt [s]."""
         return self._period
+
+    @property
+    def anchor_period(self) -> float:
+        """The period h [s] at which the desired position is re-anchored."""
+        return self._anchor_period
 
     @property
     def num_weights(self) -> int:
         """K, the size of the ``weights`` output."""
         return self._K
+
+    @property
+    def max_speed(self):
+        """The bound on the presented speed [m/s], or None."""
+        return self._max_speed
 
     # --------------------------------------------------------------- update
     def _FieldAt(self, p, v_meas):
@@ -253,7 +331,7 @@ class FlowFieldSource(LeafSystem):
         return v_d, a_d, w
 
     def UpdateAnchor(self, context, discrete_state):
-        """The initialisation and periodic update: anchor, v_d, a_d, weights at the measured tip.
+        """The initialisation and field update: anchor, v_d, a_d, weights at the measured tip.
 
         Written in place into ``discrete_state`` (Drake starts it as a copy
         of the context's). A subclass may override it (e.g. to model a
@@ -268,6 +346,13 @@ class FlowFieldSource(LeafSystem):
             v_meas = self._v_port.Eval(context)
             v_ok = all_finite(v_meas)
         result = self._FieldAt(p, v_meas) if (p_ok and v_ok) else None
+        x[self._i_act_prev] = x[self._i_act]
+        t = context.get_time()
+        old = context.get_discrete_state(self._state_index)
+        # The first update (or a repeated one at the same time): nothing presented before.
+        first = old.GetAtIndex(self._i_updated) == 0.0 or not old.GetAtIndex(self._i_t) < t
+        x[self._i_updated] = 1.0
+        before = self._Desired(context)[3:9]     # the velocity and acceleration presented until now
         if result is None:
             if p_ok:
                 x[self._i_p] = p
@@ -275,13 +360,47 @@ class FlowFieldSource(LeafSystem):
             x[self._i_a] = 0.0
             x[self._i_w] = 0.0
             x[self._i_fault] = 1.0
+            x[self._i_act] = 1.0
         else:
             x[self._i_p] = p
             x[self._i_v], x[self._i_a], x[self._i_w] = result
             x[self._i_fault] = 0.0
-        x[self._i_t] = context.get_time()
+            x[self._i_act] = field_activation(x[self._i_w], self._activation,
+                                              self._activation_full)
+        if first:                                      # nothing was presented before
+            x[self._i_act_prev] = x[self._i_act]
+        # The velocity and acceleration start where they were and join the new ones by
+        # the period's end.
+        blend = result is not None and not first and self._presentation == "polynomial"
+        for i in range(6):
+            x[self._i_blend.start + i] = before[i] - x[3 + i] if blend else 0.0
+        x[self._i_t] = t
+        x[self._i_pa] = x[self._i_p]
+        x[self._i_ta] = t
+        x[self._i_va.start:self._i_aa.stop] = self._Presented(x, t)
         if self._gains is not None:
             x[self._i_gains] = self._Gains(x[self._i_w])
+
+    def Reanchor(self, context, discrete_state):
+        """Eq. (7) at the anchor period: the desired position anchored on the measured tip,
+        with the velocity presented now (written in place, as :meth:`UpdateAnchor`)."""
+        x = discrete_state.get_mutable_vector(self._state_index).get_mutable_value()
+        p = self._p_port.Eval(context)
+        if all_finite(p):
+            x[self._i_pa] = p
+        else:           # a blind step: where the desired position would have been
+            x[self._i_pa] = self._Desired(context)[:3]
+        x[self._i_va.start:self._i_aa.stop] = self._Desired(context)[3:9]
+        x[self._i_ta] = context.get_time()
+
+    def _Tick(self, context, discrete_state):
+        """The periodic update at the anchor period: re-anchor; every ``dt`` the field too."""
+        if self._ticks_per_update > 1:
+            self.Reanchor(context, discrete_state)
+            n = round(context.get_time() / self._anchor_period)
+            if n % self._ticks_per_update:
+                return
+        self.UpdateAnchor(context, discrete_state)
 
     def _Gains(self, weights) -> np.ndarray:
         """[K (9), D (9)] row-major from the gains object, for the state."""
@@ -289,22 +408,61 @@ class FlowFieldSource(LeafSystem):
         return np.concatenate([np.ravel(K), np.ravel(D)])
 
     # -------------------------------------------------------------- outputs
-    def _PolynomialAndTau(self, context):
-        """The state's anchor p, v_d, a_d as 9 floats, and the time since the update [s]."""
+    # Written in Python floats: for a few entries that is several times cheaper
+    # than numpy, and it runs at every control step.
+    def _Clipped(self, vx, vy, vz) -> list:
+        """The velocity [vx, vy, vz] [m/s] scaled down to ``max_speed`` if it is faster."""
+        m = self._max_speed
+        if m is not None:
+            r = math.sqrt(vx * vx + vy * vy + vz * vz)
+            if r > m:
+                k = m / r
+                return [k * vx, k * vy, k * vz]
+        return [vx, vy, vz]
+
+    def _Presented(self, x, t) -> list:
+        """The velocity and acceleration [v_d (3), a_d (3)] presented at time t for the state x.
+
+        ``v_d = v_k + tau a_k + (1 - tau / dt) dv`` and ``a_d = a_k + (1 - tau / dt) da``:
+        at the update (tau = 0) the velocity and acceleration presented until
+        then (``v_k + dv``, ``a_k + da``), at the period's end the held
+        ``v_k + dt a_k`` and ``a_k``; both continuous in time. The velocity is
+        then clipped to ``max_speed``.
+        """
+        vx, vy, vz, ax, ay, az = x[3:9].tolist()
+        tau = min(max(t - x[self._i_t], 0.0), self._period)
+        dvx, dvy, dvz, dax, day, daz = x[self._i_blend].tolist()
+        b = 1.0 - tau / self._period
+        v = self._Clipped(vx + tau * ax + b * dvx, vy + tau * ay + b * dvy,
+                          vz + tau * az + b * dvz)
+        return [v[0], v[1], v[2], ax + b * dax, ay + b * day, az + b * daz]
+
+    def _Desired(self, context) -> list:
+        """[p_d (3), v_d (3), a_d (3)] at the context's time, as 9 floats.
+
+        ``p_d = p_a + tau_a v_a + 0.5 tau_a^2 a_a``: the position anchor and the
+        velocity and acceleration presented at its time, ``tau_a`` since then.
+        """
         x = context.get_discrete_state(self._state_index).get_value()
         if self._presentation == "hold":
-            return x[:9].tolist(), self._period
-        return x[:9].tolist(), min(max(context.get_time() - x[self._i_t], 0.0), self._period)
-
-    # Written in Python floats: for 9 entries that is several times cheaper
-    # than numpy, and it runs at every control step.
-    def _Desired(self, context) -> list:
-        """[p_d (3), v_d (3), a_d (3)] at the context's time, as 9 floats."""
-        (px, py, pz, vx, vy, vz, ax, ay, az), tau = self._PolynomialAndTau(context)
+            px, py, pz, vx, vy, vz, ax, ay, az = x[:9].tolist()
+            h = self._period
+            h2 = 0.5 * h * h
+            return [px + h * vx + h2 * ax, py + h * vy + h2 * ay, pz + h * vz + h2 * az,
+                    *self._Clipped(vx, vy, vz), ax, ay, az]
+        t = context.get_time()
+        va = self._Presented(x, t)
+        px, py, pz, ux, uy, uz, bx, by, bz = x[self._i_pa.start:self._i_aa.stop].tolist()
+        tau = min(max(t - x[self._i_ta], 0.0), self._anchor_period)
         t2 = 0.5 * tau * tau
-        tv = 0.0 if self._presentation == "hold" else tau   # hold: v_d stays the update's
-        return [px + tau * vx + t2 * ax, py + tau * vy + t2 * ay, pz + tau * vz + t2 * az,
-                vx + tv * ax, vy + tv * ay, vz + tv * az, ax, ay, az]
+        return [px + tau * ux + t2 * bx, py + tau * uy + t2 * by, pz + tau * uz + t2 * bz] + va
+
+    def _Activation(self, context) -> float:
+        """The activation at the context's time, interpolated one field period late."""
+        x = context.get_discrete_state(self._state_index).get_value()
+        a, a_prev = x[self._i_act], x[self._i_act_prev]
+        tau = min(max(context.get_time() - x[self._i_t], 0.0), self._period)
+        return a_prev + (tau / self._period) * (a - a_prev)
 
     def CalcDesiredPosition(self, context, output: BasicVector):
         output.SetFromVector(self._Desired(context)[:3])
@@ -316,9 +474,12 @@ class FlowFieldSource(LeafSystem):
         """[p_WT_desired; v_WT_desired; a_WT_desired] (9,), as the three ports give them."""
         output.SetFromVector(self._Desired(context))
 
+    def CalcActivation(self, context, output: BasicVector):
+        """The activation (1,) in [0, 1], continuous in time."""
+        output.SetFromVector([self._Activation(context)])
+
     def CalcDesiredAcceleration(self, context, output: BasicVector):
-        x = context.get_discrete_state(self._state_index).get_value()
-        output.SetFromVector(x[self._i_a])
+        output.SetFromVector(self._Desired(context)[6:])
 
     def CalcWeights(self, context, output: BasicVector):
         x = context.get_discrete_state(self._state_index).get_value()

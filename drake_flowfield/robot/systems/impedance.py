@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import math
 
 import numpy as np
 from pydrake.common.value import AbstractValue
@@ -13,9 +13,10 @@ from pydrake.systems.framework import LeafSystem, ValueProducer
 from drake_flowfield import _validate
 from drake_flowfield.robot import _law_kernel
 from drake_flowfield.robot.systems._checks import all_finite, resolve_frame
+from drake_flowfield.robot.systems.impedance_params import EnergyTank, FreeSpace, ImpedanceGains
 
-__all__ = ["ImpedanceController", "ImpedanceGains", "TASKS", "critical_damping",
-           "damped_task_inertia", "rotation_error"]
+__all__ = ["EnergyTank", "FreeSpace", "ImpedanceController", "ImpedanceGains", "TASKS",
+           "critical_damping", "damped_task_inertia", "rotation_error"]
 
 #: Task-space choices: 6 rows (orientation held) or 3 rows (position only).
 TASKS = ("pose", "position")
@@ -83,60 +84,6 @@ def critical_damping(Lambda, K, zeta: float) -> np.ndarray:
                             _validate.nonnegative_finite(zeta, "zeta"))
 
 
-@dataclass(frozen=True)
-class ImpedanceGains:
-    """The controller's gains, checked: symmetric positive definite (3, 3) blocks and rates.
-
-    Attributes
-    ----------
-    K_trans, D_trans : ndarray, shape (3, 3)
-        Translational stiffness [N/m] and damping [N s/m], world frame.
-    K_rot, D_rot : ndarray, shape (3, 3)
-        Rotational stiffness [N m/rad] and damping [N m s/rad], tip frame T.
-    damping_ratio : float
-        > 0: critical damping of that ratio replaces D (0: the constant D).
-    null_damping : float
-        Null-space damping rate [1/s].
-    singular_damping : float
-        Damping of the normalised eigenvalues of ``J M^-1 J^T``.
-    """
-
-    K_trans: np.ndarray
-    D_trans: np.ndarray
-    K_rot: np.ndarray
-    D_rot: np.ndarray
-    damping_ratio: float
-    null_damping: float
-    singular_damping: float
-
-    @classmethod
-    def checked(cls, K_trans, D_trans, K_rot, D_rot, damping_ratio, null_damping,
-                singular_damping) -> "ImpedanceGains":
-        """The gains from the controller's arguments (``damping_ratio=None``: constant D)."""
-        return cls(
-            K_trans=_validate.spd_matrix(K_trans, "K_trans", 3),
-            D_trans=_validate.spd_matrix(D_trans, "D_trans", 3),
-            K_rot=_validate.spd_matrix(K_rot, "K_rot", 3),
-            D_rot=_validate.spd_matrix(D_rot, "D_rot", 3),
-            damping_ratio=0.0 if damping_ratio is None else
-            _validate.positive_finite(damping_ratio, "damping_ratio"),
-            null_damping=_validate.nonnegative_finite(null_damping, "null_damping"),
-            singular_damping=_validate.nonnegative_finite(singular_damping, "singular_damping"))
-
-    def stacked(self, task: str) -> np.ndarray:
-        """``[K_T D_T]`` (m, 2m): rotational rows (tip frame) over translational.
-
-        m = 6 for ``task="pose"``, 3 for ``"position"``; applied to ``[e; dV]`` at once.
-        """
-        if task == "pose":
-            Z = np.zeros((3, 3))
-            K_T = np.block([[self.K_rot, Z], [Z, self.K_trans]])
-            D_T = np.block([[self.D_rot, Z], [Z, self.D_trans]])
-        else:
-            K_T, D_T = self.K_trans, self.D_trans
-        return np.hstack([K_T, D_T])
-
-
 def _arm_dimensions(plant, instance, task: str) -> tuple[int, int]:
     """(nq, nv) of the arm; InputError unless it is the plant's only moving instance."""
     if not plant.is_finalized():
@@ -191,9 +138,12 @@ class ImpedanceController(LeafSystem):
         - desired_WT (desired_input="stacked", replaces the three above)
         - K_trans (variable_gains=True)
         - D_trans (variable_gains=True)
+        - activation (activation_input=True)
         output_ports:
         - actuation
         - fault
+        - power
+        - energy
 
     Every ``period`` (sample-and-hold) it computes, from the plant's
     ``CalcMassMatrix``, ``CalcJacobianSpatialVelocity`` (kV),
@@ -203,6 +153,12 @@ class ImpedanceController(LeafSystem):
         F   = Lambda (a_d + J M^-1 C v - Jdot v) - K e - D (V - V_d)
         tau = -tau_g + J^T F - d_null (I - J^T Jbar^T) M v
         u   = clip(B^T tau, -effort, effort)
+
+    in the split of :func:`drake_flowfield.robot._law_kernel.impedance_terms`,
+    ``tau = -tau_g + tau_dissipative + beta tau_driving``, with ``beta`` the
+    energy tank's gate (``energy_tank``), K and D scheduled by the field's
+    activation (``activation_input``, ``free_space``) and D replaced by the
+    damping a sample-and-hold of ``period`` can apply (``sampled_damping``).
 
     with the 6-row task ``J`` of the tip frame T (rows: angular, then
     translational, world frame), the error ``e = [rot(R_WT R_WD^T);
@@ -235,8 +191,28 @@ class ImpedanceController(LeafSystem):
     - Fail-safe: a non-finite desired input (or a non-finite result) gives
       gravity compensation (clipped) and ``fault = 1``; a non-finite state gives
       zero actuation and ``fault = 1``. The actuation is never non-finite.
-    - State: the actuation, the fault flag and the held orientation are
-      discrete state; the plant context the kinematics are computed in is a
+    - Activation (docs/method.md, section 11): with ``activation_input`` the
+      translational stiffness and damping fade with the field's activation a
+      in [0, 1] to the free-space damping and friction of ``free_space``
+      (:class:`FreeSpace`): where no skill is active the arm is light to move
+      and comes to rest where it is left.
+    - Sampled damping: D is replaced by
+      :func:`~drake_flowfield.robot._law_kernel.sampled_damping` (D, J M^-1
+      J^T, period), the damping in series with the arm's admittance over one
+      held period. The explicit damping of the printed law, held for 1 ms,
+      overshoots along the light directions of the wrist (a step-to-step
+      alternation of the torques while a hand moves the arm); this one
+      decays every mode monotonically and is D where the arm is heavy.
+    - Power and energy: ``power`` is the net power the held torque injects,
+      ``(tau + tau_g) . v`` [W] (net of gravity compensation, Drake's sign of
+      tau_g), ``energy`` ``[injected, tank level, returned]`` [J]: its
+      integral (rectangle rule over the held periods), the energy tank's
+      level and the dissipation returned to the tank (:class:`EnergyTank`).
+      The tank's invariant: ``injected <= initial level + returned`` at every
+      update, and ``level = initial - injected - spilled`` (``spilled >= 0``:
+      what a full tank could not take).
+    - State: the actuation, the fault flag, the held orientation, the power
+      and the energies are discrete state; the plant context the kinematics are computed in is a
       cache entry of this system's context (as in Drake's
       ``JointStiffnessController``), so contexts can be cloned and reset.
 
@@ -257,11 +233,19 @@ class ImpedanceController(LeafSystem):
         are not finite, or not symmetric positive definite, give gravity
         compensation and the fault output, like any other bad input.
 
+    activation : (1,) with ``activation_input=True``: the field's activation
+        in [0, 1] (a FlowFieldSource's ``activation``); not finite: the
+        fail-safe.
+
     Output ports
     ------------
     actuation : (nu,) actuator inputs (joint torques [N m]) in the order of
         ``plant.get_actuation_input_port(instance)``.
     fault : (1,) 1.0 if the last update fell back to the fail-safe.
+    power : (1,) ``(tau + tau_g) . v`` [W] of the held torque (tau the
+        actuation as joint torques).
+    energy : (3,) ``[injected, level, returned]`` [J]: the integral of
+        ``power``, the energy tank's level, the dissipation returned to it.
 
     Parameters
     ----------
@@ -307,6 +291,17 @@ class ImpedanceController(LeafSystem):
         Adds the inputs ``K_trans`` and ``D_trans``.
     desired_input : {"separate", "stacked"}, default="separate"
         The desired motion as three inputs or as the one ``desired_WT``.
+    activation_input : bool, default=False
+        Adds the input ``activation`` that schedules the translational gains
+        (without it the activation is 1: the constant gains).
+    free_space : FreeSpace or dict, optional
+        The free-space damping and friction; default ``FreeSpace()``.
+    energy_tank : EnergyTank, dict or bool, default=True
+        The energy tank (True: ``EnergyTank()``; False: the gate open, the
+        accounting kept).
+    sampled_damping : bool, default=True
+        Replace D by the damping the sample-and-hold can apply (False: the
+        printed law's D, held).
     """
 
     def __init__(self, plant, instance, tip_frame, *, period=None,
@@ -315,7 +310,8 @@ class ImpedanceController(LeafSystem):
                  null_damping=50.0,
                  task="pose", R_WT_desired=None, gravity_compensation_only=False,
                  singular_damping=1e-3, effort_limits=None, variable_gains=False,
-                 desired_input="separate"):
+                 desired_input="separate", activation_input=False, free_space=None,
+                 energy_tank=True, sampled_damping=True):
         super().__init__()
         self._task = _validate.choice(task, "task", TASKS)
         self._nq, self._nv = _arm_dimensions(plant, instance, task)
@@ -344,6 +340,10 @@ class ImpedanceController(LeafSystem):
                                        "(the damping comes with the stiffness)")
         self._stacked = _validate.choice(desired_input, "desired_input",
                                          DESIRED_INPUTS) == "stacked"
+        self._scheduled = bool(activation_input)
+        self._free = FreeSpace.of(free_space)
+        self._tank = EnergyTank.of(energy_tank)
+        self._sample_period = self._period if sampled_damping else 0.0
         self._DeclarePortsAndState()
 
     def _DeclarePortsAndState(self):
@@ -359,6 +359,8 @@ class ImpedanceController(LeafSystem):
         if self._variable:
             self._K_port = self.DeclareVectorInputPort("K_trans", 9)
             self._D_port = self.DeclareVectorInputPort("D_trans", 9)
+        if self._scheduled:
+            self._activation_port = self.DeclareVectorInputPort("activation", 1)
         # The plant context at the estimated state, recomputed when that input changes.
         model = AbstractValue.Make(plant.CreateDefaultContext())
         self._plant_context_entry = self.DeclareCacheEntry(
@@ -369,10 +371,15 @@ class ImpedanceController(LeafSystem):
         self._fault_index = self.DeclareDiscreteState(1)
         R0 = self._R_fixed if self._R_fixed is not None else np.eye(3)
         self._R_index = self.DeclareDiscreteState(R0.reshape(-1))
+        self._power_index = self.DeclareDiscreteState(1)
+        # [injected, level, returned] [J]
+        self._energy_index = self.DeclareDiscreteState([0.0, self._tank.initial, 0.0])
         self.DeclareInitializationDiscreteUpdateEvent(self._Initialize)
         self.DeclarePeriodicDiscreteUpdateEvent(self._period, 0.0, self._Update)
         self.DeclareStateOutputPort("actuation", self._actuation_index)
         self.DeclareStateOutputPort("fault", self._fault_index)
+        self.DeclareStateOutputPort("power", self._power_index)
+        self.DeclareStateOutputPort("energy", self._energy_index)
 
     # ------------------------------------------------------------------ info
     @property
@@ -394,6 +401,16 @@ class ImpedanceController(LeafSystem):
     def period(self) -> float:
         """The torque-loop period [s]."""
         return self._period
+
+    @property
+    def energy_tank(self) -> EnergyTank:
+        """The energy tank's parameters."""
+        return self._tank
+
+    @property
+    def free_space(self) -> FreeSpace:
+        """The free-space damping and friction."""
+        return self._free
 
     def R_WT_desired(self, context) -> np.ndarray:
         """The held orientation (3, 3) in this system's ``context``."""
@@ -433,51 +450,102 @@ class ImpedanceController(LeafSystem):
 
     def _Update(self, context, discrete_state):
         R_WD = discrete_state.get_vector(self._R_index).get_value()
-        tau, fault = self.CalcGeneralizedForces(context, R_WD.reshape(3, 3))
+        energy = discrete_state.get_mutable_vector(self._energy_index).get_mutable_value()
+        tau, fault, v, tau_g, dissipated = self._Command(context, R_WD.reshape(3, 3), energy[1])
         u = tau if self._B_identity else self._B.T @ tau
         u = np.minimum(np.maximum(u, self._neg_effort), self._effort)  # (np.clip, faster)
         if not all_finite(u):  # cannot happen after the guards; belt and braces
             u, fault = np.zeros(self._nv), True
         discrete_state.get_mutable_vector(self._actuation_index).SetFromVector(u)
         discrete_state.get_mutable_vector(self._fault_index).SetAtIndex(0, float(fault))
+        power = 0.0
+        if tau_g is not None:
+            applied = u if self._B_identity else self._B @ u
+            power = float((applied + tau_g) @ v)
+        self._Account(energy, power, dissipated)
+        discrete_state.get_mutable_vector(self._power_index).SetAtIndex(0, power)
 
-    def CalcGeneralizedForces(self, context, R_WD):
+    def _Account(self, energy, power, dissipated):
+        """Book the held period in ``energy`` ``[injected, level, returned]`` [J] (in place).
+
+        ``power`` [W] is the net power of the held torque, ``dissipated`` [W]
+        what its dissipative part takes out of the arm; the tank takes that
+        back up to its capacity (what it cannot take is spilled).
+        """
+        h = self._period
+        level = energy[1] - h * power
+        spill = max(level - self._tank.capacity, 0.0)
+        energy[0] += h * power
+        energy[1] = level - spill
+        energy[2] += h * dissipated - spill
+
+    def CalcGeneralizedForces(self, context, R_WD, level=None):
         """Unsaturated generalized forces (nv,) [N m] and the fault flag.
 
         ``context`` is this system's context; ``R_WD`` (3, 3) the orientation
-        to hold.
+        to hold; ``level`` [J] the energy tank's level (default: the one in
+        ``context``).
         """
+        if level is None:
+            level = context.get_discrete_state(self._energy_index).GetAtIndex(1)
+        tau, fault, _, _, _ = self._Command(context, R_WD, level)
+        return tau, fault
+
+    def _Command(self, context, R_WD, level):
+        """tau (nv,) [N m], the fault flag, v (nv,), tau_g (nv,) (both None without a
+        finite state) and the power the dissipative part takes out of the arm [W] (>= 0)."""
         x, plant_context = self._PlantContext(context)
         if plant_context is None:
-            return np.zeros(self._nv), True
+            return np.zeros(self._nv), True, None, None, 0.0
+        v = x[self._nq:]
         tau_g = self._plant.CalcGravityGeneralizedForces(plant_context)
         if self._gravity_only:
-            return -tau_g, False
+            return -tau_g, False, v, tau_g, 0.0
+        desired = self._Desired(context)
+        if desired is None:
+            return -tau_g, True, v, tau_g, 0.0
+        p_d, v_d, a_d, activation = desired
+        KD = self._KD if not self._variable else self._VariableGains(context)
+        if KD is None:
+            return -tau_g, True, v, tau_g, 0.0
+        terms = self._ImpedanceTerms(plant_context, v, p_d, v_d, a_d, R_WD, KD, activation)
+        if not all_finite(terms):
+            return (-tau_g if all_finite(tau_g) else np.zeros(self._nv)), True, v, tau_g, 0.0
+        drive, dissipative = terms[0], terms[1]
+        dissipated = max(-float(dissipative @ v), 0.0)
+        beta = 1.0
+        if self._tank.enabled:
+            beta = _law_kernel.call("tank_gate", level, float(drive @ v), dissipated,
+                                    self._period, self._tank.level_band * self._tank.capacity)
+        return dissipative + beta * drive - tau_g, False, v, tau_g, dissipated
+
+    def _Desired(self, context):
+        """p_d, v_d, a_d (3,) each and the activation from the inputs; None if not finite."""
         if self._stacked:
             desired = self._desired_port.Eval(context)
             if not all_finite(desired):
-                return -tau_g, True
+                return None
             p_d, v_d, a_d = desired[:3], desired[3:6], desired[6:]
         else:
             p_d = self._p_port.Eval(context)
             v_d = self._v_port.Eval(context)
             a_d = self._a_port.Eval(context)
             if not all_finite(p_d, v_d, a_d):
-                return -tau_g, True
-        KD = self._KD if not self._variable else self._VariableGains(context)
-        if KD is None:
-            return -tau_g, True
-        tau = self._ImpedanceLaw(plant_context, x[self._nq:], tau_g, p_d, v_d, a_d, R_WD, KD)
-        if not all_finite(tau):
-            return (-tau_g if all_finite(tau_g) else np.zeros(self._nv)), True
-        return tau, False
+                return None
+        activation = 1.0
+        if self._scheduled:
+            activation = float(self._activation_port.Eval(context)[0])
+            if not math.isfinite(activation):
+                return None
+        return p_d, v_d, a_d, activation
 
-    def _ImpedanceLaw(self, plant_context, v, tau_g, p_d, v_d, a_d, R_WD, KD):
-        """eq. (8)-(12) at ``plant_context``: Drake's dynamics, then the law's arithmetic.
+    def _ImpedanceTerms(self, plant_context, v, p_d, v_d, a_d, R_WD, KD, activation):
+        """eq. (8)-(12) at ``plant_context``, split: Drake's dynamics, then the law's arithmetic.
 
         Kinematics and dynamics (M, C v, X_WT, J, Jdot v) come from one update
         of that context (Drake caches the kinematics between the calls); the
-        rest is :func:`drake_flowfield.robot._law_kernel.impedance_law`.
+        rest is :func:`drake_flowfield.robot._law_kernel.impedance_terms`
+        (driving and dissipative generalized forces, (2, nv)).
         """
         plant, ctx, W = self._plant, plant_context, self._world
         M = plant.CalcMassMatrix(ctx)
@@ -489,10 +557,11 @@ class ImpedanceController(LeafSystem):
                                                    self._p_TT, W, W).get_coeffs()
         if self._task != "pose":
             J, Jdot_v = J[3:], Jdot_v[3:]
-        g = self._gains
-        return _law_kernel.call("impedance_law", M, Cv, X_WT, J, Jdot_v, v, tau_g, p_d, v_d,
-                                a_d, R_WD, KD, g.null_damping, g.singular_damping,
-                                g.damping_ratio)
+        g, f = self._gains, self._free
+        return _law_kernel.call("impedance_terms", M, Cv, X_WT, J, Jdot_v, v, p_d, v_d, a_d,
+                                R_WD, KD, g.null_damping, g.singular_damping, g.damping_ratio,
+                                float(activation), f.damping, f.friction, f.friction_speed,
+                                self._sample_period)
 
     def _VariableGains(self, context):
         """``[K_T D_T]`` with the K_trans, D_trans inputs in its translational block; None if
