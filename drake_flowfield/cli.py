@@ -260,7 +260,8 @@ def cmd_demo(args) -> int:
     if args.jobs < 1:
         raise UserError(f"--jobs: expected an integer >= 1, got {args.jobs}")
     _draw_to_files()
-    return main_demo(_out_dir(args.out), jobs=args.jobs, quick=args.quick, html=args.html)
+    return main_demo(_out_dir(args.out), jobs=args.jobs, quick=args.quick, html=args.html,
+                     tank=not args.no_tank)
 
 
 def cmd_run(args) -> int:
@@ -302,6 +303,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--quick", action="store_true", help="fewer demonstrations, shorter runs")
     p.add_argument("--html", action="store_true",
                    help="also write replay_<scenario>_<weighting>.html (Meshcat, opens offline)")
+    p.add_argument("--no-tank", action="store_true",
+                   help="open the energy tank's gate (its books are still kept), to compare")
 
     p = sub.add_parser("run", help="run one scenario described in YAML")
     p.add_argument("scenario", help="scenario YAML file (see examples/)")

@@ -160,6 +160,14 @@ class GainsConfig:
     from_covariances: bool = False
     k_min: float = 500.0          # softest component stiffness [N/m]
     k_max: float = 3000.0         # stiffest component stiffness [N/m]
+    # Where no skill is active the translational gains fade to these (docs/method.md,
+    # section 11; drake_flowfield.robot.systems.FreeSpace).
+    free_space_damping: float = 15.0    # [N s/m]
+    free_space_friction: float = 1.0    # [N], a damping below 5 mm/s
+    # The energy tank bounding what the driving part of the command injects
+    # (drake_flowfield.robot.systems.EnergyTank); false: the gate open, the books kept.
+    energy_tank: bool = True
+    tank_capacity: float = 2.0          # [J]
 
 
 @dc.dataclass
@@ -255,11 +263,16 @@ class ScenarioConfig:
                     raise InputError(f"{where}: {name} must be >= 0, got {v}")
         self._validate_pushes(source)
         for name, v in dc.asdict(self.gains).items():
+            if isinstance(v, bool):
+                continue
             vals = np.asarray(v, dtype=float).reshape(-1)
             if name in ("K_rot", "D_rot") and vals.size != 3:
                 raise InputError(f"{source}: gains.{name} must have 3 values (tip frame x, y, z)")
             if not (np.all(np.isfinite(vals)) and np.all(vals >= 0)):
                 raise InputError(f"{source}: gains.{name} must be >= 0, got {v}")
+        if not self.gains.tank_capacity > 0:
+            raise InputError(f"{source}: gains.tank_capacity must be > 0 [J], got "
+                             f"{self.gains.tank_capacity}")
         if self.gains.from_covariances and not (0 < self.gains.k_min <= self.gains.k_max):
             raise InputError(f"{source}: gains.k_min must be > 0 and <= gains.k_max, got "
                              f"{self.gains.k_min} and {self.gains.k_max}")

@@ -24,53 +24,70 @@ from drake_flowfield.data.letters import load_letter
 from drake_flowfield.experiments import metrics as M
 from drake_flowfield.experiments._jobs import Progress, process_pool
 from drake_flowfield.experiments.config import ScenarioConfig, load_scenario
-from drake_flowfield.experiments.runs import RUN_KEYS, run_scenario, write_replay, write_run
+from drake_flowfield.experiments.runs import (
+    RUN_KEYS,
+    free_space_push,
+    run_scenario,
+    write_replay,
+    write_run,
+)
 from drake_flowfield.experiments.teaching import teach_and_learn
 from drake_flowfield.learning.flowfield import WEIGHTINGS, FlowField
 
 __all__ = ["demo_scenario", "main_demo"]
 
 
-def demo_scenario(weighting: str, quick: bool = False) -> ScenarioConfig:
-    """The demo's stop-and-switch scenario (``examples/stop_and_switch.yaml``)."""
+def demo_scenario(weighting: str, quick: bool = False, tank: bool = True) -> ScenarioConfig:
+    """The demo's stop-and-switch scenario (``examples/stop_and_switch.yaml``); ``tank=False``
+    opens the energy tank's gate (for the comparison of the README)."""
     from drake_flowfield.resources import examples_dir
 
     cfg = load_scenario(examples_dir() / "stop_and_switch.yaml")
     cfg.weighting = weighting
+    cfg.gains.energy_tank = bool(tank)
     if quick:
         cfg.teaching.demonstrations = 3
     return cfg
 
 
 def _run_job(args):
-    cfg, skills, demos_by_skill = args
+    kind, cfg, skills, demos_by_skill = args
     t0 = time.perf_counter()
+    if kind == "push":
+        return kind, cfg.weighting, free_space_push(cfg, skills, demos_by_skill), None, \
+            time.perf_counter() - t0
     logs, field, _ = run_scenario(cfg, skills, demos_by_skill)
     wall = time.perf_counter() - t0
     out = {k: logs[k] for k in set(RUN_KEYS) | {"grasping"}}
-    return cfg.weighting, out, field, wall
+    return kind, cfg.weighting, out, field, wall
 
 
 def _simulate_all(cfgs, per_scheme, demos_by_skill, out, progress, jobs):
-    """Run one scenario per scheme in parallel and write each run file as it ends."""
-    results, fields, walls = {}, {}, {}
+    """Run one scenario per scheme, and the free-space push per scheme, in parallel; write
+    each run file as it ends."""
+    results, fields, walls, pushes = {}, {}, {}, {}
+    jobs_args = [(kind, c, per_scheme[c.weighting], demos_by_skill)
+                 for kind in ("scenario", "push") for c in cfgs]
     with process_pool(jobs) as pool:
-        for w, logs, field, wall in pool.map(_run_job, [(c, per_scheme[c.weighting], demos_by_skill)
-                                                         for c in cfgs]):
+        for kind, w, logs, field, wall in pool.map(_run_job, jobs_args):
+            if kind == "push":
+                pushes[w] = logs
+                continue
             results[w], fields[w], walls[w] = logs, field, wall
             cfg = next(c for c in cfgs if c.weighting == w)
             write_run(out, cfg, logs)
             progress(f"  {w}: simulated in {wall:.1f} s wall ({cfg.duration / wall:.2f}x real time)")
-    return results, fields, walls
+    return results, fields, walls, pushes
 
 
-def main_demo(out: Path, jobs: int = 2, quick: bool = False, html: bool = False) -> int:
-    """``drake-flowfield demo --out DIR [--html]``: everything, for every scheme."""
+def main_demo(out: Path, jobs: int = 2, quick: bool = False, html: bool = False,
+              tank: bool = True) -> int:
+    """``drake-flowfield demo --out DIR [--html] [--no-tank]``: everything, for every scheme."""
     from drake_flowfield.robot.diagram import MakeArmDiagram, write_graphviz
     from drake_flowfield.robot.systems import GraspSegment
 
     progress = Progress()
-    base = demo_scenario("independent", quick)
+    base = demo_scenario("independent", quick, tank)
     demos_by_skill, per_scheme = teach_and_learn(base, out, progress, jobs)
     for w, skills in per_scheme.items():
         for name, f in skills.items():
@@ -84,12 +101,13 @@ def main_demo(out: Path, jobs: int = 2, quick: bool = False, html: bool = False)
         cfgs.append(c)
     progress(f"simulating the stop-and-switch script ({base.duration:.0f} s) under "
              f"{', '.join(WEIGHTINGS)} weights")
-    results, fields, walls = _simulate_all(cfgs, per_scheme, demos_by_skill, out, progress, jobs)
-    summary = {c.weighting: M.scenario_metrics(c, results[c.weighting], demos_by_skill)
-               for c in cfgs}
+    results, fields, walls, pushes = _simulate_all(cfgs, per_scheme, demos_by_skill, out,
+                                                   progress, jobs)
+    summary = {c.weighting: {**M.scenario_metrics(c, results[c.weighting], demos_by_skill),
+                             **pushes[c.weighting]} for c in cfgs}
     summary["_ratios"] = M.ratios(summary)
-    summary["_info"] = {"wall_time_s": walls, "demonstrations": {k: len(v) for k, v in
-                                                                   demos_by_skill.items()}}
+    summary["_info"] = {"wall_time_s": walls, "energy_tank": bool(tank),
+                        "demonstrations": {k: len(v) for k, v in demos_by_skill.items()}}
     atomic_write_text(out / "summary.json", json.dumps(summary, indent=1))
     progress("figures")
     _demo_figures(out, base, fields, results, demos_by_skill)

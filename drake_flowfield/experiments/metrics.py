@@ -25,6 +25,15 @@ and releases it there. Definitions:
   ends (the hand releases the tip a little way into the skill, so the full
   ratio cannot reach 1); ``drawn_end_error`` [m]: the mean distance from the
   last drawn point to the demonstrations' end points.
+- ``energy_pull``, ``energy_after_release``, ``energy_run`` [J]: the net
+  energy the controller injected (net of gravity compensation, the
+  controller's own ``energy`` log) during the first grasp, in the
+  ``hold_window`` after its release and over the whole run;
+  ``power_peak`` [W] its largest net power; ``tank_level_min`` [J] the
+  energy tank's lowest level.
+- ``push_speed`` [m/s], ``push_coast`` [m], ``push_rest_time`` [s]: the
+  free-space push (:func:`drake_flowfield.experiments.runs.free_space_push`),
+  where the demo adds them.
 - ``rms_velocity_error`` [m/s], ``rms_acceleration_error`` [m/s^2]: desired
   against actual tip velocity and acceleration during autonomous motion (no
   grasp, field active: sum of weights > 0.1); the actual acceleration is the
@@ -100,6 +109,17 @@ def scenario_metrics(cfg, logs, demos_by_skill, hold_window: float = 3.0) -> dic
         nearest = min(np.linalg.norm(np.vstack(d) - p_rel, axis=1).min()
                       for d in demos_by_skill.values())
         out["release_distance_to_skills"] = float(nearest)
+    if "energy" in logs:
+        injected = np.asarray(logs["energy"])[:, 0]
+        if grasps:
+            g = grasps[0]
+            i0, i1 = index_at(t, g.t_start), index_at(t, g.t_end)
+            out["energy_pull"] = float(injected[i1] - injected[i0])
+            out["energy_after_release"] = float(injected[index_at(t, g.t_end + hold_window)]
+                                                - injected[i1])
+        out["energy_run"] = float(injected[-1])
+        out["power_peak"] = float(np.max(logs["power"]))
+        out["tank_level_min"] = float(np.min(np.asarray(logs["energy"])[:, 1]))
     target = parse_target(grasps[1].to, list(demos_by_skill))[1] \
         if len(grasps) >= 2 and grasps[1].to and grasps[1].to != "away" else ""
     if target in demos_by_skill:
@@ -157,6 +177,14 @@ _ROWS_TABLE = """
 pull_force_mean           | pull: mean hand force [N]                | 1
 pull_force_peak           | pull: peak hand force [N]                | 1
 pull_work                 | pull: hand work [J]                      | 2
+push_speed                | free-space 10 N push: speed at 0.3 s [mm/s] | 0
+push_coast                | free-space push: coast after it [mm]     | 1
+push_rest_time            | free-space push: at rest after [s]       | 2
+energy_pull               | injected energy: pull [J]                | 2
+energy_after_release      | injected energy: 3 s after release [J]   | 2
+energy_run                | injected energy: whole run [J]           | 2
+power_peak                | peak injected power [W]                  | 1
+tank_level_min            | energy tank: lowest level [J]            | 2
 release_displacement      | after release: displacement in 3 s [mm]  | 1
 release_speed_max         | after release: peak tip speed [mm/s]     | 1
 release_settle_time       | commanded speed < 1 mm/s after [s]       | 2
@@ -193,8 +221,11 @@ def format_table(summary: dict) -> str:
         cells = []
         for s in schemes:
             v = summary[s].get(key)
-            released = summary[s].get("release_displacement") is not None
-            cells.append("never" if v is None and key == "release_settle_time" and released else
-                         "-" if v is None else fmt.format(v * scale))
+            # A time that was measured but never came (None), against a metric not measured.
+            measured = summary[s].get("release_displacement") is not None \
+                if key == "release_settle_time" else key in summary[s]
+            never = key in ("release_settle_time", "push_rest_time") and measured
+            cells.append("-" if v is None and not never else "never" if v is None else
+                         fmt.format(v * scale))
         lines.append(f"{label:{width}s} " + " ".join(f"{c:>12s}" for c in cells))
     return "\n".join(lines)

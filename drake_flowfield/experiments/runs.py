@@ -22,12 +22,12 @@ from drake_flowfield.experiments.config import ScenarioConfig, parse_target
 from drake_flowfield.experiments.teaching import LOG_PERIOD, teach_and_learn
 from drake_flowfield.learning.flowfield import FlowField
 
-__all__ = ["RUN_KEYS", "away_point", "path_point", "human_segments", "run_scenario",
-           "write_run", "write_replay", "main_run"]
+__all__ = ["RUN_KEYS", "away_point", "path_point", "human_segments", "controller_options",
+           "run_scenario", "free_space_push", "write_run", "write_replay", "main_run"]
 
 #: The arrays of a run file (see the README's file formats).
 RUN_KEYS = ("t", "q", "p_WT", "v_WT", "p_WT_desired", "v_WT_desired", "a_WT_desired",
-            "weights", "tau", "f_human")
+            "weights", "activation", "tau", "power", "energy", "f_human")
 
 
 def _start_point(demos):
@@ -115,6 +115,15 @@ def _initial_posture(cfg: ScenarioConfig, demos_by_skill) -> np.ndarray:
     return WamPenIK(p0)
 
 
+def controller_options(cfg: ScenarioConfig) -> dict:
+    """The ImpedanceController's keyword arguments of the scenario's gains and periods."""
+    g = cfg.gains
+    return dict(period=cfg.torque_period, K_trans=g.K_trans, D_trans=g.D_trans,
+                K_rot=tuple(g.K_rot), D_rot=tuple(g.D_rot), null_damping=g.null_damping,
+                free_space=dict(damping=g.free_space_damping, friction=g.free_space_friction),
+                energy_tank=dict(capacity=g.tank_capacity, enabled=g.energy_tank))
+
+
 def run_scenario(cfg: ScenarioConfig, skills: dict, demos_by_skill: dict):
     """Simulate one scenario.
 
@@ -140,15 +149,14 @@ def run_scenario(cfg: ScenarioConfig, skills: dict, demos_by_skill: dict):
     field = FlowField.union([skills[s.name] for s in cfg.skills],
                             names=[s.name for s in cfg.skills], weighting=cfg.weighting)
     q0 = _initial_posture(cfg, demos_by_skill)
-    g = cfg.gains
-    controller = dict(period=cfg.torque_period, K_trans=g.K_trans, D_trans=g.D_trans,
-                      K_rot=tuple(g.K_rot), D_rot=tuple(g.D_rot), null_damping=g.null_damping)
+    controller = controller_options(cfg)
     commanded = field
     if cfg.max_speed > 0:
         from drake_flowfield.learning.safety import BoundedField
         commanded = BoundedField(field, max_speed=cfg.max_speed,
                                  max_acceleration=cfg.max_acceleration or 2.0)
     gains = None
+    g = cfg.gains
     if g.from_covariances:
         from drake_flowfield.learning.stiffness import CovarianceGains
         gains = CovarianceGains(field, g.k_min, g.k_max, K_default=g.K_trans,
@@ -161,6 +169,59 @@ def run_scenario(cfg: ScenarioConfig, skills: dict, demos_by_skill: dict):
     if "grasping" not in logs:
         logs["grasping"] = np.zeros((len(logs["t"]), 1))
     return logs, field, built
+
+
+#: The free-space push of :func:`free_space_push`: force [N], duration [s], direction.
+FREE_SPACE_PUSH = (10.0, 0.5, "away_from_board")
+
+
+def free_space_push(cfg: ScenarioConfig, skills: dict, demos_by_skill: dict,
+                    push=FREE_SPACE_PUSH, log_period: float = 1e-3) -> dict:
+    """A push on the pen tip where no skill is active, with the scenario's skills and gains.
+
+    The arm starts at rest at the scenario's away point (``away_distance``
+    from every demonstration, :func:`away_point`); from 0.5 s a force of
+    ``push = (magnitude [N], duration [s], direction)`` (a name of
+    :data:`~drake_flowfield.experiments.config.PUSH_DIRECTIONS`; default 10 N
+    for 0.5 s away from the board, towards the writer, the heaviest direction
+    of the WAM there) pushes the tip; the run lasts 2 s after the push.
+
+    Returns
+    -------
+    dict
+        ``push_speed`` [m/s]: the tip speed 0.3 s after the push starts;
+        ``push_coast`` [m]: the largest distance from where the push ended;
+        ``push_rest_time`` [s]: time after the push ends until the tip
+        stays below 1 mm/s (None if it does not within 2 s);
+        ``push_weight_sum``: the largest sum of the weights along the way
+        (outside every region: below 1e-3).
+    """
+    from drake_flowfield.experiments.config import push_direction
+    from drake_flowfield.robot.arm import WamPenIK
+    from drake_flowfield.robot.diagram import MakeArmDiagram, simulate
+    from drake_flowfield.robot.systems import PushSegment
+
+    magnitude, length, direction = push
+    field = FlowField.union([skills[s.name] for s in cfg.skills],
+                            names=[s.name for s in cfg.skills], weighting=cfg.weighting)
+    p0 = away_point(demos_by_skill, cfg.away_distance, cfg.away_direction)
+    t0, t1 = 0.5, 0.5 + length
+    built = MakeArmDiagram(field, q0=WamPenIK(p0), time_step=cfg.time_step,
+                           field_period=cfg.field_period, controller=controller_options(cfg),
+                           segments=[PushSegment(t0, t1, magnitude * push_direction(direction))],
+                           log_period=log_period)
+    logs = simulate(built, t1 + 2.0)
+    t = np.asarray(logs["t"]).reshape(-1)
+    speed = np.linalg.norm(logs["v_WT"], axis=1)
+    i1 = M.index_at(t, t1)
+    moving = np.flatnonzero(speed[i1:] >= M.SPEED_EPS)
+    rest = None if len(moving) and moving[-1] == len(t) - i1 - 1 else \
+        (float(t[i1 + moving[-1] + 1] - t1) if len(moving) else 0.0)
+    return {"push_speed": float(speed[M.index_at(t, t0 + 0.3)]),
+            "push_coast": float(np.linalg.norm(logs["p_WT"][i1:] - logs["p_WT"][i1],
+                                               axis=1).max()),
+            "push_rest_time": rest,
+            "push_weight_sum": float(np.asarray(logs["weights"]).sum(axis=1).max())}
 
 
 def write_run(out: Path, cfg: ScenarioConfig, logs) -> Path:
