@@ -97,7 +97,10 @@ class FlowFieldSource(LeafSystem):
     ``a(t) = a_{k-1} + (t - t_k) / dt (a_k - a_{k-1})``. The presented
     velocity is at most ``max_speed`` in magnitude (radially clipped: the
     held acceleration would otherwise carry a bounded field's velocity over
-    its bound between updates).
+    its bound between updates), and so is the mean velocity at which the
+    desired position leaves its anchor, ``|p_d(t) - p_WT(t_j)| <= max_speed
+    (t - t_j)`` (the ``tau^2 a / 2`` of eq. (7) included; docs/method.md,
+    section 11).
 
     The acceleration is taken along the desired velocity by default (the
     consistent choice: the derivative of eq. (1) along the field's own flow);
@@ -370,7 +373,7 @@ class FlowFieldSource(LeafSystem):
         if first:                                      # nothing was presented before
             x[self._i_act_prev] = x[self._i_act]
         # The velocity and acceleration start where they were and join the new ones by
-        # the period's end.
+        # the period's end (smoothly, :meth:`_Presented`).
         blend = result is not None and not first and self._presentation == "polynomial"
         for i in range(6):
             x[self._i_blend.start + i] = before[i] - x[3 + i] if blend else 0.0
@@ -423,16 +426,20 @@ class FlowFieldSource(LeafSystem):
     def _Presented(self, x, t) -> list:
         """The velocity and acceleration [v_d (3), a_d (3)] presented at time t for the state x.
 
-        ``v_d = v_k + tau a_k + (1 - tau / dt) dv`` and ``a_d = a_k + (1 - tau / dt) da``:
-        at the update (tau = 0) the velocity and acceleration presented until
-        then (``v_k + dv``, ``a_k + da``), at the period's end the held
-        ``v_k + dt a_k`` and ``a_k``; both continuous in time. The velocity is
-        then clipped to ``max_speed``.
+        ``v_d = v_k + tau a_k + b dv`` and ``a_d = a_k + b da`` with
+        ``b = 1 - S(tau / dt)``, S the C2 smoothstep: at the update (tau = 0)
+        the velocity and acceleration presented until then (``v_k + dv``,
+        ``a_k + da``), at the period's end the held ``v_k + dt a_k`` and
+        ``a_k``; both continuous in time, with no kink at the updates (a
+        linear blend, whose slope jumps at every update, put a spike in the
+        second difference of the torque there). The velocity is then clipped
+        to ``max_speed``.
         """
         vx, vy, vz, ax, ay, az = x[3:9].tolist()
         tau = min(max(t - x[self._i_t], 0.0), self._period)
         dvx, dvy, dvz, dax, day, daz = x[self._i_blend].tolist()
-        b = 1.0 - tau / self._period
+        u = tau / self._period
+        b = 1.0 - u * u * u * (10.0 + u * (-15.0 + 6.0 * u))     # 1 - smoothstep(u)
         v = self._Clipped(vx + tau * ax + b * dvx, vy + tau * ay + b * dvy,
                           vz + tau * az + b * dvz)
         return [v[0], v[1], v[2], ax + b * dax, ay + b * day, az + b * daz]
@@ -446,16 +453,26 @@ class FlowFieldSource(LeafSystem):
         x = context.get_discrete_state(self._state_index).get_value()
         if self._presentation == "hold":
             px, py, pz, vx, vy, vz, ax, ay, az = x[:9].tolist()
-            h = self._period
-            h2 = 0.5 * h * h
-            return [px + h * vx + h2 * ax, py + h * vy + h2 * ay, pz + h * vz + h2 * az,
-                    *self._Clipped(vx, vy, vz), ax, ay, az]
+            return self._Advanced(px, py, pz, vx, vy, vz, ax, ay, az, self._period) + \
+                [*self._Clipped(vx, vy, vz), ax, ay, az]
         t = context.get_time()
         va = self._Presented(x, t)
         px, py, pz, ux, uy, uz, bx, by, bz = x[self._i_pa.start:self._i_aa.stop].tolist()
         tau = min(max(t - x[self._i_ta], 0.0), self._anchor_period)
-        t2 = 0.5 * tau * tau
-        return [px + tau * ux + t2 * bx, py + tau * uy + t2 * by, pz + tau * uz + t2 * bz] + va
+        return self._Advanced(px, py, pz, ux, uy, uz, bx, by, bz, tau) + va
+
+    def _Advanced(self, px, py, pz, vx, vy, vz, ax, ay, az, tau) -> list:
+        """``p + tau w`` (3 floats) with ``w = v + tau a / 2``, the mean velocity over tau.
+
+        With ``max_speed``, w is clipped to it too: the desired position then
+        never runs ahead of its anchor faster than the bound, the integration
+        term ``tau a`` included (without it, eq. (7)'s ``p + tau v + tau^2 a / 2``).
+        """
+        t2 = 0.5 * tau
+        w = [vx + t2 * ax, vy + t2 * ay, vz + t2 * az]
+        if self._max_speed is not None:
+            w = self._Clipped(*w)
+        return [px + tau * w[0], py + tau * w[1], pz + tau * w[2]]
 
     def _Activation(self, context) -> float:
         """The activation at the context's time, interpolated one field period late."""
