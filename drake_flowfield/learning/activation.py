@@ -61,4 +61,4 @@ def activation(weights, kind: str = "smoothstep", full: float = 1.0) -> float:
     u = min(max(float(np.sum(weights)) / full, 0.0), 1.0)
     if kind == "linear":
         return u
-    return u * u * u * (10.0 + u * (-15.0 + 6.0 * u))
+    return min(u * u * u * (10.0 + u * (-15.0 + 6.0 * u)), 1.0)   # (rounding just below 1)

@@ -216,7 +216,7 @@ def _smoothstep(u):
         return 0.0
     if u >= 1.0:
         return 1.0
-    return u * u * u * (10.0 + u * (-15.0 + 6.0 * u))
+    return min(u * u * u * (10.0 + u * (-15.0 + 6.0 * u)), 1.0)   # (rounding just below 1)
 
 
 @_jit
@@ -400,6 +400,8 @@ def tank_gate(level, power_drive, power_dissipated, period, level_band):
     if not power_drive > 0.0:
         return _tank_share(c, level_band)
     hp = period * power_drive
+    if not hp > 0.0:                   # a drive too small to spend anything (underflow)
+        return _tank_share(c, level_band)
     if level_band <= 0.0:              # a switch: all of it, or what the tank holds
         return min(1.0, c / hp)
     lo, hi = max(c - hp, 0.0), c       # f(L) = L - c + hp g(L) is increasing: f(lo) <= 0 <= f(hi)
