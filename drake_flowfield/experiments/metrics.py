@@ -30,7 +30,9 @@ and releases it there. Definitions:
   controller's own ``energy`` log) during the first grasp, in the
   ``hold_window`` after its release and over the whole run;
   ``power_peak`` [W] its largest net power; ``tank_level_min`` [J] the
-  energy tank's lowest level.
+  energy tank's lowest level; ``tank_margin_min`` [J] the least of
+  ``capacity + returned - injected`` over the run (the tank's invariant:
+  >= 0).
 - ``push_speed`` [m/s], ``push_coast`` [m], ``push_rest_time`` [s]: the
   free-space push (:func:`drake_flowfield.experiments.runs.free_space_push`),
   where the demo adds them.
@@ -119,7 +121,10 @@ def scenario_metrics(cfg, logs, demos_by_skill, hold_window: float = 3.0) -> dic
                                                 - injected[i1])
         out["energy_run"] = float(injected[-1])
         out["power_peak"] = float(np.max(logs["power"]))
-        out["tank_level_min"] = float(np.min(np.asarray(logs["energy"])[:, 1]))
+        E = np.asarray(logs["energy"])
+        out["tank_level_min"] = float(np.min(E[:, 1]))
+        # The tank's invariant: injected <= initial level (the capacity) + returned.
+        out["tank_margin_min"] = float(np.min(cfg.gains.tank_capacity + E[:, 2] - E[:, 0]))
     target = parse_target(grasps[1].to, list(demos_by_skill))[1] \
         if len(grasps) >= 2 and grasps[1].to and grasps[1].to != "away" else ""
     if target in demos_by_skill:
@@ -185,6 +190,7 @@ energy_after_release      | injected energy: 3 s after release [J]   | 2
 energy_run                | injected energy: whole run [J]           | 2
 power_peak                | peak injected power [W]                  | 1
 tank_level_min            | energy tank: lowest level [J]            | 2
+tank_margin_min           | tank invariant: least margin [J]         | 2
 release_displacement      | after release: displacement in 3 s [mm]  | 1
 release_speed_max         | after release: peak tip speed [mm/s]     | 1
 release_settle_time       | commanded speed < 1 mm/s after [s]       | 2
