@@ -7,6 +7,11 @@ demonstrations, covers at least 95 % of the arc still ahead of it at the
 release (0.85 of the whole letter: it is released a little way in) and ends
 within 10 mm of the demonstrations' end; with gmm weights it moves on (> 5 cm in 3 s) and
 pulling it away costs the hand more effort than with independent weights.
+Outside the regions (independent, gated): the pull costs <= 6 N mean hand
+force, a 10 N push moves the tip at >= 250 mm/s, it coasts <= 10 cm and
+rests within 1 s, released at rest it moves < 0.5 mm in 3 s; every scheme
+keeps the energy tank's invariant, and gmm injects <= 5 J in the pull and
+the 3 s after it.
 """
 
 import json
@@ -31,6 +36,36 @@ def test_released_far_away_the_arm_stays_still(summary, weighting):
     assert s["release_distance_to_skills"] >= 0.25
     assert s["release_displacement"] < 0.002
     assert s["release_settle_time"] is not None and s["release_settle_time"] <= 1.0
+
+
+@pytest.mark.parametrize("weighting", ["independent", "gated"])
+def test_outside_the_regions_the_arm_is_light_and_stays_put(summary, weighting):
+    """docs/method.md, section 11: the pull costs <= 6 N mean hand force, a 10 N push moves
+    the tip at >= 250 mm/s after 0.3 s, it coasts <= 10 cm and rests within 1 s, and the
+    arm released at rest outside moves < 0.5 mm in 3 s."""
+    s = summary[weighting]
+    print(f"\n{weighting}: pull {s['pull_force_mean']:.2f} N mean; push {s['push_speed'] * 1e3:.0f} "
+          f"mm/s at 0.3 s, coast {s['push_coast'] * 1e3:.1f} mm, at rest {s['push_rest_time']} s "
+          f"after; released: {s['release_displacement'] * 1e3:.3f} mm in 3 s")
+    assert s["pull_force_mean"] <= 6.0
+    assert s["push_speed"] >= 0.25 and s["push_weight_sum"] < 1e-3
+    assert s["push_coast"] <= 0.10
+    assert s["push_rest_time"] is not None and s["push_rest_time"] <= 1.0
+    assert s["release_displacement"] < 5e-4
+
+
+@pytest.mark.parametrize("weighting", ["independent", "gmm", "gated"])
+def test_the_energy_tank_bounds_what_the_controller_injects(summary, weighting):
+    """The net energy the controller injects (net of gravity compensation): the tank's
+    invariant in the whole run, and at most 5 J in the gmm pull and the 3 s after it."""
+    s = summary[weighting]
+    print(f"\n{weighting}: injected {s['energy_pull']:.2f} J in the pull, "
+          f"{s['energy_after_release']:.2f} J in 3 s after, {s['energy_run']:.2f} J in the run; "
+          f"peak {s['power_peak']:.1f} W; tank >= {s['tank_level_min']:.2f} J, invariant margin "
+          f">= {s['tank_margin_min']:.3f} J")
+    assert s["tank_margin_min"] >= 0.0 and s["tank_level_min"] >= 0.0
+    assert s["energy_pull"] <= 5.0 and s["energy_after_release"] <= 5.0
+    assert summary["_info"]["energy_tank"] is True
 
 
 def test_gmm_moves_on_and_costs_more_effort(summary):
