@@ -142,6 +142,9 @@ def test_cli_user_errors_print_one_line(tmp_path, capsys, argv, message):
     ("gains:\n  K_rot: [1.0, 2.0]\n", "must have 3 values"),
     ("gains:\n  from_covariances: true\n  k_min: 4000.0\n", "k_min must be > 0 and <= gains.k_max"),
     ("max_speed: -0.1\n", "max_speed must be >= 0"),
+    ("gains:\n  free_space_damping: -5.0\n", "gains.free_space_damping must be >= 0"),
+    ("gains:\n  tank_capacity: 0.0\n", "gains.tank_capacity must be > 0"),
+    ("gains:\n  activation: sigmoid\n", "gains.activation: unknown activation function"),
     ("name: [unclosed\n", "invalid scenario"),
 ])
 def test_scenario_yaml_errors_name_the_problem(tmp_path, yaml_text, message):

@@ -18,7 +18,8 @@ from pathlib import Path
 
 import numpy as np
 
-from drake_flowfield._validate import InputError
+from drake_flowfield._validate import InputError, choice
+from drake_flowfield.learning.activation import ACTIVATIONS
 from drake_flowfield.learning.flowfield import WEIGHTINGS
 
 __all__ = ["SkillConfig", "GraspConfig", "PushConfig", "GainsConfig", "TeachingConfig",
@@ -168,6 +169,9 @@ class GainsConfig:
     # (drake_flowfield.robot.systems.EnergyTank); false: the gate open, the books kept.
     energy_tank: bool = True
     tank_capacity: float = 2.0          # [J]
+    # The activation of the weights that schedules the gains: smoothstep | linear | constant
+    # (constant: the paper's constant gains everywhere; drake_flowfield.learning.activation).
+    activation: str = "smoothstep"
 
 
 @dc.dataclass
@@ -263,13 +267,15 @@ class ScenarioConfig:
                     raise InputError(f"{where}: {name} must be >= 0, got {v}")
         self._validate_pushes(source)
         for name, v in dc.asdict(self.gains).items():
-            if isinstance(v, bool):
+            if isinstance(v, (bool, str)):
                 continue
             vals = np.asarray(v, dtype=float).reshape(-1)
             if name in ("K_rot", "D_rot") and vals.size != 3:
                 raise InputError(f"{source}: gains.{name} must have 3 values (tip frame x, y, z)")
             if not (np.all(np.isfinite(vals)) and np.all(vals >= 0)):
                 raise InputError(f"{source}: gains.{name} must be >= 0, got {v}")
+        choice(self.gains.activation, f"{source}: gains.activation", ACTIVATIONS,
+               "activation function")
         if not self.gains.tank_capacity > 0:
             raise InputError(f"{source}: gains.tank_capacity must be > 0 [J], got "
                              f"{self.gains.tank_capacity}")

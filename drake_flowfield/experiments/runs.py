@@ -23,7 +23,8 @@ from drake_flowfield.experiments.teaching import LOG_PERIOD, teach_and_learn
 from drake_flowfield.learning.flowfield import FlowField
 
 __all__ = ["RUN_KEYS", "away_point", "path_point", "human_segments", "controller_options",
-           "run_scenario", "free_space_push", "write_run", "write_replay", "main_run"]
+           "source_options", "run_scenario", "free_space_push", "write_run", "write_replay",
+           "main_run"]
 
 #: The arrays of a run file (see the README's file formats).
 RUN_KEYS = ("t", "q", "p_WT", "v_WT", "p_WT_desired", "v_WT_desired", "a_WT_desired",
@@ -124,6 +125,11 @@ def controller_options(cfg: ScenarioConfig) -> dict:
                 energy_tank=dict(capacity=g.tank_capacity, enabled=g.energy_tank))
 
 
+def source_options(cfg: ScenarioConfig) -> dict:
+    """The FlowFieldSource's keyword arguments of the scenario (the activation function)."""
+    return dict(activation=cfg.gains.activation)
+
+
 def run_scenario(cfg: ScenarioConfig, skills: dict, demos_by_skill: dict):
     """Simulate one scenario.
 
@@ -164,7 +170,7 @@ def run_scenario(cfg: ScenarioConfig, skills: dict, demos_by_skill: dict):
     built = MakeArmDiagram(commanded, q0=q0, segments=human_segments(cfg, demos_by_skill),
                            time_step=cfg.time_step, field_period=cfg.field_period,
                            controller=controller, log_period=LOG_PERIOD,
-                           covariance_gains=gains)
+                           covariance_gains=gains, source=source_options(cfg))
     logs = simulate(built, cfg.duration)
     if "grasping" not in logs:
         logs["grasping"] = np.zeros((len(logs["t"]), 1))
@@ -208,6 +214,7 @@ def free_space_push(cfg: ScenarioConfig, skills: dict, demos_by_skill: dict,
     t0, t1 = 0.5, 0.5 + length
     built = MakeArmDiagram(field, q0=WamPenIK(p0), time_step=cfg.time_step,
                            field_period=cfg.field_period, controller=controller_options(cfg),
+                           source=source_options(cfg),
                            segments=[PushSegment(t0, t1, magnitude * push_direction(direction))],
                            log_period=log_period)
     logs = simulate(built, t1 + 2.0)
