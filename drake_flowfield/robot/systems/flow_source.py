@@ -41,6 +41,47 @@ def _check_field(field) -> int:
     return int(K)
 
 
+def _checked_anchor_period(anchor_period, period, presentation):
+    """(h [s], field periods per h) with h = ``period`` / n for a whole number n >= 1."""
+    if anchor_period is None:
+        return period, 1
+    h = _validate.positive_finite(anchor_period, "anchor_period")
+    n = round(period / h)
+    if n < 1 or abs(n * h - period) > 1e-9 * period:
+        raise _validate.InputError(
+            f"anchor_period: {h} s must divide the field period {period} s into a "
+            "whole number of anchor periods")
+    if presentation == "hold" and n != 1:
+        raise _validate.InputError("anchor_period: the 'hold' presentation re-anchors at "
+                                   "the field period only")
+    return period / n, int(n)
+
+
+# Written in Python floats: for a few entries that is several times cheaper than numpy,
+# and they run at every control step.
+def _clipped(m, vx, vy, vz) -> list:
+    """The velocity [vx, vy, vz] [m/s] scaled down to ``m`` [m/s] if it is faster (m None:
+    as is)."""
+    if m is not None:
+        r = math.sqrt(vx * vx + vy * vy + vz * vz)
+        if r > m:
+            k = m / r
+            return [k * vx, k * vy, k * vz]
+    return [vx, vy, vz]
+
+
+def _advanced(m, px, py, pz, vx, vy, vz, ax, ay, az, tau) -> list:
+    """``p + tau w`` (3 floats) [m] with ``w = v + tau a / 2``, the mean velocity over tau [s].
+
+    With a bound ``m`` [m/s], w is clipped to it: the desired position then never
+    leaves its anchor faster than the bound, the integration term ``tau a``
+    included (m None: eq. (7)'s ``p + tau v + tau^2 a / 2``).
+    """
+    t2 = 0.5 * tau
+    w = _clipped(m, vx + t2 * ax, vy + t2 * ay, vz + t2 * az)
+    return [px + tau * w[0], py + tau * w[1], pz + tau * w[2]]
+
+
 class FlowFieldSource(LeafSystem):
     """The desired tip motion of a flow field, re-anchored on the measured tip.
 
@@ -196,7 +237,8 @@ class FlowFieldSource(LeafSystem):
         self._presentation = _validate.choice(presentation, "presentation", PRESENTATIONS)
         self._along = _validate.choice(acceleration_along, "acceleration_along",
                                        ACCELERATION_ALONG)
-        self._anchor_period, self._ticks_per_update = self._checked_anchor_period(anchor_period)
+        self._anchor_period, self._ticks_per_update = _checked_anchor_period(
+            anchor_period, self._period, self._presentation)
         self._activation, self._activation_full = check_activation(activation, activation_full)
         if max_speed is None:
             max_speed = getattr(field, "max_speed", None)
@@ -263,21 +305,6 @@ class FlowFieldSource(LeafSystem):
                                          prerequisites_of_calc={self.xd_ticket()})
             self.DeclareVectorOutputPort("D_trans", 9, self.CalcDamping,
                                          prerequisites_of_calc={self.xd_ticket()})
-
-    def _checked_anchor_period(self, anchor_period):
-        """(h [s], field periods per h) with h = dt / n for a whole number n >= 1."""
-        if anchor_period is None:
-            return self._period, 1
-        h = _validate.positive_finite(anchor_period, "anchor_period")
-        n = round(self._period / h)
-        if n < 1 or abs(n * h - self._period) > 1e-9 * self._period:
-            raise _validate.InputError(
-                f"anchor_period: {h} s must divide the field period {self._period} s into a "
-                "whole number of anchor periods")
-        if self._presentation == "hold" and n != 1:
-            raise _validate.InputError("anchor_period: the 'hold' presentation re-anchors at "
-                                       "the field period only")
-        return self._period / n, int(n)
 
     # ----------------------------------------------------------------- info
     @property
@@ -411,18 +438,6 @@ class FlowFieldSource(LeafSystem):
         return np.concatenate([np.ravel(K), np.ravel(D)])
 
     # -------------------------------------------------------------- outputs
-    # Written in Python floats: for a few entries that is several times cheaper
-    # than numpy, and it runs at every control step.
-    def _Clipped(self, vx, vy, vz) -> list:
-        """The velocity [vx, vy, vz] [m/s] scaled down to ``max_speed`` if it is faster."""
-        m = self._max_speed
-        if m is not None:
-            r = math.sqrt(vx * vx + vy * vy + vz * vz)
-            if r > m:
-                k = m / r
-                return [k * vx, k * vy, k * vz]
-        return [vx, vy, vz]
-
     def _Presented(self, x, t) -> list:
         """The velocity and acceleration [v_d (3), a_d (3)] presented at time t for the state x.
 
@@ -440,8 +455,8 @@ class FlowFieldSource(LeafSystem):
         dvx, dvy, dvz, dax, day, daz = x[self._i_blend].tolist()
         u = tau / self._period
         b = 1.0 - u * u * u * (10.0 + u * (-15.0 + 6.0 * u))     # 1 - smoothstep(u)
-        v = self._Clipped(vx + tau * ax + b * dvx, vy + tau * ay + b * dvy,
-                          vz + tau * az + b * dvz)
+        v = _clipped(self._max_speed, vx + tau * ax + b * dvx, vy + tau * ay + b * dvy,
+                     vz + tau * az + b * dvz)
         return [v[0], v[1], v[2], ax + b * dax, ay + b * day, az + b * daz]
 
     def _Desired(self, context) -> list:
@@ -453,26 +468,14 @@ class FlowFieldSource(LeafSystem):
         x = context.get_discrete_state(self._state_index).get_value()
         if self._presentation == "hold":
             px, py, pz, vx, vy, vz, ax, ay, az = x[:9].tolist()
-            return self._Advanced(px, py, pz, vx, vy, vz, ax, ay, az, self._period) + \
-                [*self._Clipped(vx, vy, vz), ax, ay, az]
+            m = self._max_speed
+            return _advanced(m, px, py, pz, vx, vy, vz, ax, ay, az, self._period) + \
+                [*_clipped(m, vx, vy, vz), ax, ay, az]
         t = context.get_time()
         va = self._Presented(x, t)
         px, py, pz, ux, uy, uz, bx, by, bz = x[self._i_pa.start:self._i_aa.stop].tolist()
         tau = min(max(t - x[self._i_ta], 0.0), self._anchor_period)
-        return self._Advanced(px, py, pz, ux, uy, uz, bx, by, bz, tau) + va
-
-    def _Advanced(self, px, py, pz, vx, vy, vz, ax, ay, az, tau) -> list:
-        """``p + tau w`` (3 floats) with ``w = v + tau a / 2``, the mean velocity over tau.
-
-        With ``max_speed``, w is clipped to it too: the desired position then
-        never runs ahead of its anchor faster than the bound, the integration
-        term ``tau a`` included (without it, eq. (7)'s ``p + tau v + tau^2 a / 2``).
-        """
-        t2 = 0.5 * tau
-        w = [vx + t2 * ax, vy + t2 * ay, vz + t2 * az]
-        if self._max_speed is not None:
-            w = self._Clipped(*w)
-        return [px + tau * w[0], py + tau * w[1], pz + tau * w[2]]
+        return _advanced(self._max_speed, px, py, pz, ux, uy, uz, bx, by, bz, tau) + va
 
     def _Activation(self, context) -> float:
         """The activation at the context's time, interpolated one field period late."""

@@ -462,22 +462,8 @@ class ImpedanceController(LeafSystem):
         if tau_g is not None:
             applied = u if self._B_identity else self._B @ u
             power = float((applied + tau_g) @ v)
-        self._Account(energy, power, dissipated)
+        self._tank.book(energy, self._period, power, dissipated)
         discrete_state.get_mutable_vector(self._power_index).SetAtIndex(0, power)
-
-    def _Account(self, energy, power, dissipated):
-        """Book the held period in ``energy`` ``[injected, level, returned]`` [J] (in place).
-
-        ``power`` [W] is the net power of the held torque, ``dissipated`` [W]
-        what its dissipative part takes out of the arm; the tank takes that
-        back up to its capacity (what it cannot take is spilled).
-        """
-        h = self._period
-        level = energy[1] - h * power
-        spill = max(level - self._tank.capacity, 0.0)
-        energy[0] += h * power
-        energy[1] = level - spill
-        energy[2] += h * dissipated - spill
 
     def CalcGeneralizedForces(self, context, R_WD, level=None):
         """Unsaturated generalized forces (nv,) [N m] and the fault flag.
