@@ -31,7 +31,7 @@ from pydrake.systems.analysis import Simulator
 from drake_flowfield import InputError
 from drake_flowfield.experiments.letters import letter_paths, letters_field
 from drake_flowfield.experiments.runs import away_point, path_point
-from drake_flowfield.learning.activation import activation, check_activation
+from drake_flowfield.learning.activation import activation, check_activation, full_sum
 from drake_flowfield.learning.fields import CircleField
 from drake_flowfield.learning.safety import BoundedField
 from drake_flowfield.robot.arm import WamPenIK
@@ -68,6 +68,12 @@ def test_activation_is_a_documented_smooth_function_of_the_weights():
     assert activation(np.array([0.1]), "linear") == pytest.approx(0.1)
     assert activation(np.zeros(3), "constant") == 1.0
     assert activation(np.zeros(0)) == 1.0                   # a field without weights
+    # Independent weights sum to well below 1 inside the region: full from 0.25 on.
+    assert full_sum(letters_field(weighting="independent")[0]) == 0.25
+    assert full_sum(BoundedField(letters_field(weighting="independent")[0])) == 0.25
+    assert full_sum(letters_field(weighting="gated")[0]) == 1.0
+    assert full_sum(CircleField([0.8, 0.0, 0.4], [1.0, 0.0, 0.0], 0.1, 0.1)) == 1.0
+    assert activation(np.array([0.125]), full=0.25) == pytest.approx(0.5)
     # C2 at both ends: the first and second differences vanish there.
     e = 1e-4
     for s0 in (0.0, 1.0):

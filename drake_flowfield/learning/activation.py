@@ -17,7 +17,9 @@ anyway (eq. 2-4), through their sum ``s = sum_k h_k``:
 
 Under gated weights ``s`` is the gate itself (the gmm weights sum to 1), 1
 within 3 and 0 beyond 5 Mahalanobis units of every component; under
-independent weights it fades like the weights; under gmm weights it is 1
+independent weights it fades like the weights, and ``full`` is 0.25 by
+default (:func:`full_sum`: their sum dips well below 1 inside the region,
+where the skill still needs its gains); under gmm weights it is 1
 everywhere, so the gmm scheme keeps the full gains everywhere. A field
 without weights (``n_components_ = 0``, the analytic fields) is active
 everywhere (``a = 1``). numpy only.
@@ -29,10 +31,24 @@ import numpy as np
 
 from drake_flowfield._validate import choice, positive_finite
 
-__all__ = ["ACTIVATIONS", "activation", "check_activation"]
+__all__ = ["ACTIVATIONS", "FULL_SUM", "activation", "check_activation", "full_sum"]
 
 #: The activation functions by name (see the module docstring).
 ACTIVATIONS = ("smoothstep", "linear", "constant")
+#: The sum of the weights at which the activation is full, by weighting scheme: the
+#: independent weights sum to well below 1 between components and near a skill's ends
+#: (docs/method.md, section 8: on the demo's letters a quarter of the demonstration
+#: points have a sum below 0.63, 5 % below 0.2), so they reach full gains at 0.25.
+FULL_SUM = {"independent": 0.25}
+
+
+def full_sum(field) -> float:
+    """The ``full`` of :func:`activation` for a field: :data:`FULL_SUM` of its weighting
+    (looked up through a wrapper's ``field``, e.g. a BoundedField), else 1."""
+    weighting = getattr(field, "weighting", None)
+    if weighting is None:
+        weighting = getattr(getattr(field, "field", None), "weighting", None)
+    return FULL_SUM.get(weighting, 1.0) if isinstance(weighting, str) else 1.0
 
 
 def check_activation(kind, full):

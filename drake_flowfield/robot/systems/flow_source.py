@@ -10,7 +10,7 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 
 from drake_flowfield import _validate
 from drake_flowfield.learning.activation import activation as field_activation
-from drake_flowfield.learning.activation import check_activation
+from drake_flowfield.learning.activation import check_activation, full_sum
 from drake_flowfield.robot.systems._checks import all_finite
 
 __all__ = ["FlowFieldSource", "PRESENTATIONS", "ACCELERATION_ALONG"]
@@ -209,8 +209,10 @@ class FlowFieldSource(LeafSystem):
     activation : {"smoothstep", "linear", "constant"}, default="smoothstep"
         The activation function of the weights
         (:mod:`drake_flowfield.learning.activation`).
-    activation_full : float, default=1.0
-        The sum of the weights at and above which the activation is 1.
+    activation_full : float or "auto", default="auto"
+        The sum of the weights at and above which the activation is 1
+        ("auto": :func:`~drake_flowfield.learning.activation.full_sum` of the
+        field, 0.25 for independent weights, else 1).
     max_speed : float, optional
         Bound on the presented speed [m/s]; default the field's own
         ``max_speed`` (a :class:`~drake_flowfield.learning.safety.BoundedField`),
@@ -219,7 +221,7 @@ class FlowFieldSource(LeafSystem):
 
     def __init__(self, field, period=0.01, *, presentation="polynomial",
                  acceleration_along="desired", p_WT_initial=None, gains=None,
-                 anchor_period=None, activation="smoothstep", activation_full=1.0,
+                 anchor_period=None, activation="smoothstep", activation_full="auto",
                  max_speed=None):
         super().__init__()
         self._K = _check_field(field)
@@ -239,6 +241,8 @@ class FlowFieldSource(LeafSystem):
                                        ACCELERATION_ALONG)
         self._anchor_period, self._ticks_per_update = _checked_anchor_period(
             anchor_period, self._period, self._presentation)
+        if isinstance(activation_full, str) and activation_full == "auto":
+            activation_full = full_sum(field)
         self._activation, self._activation_full = check_activation(activation, activation_full)
         if max_speed is None:
             max_speed = getattr(field, "max_speed", None)
