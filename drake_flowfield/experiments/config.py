@@ -18,7 +18,8 @@ from pathlib import Path
 
 import numpy as np
 
-from drake_flowfield._validate import InputError
+from drake_flowfield._validate import InputError, choice
+from drake_flowfield.learning.activation import ACTIVATIONS
 from drake_flowfield.learning.flowfield import WEIGHTINGS
 
 __all__ = ["ArmSpec", "SkillConfig", "GraspConfig", "PushConfig", "GainsConfig", "TeachingConfig",
@@ -235,6 +236,17 @@ class GainsConfig:
     from_covariances: bool = False
     k_min: float = 500.0          # softest component stiffness [N/m]
     k_max: float = 3000.0         # stiffest component stiffness [N/m]
+    # Where no skill is active the translational gains fade to these (docs/method.md,
+    # section 11; drake_flowfield.robot.systems.FreeSpace).
+    free_space_damping: float = 15.0    # [N s/m]
+    free_space_friction: float = 1.0    # [N], a damping below 5 mm/s
+    # The energy tank bounding what the driving part of the command injects
+    # (drake_flowfield.robot.systems.EnergyTank); false: the gate open, the books kept.
+    energy_tank: bool = True
+    tank_capacity: float = 2.0          # [J]
+    # The activation of the weights that schedules the gains: smoothstep | linear | constant
+    # (constant: the paper's constant gains everywhere; drake_flowfield.learning.activation).
+    activation: str = "smoothstep"
 
 
 @dc.dataclass
@@ -334,11 +346,18 @@ class ScenarioConfig:
                     raise InputError(f"{where}: {name} must be >= 0, got {v}")
         self._validate_pushes(source)
         for name, v in dc.asdict(self.gains).items():
+            if isinstance(v, (bool, str)):
+                continue
             vals = np.asarray(v, dtype=float).reshape(-1)
             if name in ("K_rot", "D_rot") and vals.size != 3:
                 raise InputError(f"{source}: gains.{name} must have 3 values (tip frame x, y, z)")
             if not (np.all(np.isfinite(vals)) and np.all(vals >= 0)):
                 raise InputError(f"{source}: gains.{name} must be >= 0, got {v}")
+        choice(self.gains.activation, f"{source}: gains.activation", ACTIVATIONS,
+               "activation function")
+        if not self.gains.tank_capacity > 0:
+            raise InputError(f"{source}: gains.tank_capacity must be > 0 [J], got "
+                             f"{self.gains.tank_capacity}")
         if self.gains.from_covariances and not (0 < self.gains.k_min <= self.gains.k_max):
             raise InputError(f"{source}: gains.k_min must be > 0 and <= gains.k_max, got "
                              f"{self.gains.k_min} and {self.gains.k_max}")

@@ -28,6 +28,17 @@ the value in that unit, :data:`UNITS`: ``pull_work_J``, ``drawn_mean_distance_mm
   ends (the hand releases the tip a little way into the skill, so the full
   ratio cannot reach 1); ``drawn_end_error`` [m]: the mean distance from the
   last drawn point to the demonstrations' end points.
+- ``energy_pull``, ``energy_after_release``, ``energy_run`` [J]: the net
+  energy the controller injected (net of gravity compensation, the
+  controller's own ``energy`` log) during the first grasp, in the
+  ``hold_window`` after its release and over the whole run;
+  ``power_peak`` [W] its largest net power; ``tank_level_min`` [J] the
+  energy tank's lowest level; ``tank_margin_min`` [J] the least of
+  ``capacity + returned - injected`` over the run (the tank's invariant:
+  >= 0).
+- ``push_speed`` [m/s], ``push_coast`` [m], ``push_rest_time`` [s]: the
+  free-space push (:func:`drake_flowfield.experiments.runs.free_space_push`),
+  where the demo adds them.
 - ``rms_velocity_error`` [m/s], ``rms_acceleration_error`` [m/s^2]: desired
   against actual tip velocity and acceleration during autonomous motion (no
   grasp, field active: sum of weights > 0.1); the actual acceleration is the
@@ -110,6 +121,20 @@ def scenario_metrics(cfg, logs, demos_by_skill, hold_window: float = 3.0) -> dic
         nearest = min(np.linalg.norm(np.vstack(d) - p_rel, axis=1).min()
                       for d in demos_by_skill.values())
         out["release_distance_to_skills"] = float(nearest)
+    if "energy" in logs:
+        injected = np.asarray(logs["energy"])[:, 0]
+        if grasps:
+            g = grasps[0]
+            i0, i1 = index_at(t, g.t_start), index_at(t, g.t_end)
+            out["energy_pull"] = float(injected[i1] - injected[i0])
+            out["energy_after_release"] = float(injected[index_at(t, g.t_end + hold_window)]
+                                                - injected[i1])
+        out["energy_run"] = float(injected[-1])
+        out["power_peak"] = float(np.max(logs["power"]))
+        E = np.asarray(logs["energy"])
+        out["tank_level_min"] = float(np.min(E[:, 1]))
+        # The tank's invariant: injected <= initial level (the capacity) + returned.
+        out["tank_margin_min"] = float(np.min(cfg.gains.tank_capacity + E[:, 2] - E[:, 0]))
     # The skill drawn: that of the last grasp that guides the tip to a skill.
     guided = [g for g in grasps if g.to and g.to != "away"]
     target = parse_target(guided[-1].to, list(demos_by_skill))[1] if guided else ""
@@ -176,6 +201,9 @@ UNITS = {
     "rms_velocity_error": ("mm_per_s", 1e3), "rms_acceleration_error": ("mm_per_s2", 1e3),
     "rms_desired_speed": ("mm_per_s", 1e3),
     "peak_torque_abs": ("N_m", 1.0), "peak_tip_speed": ("mm_per_s", 1e3),
+    "energy_pull": ("J", 1.0), "energy_after_release": ("J", 1.0), "energy_run": ("J", 1.0),
+    "power_peak": ("W", 1.0), "tank_level_min": ("J", 1.0), "tank_margin_min": ("J", 1.0),
+    "push_speed": ("mm_per_s", 1e3), "push_coast": ("mm", 1e3), "push_rest_time": ("s", 1.0),
 }
 
 
@@ -201,6 +229,15 @@ _ROWS_TABLE = """
 pull_force_mean_N                 | first grasp: mean hand force [N]          | 1
 pull_force_peak_N                 | first grasp: peak hand force [N]          | 1
 pull_work_J                       | first grasp: hand work [J]                | 2
+push_speed_mm_per_s               | free-space 10 N push: speed at 0.3 s [mm/s] | 0
+push_coast_mm                     | free-space push: coast after it [mm]       | 1
+push_rest_time_s                  | free-space push: at rest after [s]         | 2
+energy_pull_J                     | injected energy: first grasp [J]           | 2
+energy_after_release_J            | injected energy: 3 s after release [J]     | 2
+energy_run_J                      | injected energy: whole run [J]             | 2
+power_peak_W                      | peak injected power [W]                    | 1
+tank_level_min_J                  | energy tank: lowest level [J]              | 2
+tank_margin_min_J                 | tank invariant: least margin [J]           | 2
 release_displacement_mm           | after release: displacement in 3 s [mm]    | 1
 release_speed_max_mm_per_s        | after release: peak tip speed [mm/s]       | 1
 release_settle_time_s             | commanded speed < 1 mm/s after [s]         | 2
@@ -244,9 +281,12 @@ def format_table(summary: dict) -> str:
         cells = []
         for s in schemes:
             v = summary[s].get(key)
-            released = summary[s].get("release_displacement_mm") is not None
-            cells.append("never" if v is None and key == "release_settle_time_s" and released
-                         else "-" if v is None else fmt.format(v))
+            # A time measured but never reached (None), against a metric not measured.
+            measured = (summary[s].get("release_displacement_mm") is not None
+                        if key == "release_settle_time_s" else key in summary[s])
+            never = key in ("release_settle_time_s", "push_rest_time_s") and measured
+            cells.append("-" if v is None and not never else "never" if v is None else
+                         fmt.format(v))
         if any(c != "-" for c in cells):
             lines.append(f"{label:{width}s} " + " ".join(f"{c:>12s}" for c in cells))
     return "\n".join(lines)
