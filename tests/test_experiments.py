@@ -44,14 +44,15 @@ def test_outside_the_regions_the_arm_is_light_and_stays_put(summary, weighting):
     the tip at >= 250 mm/s after 0.3 s, it coasts <= 10 cm and rests within 1 s, and the
     arm released at rest outside moves < 0.5 mm in 3 s."""
     s = summary[weighting]
-    print(f"\n{weighting}: pull {s['pull_force_mean']:.2f} N mean; push {s['push_speed'] * 1e3:.0f} "
-          f"mm/s at 0.3 s, coast {s['push_coast'] * 1e3:.1f} mm, at rest {s['push_rest_time']} s "
-          f"after; released: {s['release_displacement'] * 1e3:.3f} mm in 3 s")
-    assert s["pull_force_mean"] <= 6.0
-    assert s["push_speed"] >= 0.25 and s["push_weight_sum"] < 1e-3
-    assert s["push_coast"] <= 0.10
-    assert s["push_rest_time"] is not None and s["push_rest_time"] <= 1.0
-    assert s["release_displacement"] < 5e-4
+    print(f"\n{weighting}: pull {s['pull_force_mean_N']:.2f} N mean; push "
+          f"{s['push_speed_mm_per_s']:.0f} mm/s at 0.3 s, coast {s['push_coast_mm']:.1f} mm, "
+          f"at rest {s['push_rest_time_s']} s after; released: "
+          f"{s['release_displacement_mm']:.3f} mm in 3 s")
+    assert s["pull_force_mean_N"] <= 6.0
+    assert s["push_speed_mm_per_s"] >= 250 and s["push_weight_sum"] < 1e-3
+    assert s["push_coast_mm"] <= 100
+    assert s["push_rest_time_s"] is not None and s["push_rest_time_s"] <= 1.0
+    assert s["release_displacement_mm"] < 0.5
 
 
 @pytest.mark.parametrize("weighting", ["independent", "gmm", "gated"])
@@ -59,12 +60,12 @@ def test_the_energy_tank_bounds_what_the_controller_injects(summary, weighting):
     """The net energy the controller injects (net of gravity compensation): the tank's
     invariant in the whole run, and at most 5 J in the gmm pull and the 3 s after it."""
     s = summary[weighting]
-    print(f"\n{weighting}: injected {s['energy_pull']:.2f} J in the pull, "
-          f"{s['energy_after_release']:.2f} J in 3 s after, {s['energy_run']:.2f} J in the run; "
-          f"peak {s['power_peak']:.1f} W; tank >= {s['tank_level_min']:.2f} J, invariant margin "
-          f">= {s['tank_margin_min']:.3f} J")
-    assert s["tank_margin_min"] >= 0.0 and s["tank_level_min"] >= 0.0
-    assert s["energy_pull"] <= 5.0 and s["energy_after_release"] <= 5.0
+    print(f"\n{weighting}: injected {s['energy_pull_J']:.2f} J in the pull, "
+          f"{s['energy_after_release_J']:.2f} J in 3 s after, {s['energy_run_J']:.2f} J in the "
+          f"run; peak {s['power_peak_W']:.1f} W; tank >= {s['tank_level_min_J']:.2f} J, "
+          f"invariant margin >= {s['tank_margin_min_J']:.3f} J")
+    assert s["tank_margin_min_J"] >= 0.0 and s["tank_level_min_J"] >= 0.0
+    assert s["energy_pull_J"] <= 5.0 and s["energy_after_release_J"] <= 5.0
     assert summary["_info"]["energy_tank"] is True
 
 
