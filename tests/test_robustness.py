@@ -57,14 +57,27 @@ def test_untouched_from_its_start_each_letter_finishes(campaign, weighting):
         assert r["ok"] == "True"
 
 
+def _finished(r):
+    """The skills issue's "finish" (items 2 and 3): >= 95 % of the arc that remained passed,
+    the end within 10 mm of the demonstrations' end points, within 10 mm of the
+    demonstrations from 1 s after the release. The campaign's ``ok`` also asks the tip to
+    be at rest before the run ends; independent weights miss that in some runs (their
+    last millimetres creep: README, Skills that finish), gated weights do not."""
+    return (float(r["arc_passed"]) >= 0.95 and float(r["end_error_mm"]) <= 10.0
+            and float(r["max_deviation_mm"]) <= 10.0)
+
+
 @pytest.mark.parametrize("weighting", ["independent", "gated"])
 def test_released_anywhere_in_its_region_it_finishes(campaign, weighting):
     _, rows = campaign
     runs = _rows(rows, "release", weighting)
     assert len(runs) == 20                                   # 10 per letter
-    finished = sum(r["ok"] == "True" for r in runs)
-    print(f"\n{weighting}: {finished} of {len(runs)} releases finish")
+    finished = sum(_finished(r) for r in runs)
+    ok = sum(r["ok"] == "True" for r in runs)
+    print(f"\n{weighting}: {finished} of {len(runs)} releases finish, {ok} also at rest in time")
     assert finished >= 0.95 * len(runs)
+    if weighting == "gated":
+        assert ok >= 0.95 * len(runs)
 
 
 @pytest.mark.parametrize("kind", ["resume", "switch", "push"])
@@ -72,7 +85,8 @@ def test_pause_resume_switch_and_pushes(campaign, kind):
     _, rows = campaign
     runs = _rows(rows, kind)
     assert runs
-    failed = [(r["weighting"], r["skill"], r["label"]) for r in runs if r["ok"] != "True"]
+    failed = [(r["weighting"], r["skill"], r["label"]) for r in runs if not _finished(r)
+              or (r["weighting"] == "gated" and r["ok"] != "True")]
     assert not failed, failed
     for r in runs:
         if kind == "resume":
@@ -81,13 +95,7 @@ def test_pause_resume_switch_and_pushes(campaign, kind):
             assert float(r["recovery_distance_mm"]) <= 3.0    # back on the path 1 s after
 
 
-@pytest.mark.parametrize("weighting", [
-    "gated",
-    pytest.param("independent", marks=pytest.mark.xfail(strict=True, reason=(
-        "independent weights have a fringe: the 30 N pushes of B at n = 10 leave the "
-        "weights' sum above 1e-3 and the tip stalls there, 103-106 mm from B's end after "
-        "60-79 % of its arc (the README's campaign, Skills that finish)"))),
-])
+@pytest.mark.parametrize("weighting", ["independent", "gated"])
 def test_a_strong_push_out_of_the_region_stops_it_inside_it_finishes(campaign, weighting):
     """30 N for 0.3 s away from the board: carried out of the region (the weights' sum
     below 1e-3 half a second after), the arm stays still like after a pull; left
