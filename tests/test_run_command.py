@@ -78,10 +78,11 @@ def test_summary_keys_carry_their_units(arm7_run, demo_out):
             assert key not in summary, key            # only the unit-suffixed names
         numbers = [k for k, v in summary.items() if isinstance(v, (int, float, list))
                    and not isinstance(v, bool) and k != "skills"]
-        unitless = {"drawn_arc_ratio", "drawn_arc_ratio_remaining"}
+        unitless = {"drawn_arc_ratio", "drawn_arc_ratio_remaining", "push_weight_sum"}
         for key in numbers:
             assert key in unitless or key.rsplit("_", 1)[-1] in (
-                "N", "J", "mm", "s", "m", "s2") or "_mm_per_s" in key or key.endswith("_N_m"), key
+                "N", "J", "W", "mm", "s", "m", "s2") or "_mm_per_s" in key \
+                or key.endswith("_N_m"), key
     s = json.loads((demo_out / "summary.json").read_text())["independent"]
     # Millimetres in the file, as in the printed table: under 2 mm after the release.
     assert 0 <= s["release_displacement_mm"] < 2 and s["release_distance_to_skills_mm"] > 250
