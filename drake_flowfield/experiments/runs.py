@@ -138,6 +138,12 @@ def source_options(cfg: ScenarioConfig) -> dict:
     return dict(activation=cfg.gains.activation)
 
 
+def pooled_field(cfg: ScenarioConfig, skills: dict) -> FlowField:
+    """The scenario's skills pooled into one field under its weighting scheme."""
+    return FlowField.union([skills[s.name] for s in cfg.skills],
+                           names=[s.name for s in cfg.skills], weighting=cfg.weighting)
+
+
 def scenario_diagram(cfg: ScenarioConfig, skills: dict, demos_by_skill: dict, *,
                      live_hand=None):
     """The closed loop of one scenario, built but not simulated.
@@ -165,8 +171,7 @@ def scenario_diagram(cfg: ScenarioConfig, skills: dict, demos_by_skill: dict, *,
     """
     from drake_flowfield.robot.diagram import MakeArmDiagram
 
-    field = FlowField.union([skills[s.name] for s in cfg.skills],
-                            names=[s.name for s in cfg.skills], weighting=cfg.weighting)
+    field = pooled_field(cfg, skills)
     q0 = _initial_posture(cfg, demos_by_skill)
     g = cfg.gains
     controller = controller_options(cfg)
@@ -261,8 +266,7 @@ def free_space_push(cfg: ScenarioConfig, skills: dict, demos_by_skill: dict,
     from drake_flowfield.robot.systems import PushSegment
 
     magnitude, length, direction = push
-    field = FlowField.union([skills[s.name] for s in cfg.skills],
-                            names=[s.name for s in cfg.skills], weighting=cfg.weighting)
+    field = pooled_field(cfg, skills)
     p0 = away_point(demos_by_skill, cfg.away_distance, cfg.away_direction)
     t0, t1 = 0.5, 0.5 + length
     model, tip_frame = cfg.arm.resolved()
