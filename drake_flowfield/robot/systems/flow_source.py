@@ -12,13 +12,17 @@ from drake_flowfield import _validate
 from drake_flowfield.learning.activation import activation as field_activation
 from drake_flowfield.learning.activation import check_activation, full_sum
 from drake_flowfield.robot.systems._checks import all_finite
+from drake_flowfield.robot.systems._smoothing import SmoothingFilter
 
-__all__ = ["FlowFieldSource", "PRESENTATIONS", "ACCELERATION_ALONG"]
+__all__ = ["FlowFieldSource", "PRESENTATIONS", "ACCELERATION_ALONG", "SMOOTHING_TIME"]
 
 #: How the desired position is presented between two updates.
 PRESENTATIONS = ("polynomial", "hold")
 #: Along which velocity the field's acceleration is taken.
 ACCELERATION_ALONG = ("desired", "measured")
+#: A delay of the desired motion's smoothing filter [s] that removes the 10 ms ripple
+#: (docs/method.md, section 11); the filter is off by default.
+SMOOTHING_TIME = 0.03
 
 
 def _check_field(field) -> int:
@@ -80,6 +84,39 @@ def _advanced(m, px, py, pz, vx, vy, vz, ax, ay, az, tau) -> list:
     t2 = 0.5 * tau
     w = _clipped(m, vx + t2 * ax, vy + t2 * ay, vz + t2 * az)
     return [px + tau * w[0], py + tau * w[1], pz + tau * w[2]]
+
+
+def _field_at(field, fast, K, along_desired, p, v_meas):
+    """v_d (3,), a_d (3,), weights (K,) of ``field`` at p, or None if anything is not finite.
+
+    A field with ``velocity_acceleration_weights(x, xdot=None)`` (``fast``, e.g. a
+    :class:`~drake_flowfield.FlowField`) is evaluated in one pass; any other field
+    through its three protocol calls. The acceleration is taken along the desired
+    velocity, or along ``v_meas`` (``along_desired`` False).
+
+    Raises
+    ------
+    InputError
+        The field's refusal to evaluate (not a fault of the moment).
+    """
+    try:
+        if fast is not None:
+            v_d, a_d, w = fast(p, None if along_desired else v_meas)
+            v_d = np.asarray(v_d, dtype=float).reshape(3)
+            a_d = np.asarray(a_d, dtype=float).reshape(3)
+            w = np.asarray(w, dtype=float).reshape(K)
+        else:
+            v_d = np.asarray(field.velocity(p), dtype=float).reshape(3)
+            along = v_d if along_desired else v_meas
+            a_d = np.asarray(field.acceleration(p, along), dtype=float).reshape(3)
+            w = np.asarray(field.weights(p), dtype=float).reshape(K)
+    except _validate.InputError:
+        raise
+    except (ValueError, ArithmeticError):
+        return None
+    if not all_finite(v_d, a_d, w):
+        return None
+    return v_d, a_d, w
 
 
 class FlowFieldSource(LeafSystem):
@@ -217,12 +254,18 @@ class FlowFieldSource(LeafSystem):
         Bound on the presented speed [m/s]; default the field's own
         ``max_speed`` (a :class:`~drake_flowfield.learning.safety.BoundedField`),
         else none.
+    smoothing_time, smoothing_order : float, optional; int, default=3
+        A delay T [s] (None or 0: off, the default; e.g. :data:`SMOOTHING_TIME`): the
+        held velocity and acceleration are presented through ``smoothing_order``
+        (1 to 6) equal lags of rate ``smoothing_order / T``
+        (:class:`~drake_flowfield.robot.systems._smoothing.SmoothingFilter`;
+        docs/method.md, section 11). A fault still holds zero at once.
     """
 
     def __init__(self, field, period=0.01, *, presentation="polynomial",
                  acceleration_along="desired", p_WT_initial=None, gains=None,
                  anchor_period=None, activation="smoothstep", activation_full="auto",
-                 max_speed=None):
+                 max_speed=None, smoothing_time=None, smoothing_order=3):
         super().__init__()
         self._K = _check_field(field)
         if gains is not None:
@@ -275,12 +318,22 @@ class FlowFieldSource(LeafSystem):
         # With gains: [K_trans (9), D_trans (9)] of the weights, once per update.
         n_gains = 18 if gains is not None else 0
         self._i_gains = slice(30 + K, 30 + K + n_gains)
-        x0 = np.zeros(30 + K + n_gains)
+        # With smoothing: the filter's stages, then the time of its last step.
+        self._filter = None
+        if smoothing_time is not None and smoothing_time != 0:
+            if self._presentation != "polynomial":
+                raise _validate.InputError("smoothing_time: needs presentation='polynomial'")
+            self._filter = SmoothingFilter(smoothing_time, smoothing_order, self._anchor_period)
+        i0, n_filter = 30 + K + n_gains, 0 if self._filter is None else self._filter.size
+        self._i_filter, self._i_tf = slice(i0, i0 + n_filter), i0 + n_filter
+        x0 = np.zeros(i0 + n_filter + 1)
         x0[self._i_p] = p_WT_initial
         x0[self._i_pa] = p_WT_initial
         x0[self._i_act] = x0[self._i_act_prev] = 1.0
         if gains is not None:
             x0[self._i_gains] = self._Gains(np.zeros(K))
+        if self._filter is not None:
+            x0[self._i_filter] = self._filter.reset(np.zeros(3), np.zeros(3))
         self._state_index = self.DeclareDiscreteState(x0)
 
         self._p_port = self.DeclareVectorInputPort("p_WT", 3)
@@ -333,36 +386,8 @@ class FlowFieldSource(LeafSystem):
 
     # --------------------------------------------------------------- update
     def _FieldAt(self, p, v_meas):
-        """v_d, a_d, weights at p, or None if anything is not finite.
-
-        A field with ``velocity_acceleration_weights(x, xdot=None)`` (e.g. a
-        :class:`~drake_flowfield.FlowField`) is evaluated in one pass (the
-        fast path); any other field through its three protocol calls.
-
-        Raises
-        ------
-        InputError
-            The field's refusal to evaluate (not a fault of the moment).
-        """
-        try:
-            if self._fast is not None:
-                along = None if self._along == "desired" else v_meas
-                v_d, a_d, w = self._fast(p, along)
-                v_d = np.asarray(v_d, dtype=float).reshape(3)
-                a_d = np.asarray(a_d, dtype=float).reshape(3)
-                w = np.asarray(w, dtype=float).reshape(self._K)
-            else:
-                v_d = np.asarray(self._field.velocity(p), dtype=float).reshape(3)
-                along = v_d if self._along == "desired" else v_meas
-                a_d = np.asarray(self._field.acceleration(p, along), dtype=float).reshape(3)
-                w = np.asarray(self._field.weights(p), dtype=float).reshape(self._K)
-        except _validate.InputError:
-            raise
-        except (ValueError, ArithmeticError):
-            return None
-        if not all_finite(v_d, a_d, w):
-            return None
-        return v_d, a_d, w
+        """v_d, a_d, weights at p, or None if anything is not finite (:func:`_field_at`)."""
+        return _field_at(self._field, self._fast, self._K, self._along == "desired", p, v_meas)
 
     def UpdateAnchor(self, context, discrete_state):
         """The initialisation and field update: anchor, v_d, a_d, weights at the measured tip.
@@ -405,9 +430,14 @@ class FlowFieldSource(LeafSystem):
             x[self._i_act_prev] = x[self._i_act]
         # The velocity and acceleration start where they were and join the new ones by
         # the period's end (smoothly, :meth:`_Presented`).
-        blend = result is not None and not first and self._presentation == "polynomial"
+        blend = result is not None and not first and self._presentation == "polynomial" \
+            and self._filter is None
         for i in range(6):
             x[self._i_blend.start + i] = before[i] - x[3 + i] if blend else 0.0
+        if self._filter is not None and (first or result is None):
+            # At rest on the new command (a fault's zero at once: no smoothing into a hold).
+            x[self._i_filter] = self._filter.reset(x[self._i_v], x[self._i_a])
+            x[self._i_tf] = t
         x[self._i_t] = t
         x[self._i_pa] = x[self._i_p]
         x[self._i_ta] = t
@@ -424,11 +454,23 @@ class FlowFieldSource(LeafSystem):
             x[self._i_pa] = p
         else:           # a blind step: where the desired position would have been
             x[self._i_pa] = self._Desired(context)[:3]
-        x[self._i_va.start:self._i_aa.stop] = self._Desired(context)[3:9]
+        x[self._i_va.start:self._i_aa.stop] = self._Presented(x, context.get_time())
         x[self._i_ta] = context.get_time()
 
+    def _StepFilter(self, context, discrete_state):
+        """The smoothing filter advanced to the context's time on the held command."""
+        x = discrete_state.get_mutable_vector(self._state_index).get_mutable_value()
+        t = context.get_time()
+        if not t > x[self._i_tf]:
+            return
+        x[self._i_filter] = self._filter.advance(x[self._i_filter], x[self._i_v], x[self._i_a],
+                                                 x[self._i_tf] - x[self._i_t], self._period)
+        x[self._i_tf] = t
+
     def _Tick(self, context, discrete_state):
-        """The periodic update at the anchor period: re-anchor; every ``dt`` the field too."""
+        """The periodic update at the anchor period: filter, re-anchor; every dt the field."""
+        if self._filter is not None:
+            self._StepFilter(context, discrete_state)
         if self._ticks_per_update > 1:
             self.Reanchor(context, discrete_state)
             n = round(context.get_time() / self._anchor_period)
@@ -456,6 +498,11 @@ class FlowFieldSource(LeafSystem):
         """
         vx, vy, vz, ax, ay, az = x[3:9].tolist()
         tau = min(max(t - x[self._i_t], 0.0), self._period)
+        if self._filter is not None:
+            s = min(max(t - x[self._i_tf], 0.0), self._anchor_period)
+            va = self._filter.output(x[self._i_filter], [vx + tau * ax, vy + tau * ay,
+                                                         vz + tau * az], [ax, ay, az], s)
+            return _clipped(self._max_speed, *va[:3]) + va[3:]
         dvx, dvy, dvz, dax, day, daz = x[self._i_blend].tolist()
         u = tau / self._period
         b = 1.0 - u * u * u * (10.0 + u * (-15.0 + 6.0 * u))     # 1 - smoothstep(u)
