@@ -10,9 +10,11 @@ a 1 ms plant and controller, logged every 1 ms:
 - a hand (500 N/m, 30 N s/m) grasps the tip mid-letter and takes it about
   30 cm away in 2 s (min jerk): the joint torques do not alternate step to
   step (lag-1 correlation of the torque increments > 0 for every joint and
-  scheme) and, under independent and gated weights, the RMS of the second
-  difference of every joint torque is <= 0.05 N m; the energy tank's
-  invariant holds;
+  scheme) and, for every scheme under the 0.25 m/s speed bound, the RMS of
+  the second difference of every joint torque is <= 0.05 N m; the energy
+  tank's invariant holds; unbounded, the gmm field runs away (> 1 m/s) and
+  drives the pen into the board: the tank's invariant and the torque limits
+  still hold;
 - the commanded tip speed, and the speed at which the desired position
   leaves its anchor, are at most ``max_speed`` everywhere (a property test).
 
@@ -46,6 +48,7 @@ from drake_flowfield.robot.systems import (
 )
 
 HAND = (500.0, 30.0)          # the demo's hand [N/m], [N s/m]
+_H, _DT, _VMAX = 1e-3, 0.01, 0.25
 
 
 @pytest.fixture(scope="module")
@@ -111,8 +114,12 @@ def test_free_space_push_is_light_and_the_tip_comes_to_rest(letters):
 def test_a_hand_moving_the_arm_meets_no_torque_chatter(letters, weighting):
     """The cause of the former alternation (docs/method.md, section 11): the explicit
     damping held for 1 ms along the wrist's light directions (h D / lambda > 1 once the
-    free-space friction acts) and the desired position re-anchored only every 10 ms."""
+    free-space friction acts) and the desired position re-anchored only every 10 ms.
+    Every scheme under the package's speed bound (the gmm field, unbounded, commands
+    1.3 m/s far from the data and drives the pen into the board: see
+    test_unbounded_gmm_runs_away_within_the_tank_and_the_torque_limits)."""
     field, _ = letters_field(weighting=weighting)
+    field = BoundedField(field, max_speed=_VMAX)
     p_mid = path_point(letters[0], 0.5)
     away = away_point({"A": letters[0], "B": letters[1]}, 0.25)
     grasp = GraspSegment(0.2, 2.5, np.array([away]), times=[2.2], K_h=HAND[0], D_h=HAND[1],
@@ -134,14 +141,29 @@ def test_a_hand_moving_the_arm_meets_no_torque_chatter(letters, weighting):
     assert moved > 0.2
     assert np.all(lag1 > 0.0)             # no step-to-step alternation, for every scheme
     assert margin >= 0.0
-    if weighting != "gmm":
-        # The gmm field's own command changes by up to 1 m/s between two field updates as
-        # its posterior switches far from the data (the README's table): not chatter.
-        assert d2.max() <= 0.05
+    assert d2.max() <= 0.05
+
+
+def test_unbounded_gmm_runs_away_within_the_tank_and_the_torque_limits(letters):
+    field, _ = letters_field(weighting="gmm")
+    p_mid = path_point(letters[0], 0.5)
+    away = away_point({"A": letters[0], "B": letters[1]}, 0.25)
+    grasp = GraspSegment(0.2, 2.5, np.array([away]), times=[2.2], K_h=HAND[0], D_h=HAND[1],
+                         from_tip=True)
+    built = MakeArmDiagram(field, q0=WamPenIK(p_mid), segments=[grasp], log_period=1e-3)
+    r = simulate(built, 2.5)
+    controller = built.systems["controller"]
+    tau = np.asarray(r["tau"])
+    d2 = np.sqrt(np.mean(np.diff(tau[250:2450], 2, axis=0) ** 2, axis=0))
+    speed = np.linalg.norm(r["v_WT_desired"], axis=1).max()
+    print(f"\nunbounded gmm: commanded up to {speed:.2f} m/s; RMS 2nd difference of tau "
+          f"{np.round(d2, 3)} N m; peak |tau| {np.round(np.abs(tau).max(axis=0), 1)} N m")
+    assert speed > 1.0
+    assert _tank_margin(r, controller.energy_tank.initial) >= 0.0
+    assert np.all(np.abs(tau) <= controller.effort_limits + 1e-9)
 
 
 # ------------------------------------------------------------------ speed bound
-_H, _DT, _VMAX = 1e-3, 0.01, 0.25
 
 
 def _bounded_sources():
