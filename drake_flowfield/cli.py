@@ -27,8 +27,8 @@ from pathlib import Path
 
 from drake_flowfield import __version__
 from drake_flowfield._validate import InputError, OneLineArgumentParser, jobs_argument
-from drake_flowfield.learning.defaults import (POLYORDER, SKILL_DEFAULTS, SMOOTHING_TIME, WEIGHTING,
-                                              smoothing_window)
+from drake_flowfield.learning.defaults import (POLYORDER, SKILL_DEFAULTS, SMOOTHING_TIME,
+                                               WEIGHTING, skill_params, smoothing_window)
 
 __all__ = ["main", "UserError", "USER_ERRORS"]
 
@@ -87,6 +87,7 @@ LEARN_SMOOTHING = SMOOTHING_TIME        # [s]
 LEARN_POLYORDER = POLYORDER             # Savitzky-Golay polynomial order
 LEARN_LOOKAHEAD_TIME = SKILL_DEFAULTS["lookahead_time"]     # [s]
 LEARN_MIN_WIDTH = SKILL_DEFAULTS["min_width"]               # or a number [units of the data]
+LEARN_ACROSS = SKILL_DEFAULTS["across_contraction"]        # [-], a multiple of the rate
 #: The free (paper) fit has no "auto" K: ``--components auto`` chooses K by BIC there.
 FREE_AUTO_COMPONENTS = "bic"
 
@@ -132,6 +133,16 @@ def _window(text: str) -> int:
             f"expected 0 (no smoothing) or an odd number of samples >= {LEARN_POLYORDER + 2}, "
             f"got {w}")
     return w
+
+
+def _across(text: str):
+    try:
+        value = float(text)
+    except ValueError:
+        value = float("nan")
+    if not (value >= 0 and value < float("inf")):
+        raise argparse.ArgumentTypeError(f"expected a number >= 0, got {text!r}")
+    return value
 
 
 def _min_width(text: str):
@@ -215,10 +226,12 @@ def cmd_learn(args) -> int:
     components = args.components
     if components == "auto" and not chained:
         components = FREE_AUTO_COMPONENTS
-    field = FlowField(n_components=components, weighting=args.weighting,
-                      random_state=args.seed, dynamics=args.dynamics,
-                      lookahead_time=args.lookahead_time, min_width=args.min_width,
-                      ).fit(X, Xdot, groups)
+    field = FlowField(**skill_params(args.weighting, n_components=components,
+                                     dynamics=args.dynamics, lookahead_time=args.lookahead_time,
+                                     min_width=args.min_width,
+                                     across_contraction=args.across_contraction if chained
+                                     else 0.0),
+                      random_state=args.seed).fit(X, Xdot, groups)
     field.skill_names_ = [args.name or out.stem]
     field.save(out)
     _print_learn_report(args, field, demos, X, Xdot, components, smoothing_note)
@@ -444,6 +457,11 @@ def build_parser() -> argparse.ArgumentParser:
                         "in the data's units [m]; 'auto': "
                         f"{AUTO_WIDTH_FRACTION * 100:g}%% of the data's extent "
                         f"(default: {LEARN_MIN_WIDTH})")
+    p.add_argument("--across-contraction", type=_across, default=LEARN_ACROSS, metavar="X",
+                   help="chained: across the motion every local system contracts at least at X "
+                        "times the rate at which the demonstrations approach its attractor "
+                        "(docs/method.md, section 10: it helps pushes, and can make a corner "
+                        f"be cut) (default: {LEARN_ACROSS:g})")
     p.add_argument("--seed", type=int, default=0, help="seed of the EM initialisation (default: 0)")
     p.add_argument("--name", default="", help="skill name stored in the file (default: file stem)")
 

@@ -81,6 +81,39 @@ def test_fit_is_the_convex_programs_optimum():
     assert np.all(top <= -0.5 * rates + 1e-9)
 
 
+def test_across_contraction_holds_across_the_motion_and_keeps_the_constraint():
+    """``across``: the symmetric part of every A_k, restricted to the plane across its
+    direction of motion, is at most ``-across lambda_k``; the whole at most ``-eps_k``;
+    the optimum is still the convex program's (the same FISTA, on A~_k = A_k - O_k)."""
+    rng = np.random.default_rng(4)
+    N, d, K = 120, 3, 4
+    X = rng.normal(size=(N, d))
+    T = X + np.array([0.5, 0.2, 0.0]) + 0.05 * rng.normal(size=(N, d))
+    Xdot = 2.0 * (T - X) + 0.3 * rng.normal(size=(N, d))
+    H = rng.uniform(0.05, 1.0, size=(N, K))
+    directions = rng.normal(size=(K, d))
+    Q = chain.across_projectors(directions)
+    np.testing.assert_allclose(Q @ directions[:, :, None], 0.0, atol=1e-12)
+    np.testing.assert_allclose(Q @ Q, Q, atol=1e-12)
+    assert np.all(chain.across_projectors(np.zeros((2, d))) == 0.0)   # a still component
+    plain = chain.fit_contracting_systems(X, Xdot, T, H, 0.5)
+    A, b, attractors, rates = chain.fit_contracting_systems(X, Xdot, T, H, 0.5, across=3.0,
+                                                            across_space=Q)
+    np.testing.assert_allclose(b, -np.einsum("kij,kj->ki", A, attractors), atol=1e-12)
+    S = 0.5 * (A + np.swapaxes(A, 1, 2))
+    assert np.all(np.linalg.eigvalsh(S)[:, -1] <= -0.5 * rates + 1e-9)
+    for k in range(K):
+        t = directions[k] / np.linalg.norm(directions[k])
+        Q = np.linalg.svd(np.eye(d) - np.outer(t, t))[0][:, :d - 1]     # across the motion
+        top = np.linalg.eigvalsh(Q.T @ S[k] @ Q)[-1]
+        assert top <= -3.0 * rates[k] + 1e-9
+        plain_top = np.linalg.eigvalsh(Q.T @ (0.5 * (plain[0][k] + plain[0][k].T)) @ Q)[-1]
+        assert plain_top > -3.0 * rates[k]          # the plain fit contracts less: it matters
+    # Not above ``contraction``: the plain fit, bit for bit.
+    same = chain.fit_contracting_systems(X, Xdot, T, H, 0.5, across=0.5, across_space=Q)
+    np.testing.assert_array_equal(same[0], plain[0])
+
+
 def test_chained_systems_contract_and_end_at_the_end(arc):
     demos, X, Xdot, groups, fields = arc
     for field in fields.values():
@@ -169,6 +202,8 @@ def test_free_fits_have_no_attractors(arc):
     (dict(contraction=1.5), "contraction"),
     (dict(contraction=-0.1), "contraction"),
     (dict(min_width=-0.01), "min_width"),
+    (dict(across_contraction=-1.0), "across_contraction"),
+    (dict(across_contraction=np.nan), "across_contraction"),
     (dict(min_width="wide"), "min_width"),
     (dict(lookahead_time=0.0), "lookahead_time"),
     (dict(dynamics="free", n_components="auto"), "n_components"),

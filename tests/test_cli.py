@@ -174,6 +174,12 @@ def test_learn_options_reach_the_estimator(demos_file, tmp_path, monkeypatch):
                  "--smoothing-window", "9"]) == 2
     assert seen["params"]["min_width"] == 0.004 and seen["params"]["lookahead_time"] == 0.5
     assert seen["to_xy"]["smoothing_window"] == 9          # the window in samples wins
+    # --across-contraction: 'auto' by the weighting, a number as given.
+    assert seen["params"]["across_contraction"] == 0.0                 # the default
+    for argv, expected in (([], 0.0), (["--across-contraction", "1.5"], 1.5)):
+        assert main(["learn", str(demos_file), "--out", str(tmp_path / "a.json"),
+                     "--weighting", "independent", *argv]) == 2
+        assert seen["params"]["across_contraction"] == expected
 
 
 @pytest.mark.parametrize("text, expected", [("AUTO", "auto"), ("Auto", "auto"), ("BIC", "bic"),
@@ -188,7 +194,9 @@ def test_components_words_are_case_insensitive(text, expected):
 @pytest.mark.parametrize("argv", [["--components", "0"], ["--components", "many"],
                                   ["--dynamics", "seds"], ["--smoothing", "-1"],
                                   ["--smoothing-window", "8"], ["--lookahead-time", "0"],
-                                  ["--min-width", "wide"], ["--min-width", "-0.01"]])
+                                  ["--min-width", "wide"], ["--min-width", "-0.01"],
+                                  ["--across-contraction", "-1"],
+                                  ["--across-contraction", "strong"]])
 def test_bad_learn_options_are_refused_by_the_parser(argv, capsys):
     from drake_flowfield.cli import build_parser
 
@@ -216,6 +224,7 @@ def test_learn_help_shows_every_default(capsys):
                 "--weighting": "(default: gated)", "--smoothing": "(default: 0.3 s)",
                 "--smoothing-window": "(default: from --smoothing)",
                 "--lookahead-time": "(default: 0.3 s)", "--min-width": "(default: auto)",
+                "--across-contraction": "(default: 0)",
                 "--seed": "(default: 0)", "--name": "(default: file stem)"}
     for flag, default in expected.items():
         assert default in blocks[flag], (flag, blocks[flag])

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from drake_flowfield._validate import InputError, integer, nonnegative_finite
-from drake_flowfield.learning.defaults import SKILL_DEFAULTS
+from drake_flowfield.learning.defaults import skill_params
 from drake_flowfield.learning.flowfield import FlowField
 from drake_flowfield.learning.gmr import GMRField
 
@@ -158,8 +158,8 @@ def fit_method(method: str, X, Xdot, n_components, seed: int, max_components: in
     if method in CHAINED_METHODS:
         if groups is None:
             raise InputError(f"groups: method {method!r} needs the demonstration of each sample")
-        params = {**SKILL_DEFAULTS, "n_components": n_components}
-        return FlowField(**params, weighting=CHAINED_METHODS[method], random_state=seed,
+        params = skill_params(CHAINED_METHODS[method], n_components=n_components)
+        return FlowField(**params, random_state=seed,
                          max_components=max_components).fit(X, Xdot, groups=groups)
     if method in METHODS:
         return FlowField(n_components=n_components, weighting=method, random_state=seed,

@@ -15,7 +15,7 @@ import numpy as np
 from drake_flowfield.data.demos import demonstrations_to_xy, save_demonstrations
 from drake_flowfield.experiments._jobs import process_pool, progress_bar
 from drake_flowfield.experiments.letters import letter_paths
-from drake_flowfield.learning.defaults import POLYORDER, SKILL_DEFAULTS, SMOOTHING_TIME, smoothing_window
+from drake_flowfield.learning.defaults import POLYORDER, SMOOTHING_TIME, skill_params, smoothing_window
 from drake_flowfield.learning.flowfield import WEIGHTINGS, FlowField
 
 __all__ = ["LOG_PERIOD", "TEACH_LEAD", "teach_letter", "learn_skill", "teach_and_learn"]
@@ -96,9 +96,8 @@ def learn_skill(demos, weighting: str, n_components="auto", *, name="skill",
     X, Xdot, groups = demonstrations_to_xy(
         demos, dt=LOG_PERIOD, smoothing_window=smoothing_window(SMOOTHING_TIME, LOG_PERIOD),
         polyorder=POLYORDER, return_groups=True)
-    params = dict(SKILL_DEFAULTS, n_components=n_components)
-    field = FlowField(weighting=weighting, random_state=random_state, **params).fit(X, Xdot,
-                                                                                  groups)
+    params = skill_params(weighting, n_components=n_components)
+    field = FlowField(random_state=random_state, **params).fit(X, Xdot, groups)
     field.skill_names_ = [name]
     return field
 

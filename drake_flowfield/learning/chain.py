@@ -20,7 +20,12 @@ as a contraction towards a point ahead along the demonstrations::
   distance to ``x*_k``, and between any two of its trajectories, shrinks at
   least at the rate ``eps_k``): a tip pushed off the path is pulled back while
   it moves on, ``eps_k`` being a fraction ``contraction`` of the rate ``lambda_k``
-  at which the demonstrations approach their targets.
+  at which the demonstrations approach their targets. Across each component's
+  direction of motion ``t_k`` the contraction can be asked to be stronger,
+  at least ``across * lambda_k`` (``A_k = A~_k - (across - contraction)
+  lambda_k Q_k``, ``Q_k`` the projector across the motion,
+  :func:`across_projectors`, ``A~_k`` under the constraint above): a tip
+  pushed off the path then comes back before it has drawn much further.
 - The ``A_k`` are fitted jointly, as the field evaluates them, by least
   squares of the demonstrated velocities against
   ``sum_k h_k(x_i) A_k (x_i - x*_k)`` with a ridge towards ``-lambda_k I`` (for
@@ -48,7 +53,7 @@ import math
 import numpy as np
 
 __all__ = ["arc_coordinates", "auto_component_count", "auto_min_width",
-           "chained_attractors",
+           "across_projectors", "chained_attractors",
            "fit_contracting_systems", "lookahead_targets", "phase_features", "transverse_floor"]
 
 #: The region's minimum width of ``min_width="auto"``, as a fraction of the data's extent.
@@ -235,7 +240,28 @@ def chained_attractors(H, T, target_phase, component_phase, means):
     return attractors
 
 
+def across_projectors(directions) -> np.ndarray:
+    """Projectors (K, d, d) ``I - t_k t_k^T`` across each component's unit mean velocity
+    ``t_k`` (zero for a component that does not move).
+
+    Parameters
+    ----------
+    directions : ndarray, shape (K, d)
+        Mean velocities (any length).
+
+    Returns
+    -------
+    ndarray, shape (K, d, d)
+    """
+    K, d = directions.shape
+    norm = np.linalg.norm(directions, axis=1, keepdims=True)
+    t = np.divide(directions, norm, out=np.zeros_like(directions), where=norm > 0)
+    moving = (norm[:, 0] > 0)[:, None, None]
+    return np.where(moving, np.eye(d)[None] - t[:, :, None] * t[:, None, :], 0.0)
+
+
 def fit_contracting_systems(X, Xdot, T, H, contraction: float, *, attractors=None,
+                            across: float = 0.0, across_space=None,
                             max_iter: int = 3000, tol: float = 1e-10):
     """The chained local systems: attractors from the targets, ``A_k`` by constrained least squares.
 
@@ -258,6 +284,13 @@ def fit_contracting_systems(X, Xdot, T, H, contraction: float, *, attractors=Non
     attractors : ndarray, shape (K, d), optional
         ``x*_k`` (e.g. from :func:`chained_attractors`); default the weighted
         mean of the targets.
+    across : float
+        With ``across_space``: in it each ``A_k`` contracts at least at
+        ``across * lambda_k`` (``A_k = A~_k - (across - contraction) lambda_k
+        Q_k``, the constraint above on ``A~_k``: still convex, the projection
+        still exact); no effect unless ``across > contraction``.
+    across_space : ndarray, shape (K, d, d), optional
+        Orthogonal projectors ``Q_k`` (e.g. :func:`across_projectors`).
     max_iter : int
         FISTA iterations at most.
     tol : float
@@ -289,12 +322,18 @@ def fit_contracting_systems(X, Xdot, T, H, contraction: float, *, attractors=Non
                      np.maximum(np.sum(H * dist, axis=0), 1e-300), 0.0)
     rates = np.maximum(rates, 1e-6)
     eps = contraction * rates
-    # Unknown Theta (K d, d), block k = A_k^T; prediction F Theta with F (N, K d).
+    # In across_space at least ``across * lambda_k``: A_k = A~_k + O_k with the fixed
+    # O_k = -(across - contraction) lambda_k Q_k and A~_k constrained as above.
+    O = np.zeros((K, d, d))
+    if across_space is not None and across > contraction:
+        O = -((across - contraction) * rates)[:, None, None] * np.asarray(across_space)
+    theta_O = np.swapaxes(O, 1, 2).reshape(K * d, d)
+    # Unknown Theta (K d, d), block k = A~_k^T; prediction F (Theta + Theta_O), F (N, K d).
     F = (H[:, :, None] * offset).reshape(N, K * d)
     G = F.T @ F
-    C = F.T @ Xdot
+    C = F.T @ Xdot - G @ theta_O
     reg = np.repeat(_PRIOR_WEIGHT * W * mean_dist ** 2, d)
-    prior = np.repeat(-rates, d)[:, None] * np.tile(np.eye(d), (K, 1))  # blocks -lambda_k I
+    prior = np.repeat(-rates, d)[:, None] * np.tile(np.eye(d), (K, 1)) - theta_O  # -lambda_k I
     step = 1.0 / (2.0 * (np.linalg.eigvalsh(G)[-1] + reg.max()) + 1e-300)
 
     def project(theta):
@@ -312,7 +351,7 @@ def fit_contracting_systems(X, Xdot, T, H, contraction: float, *, attractors=Non
         theta, t = new, t_new
         if change <= tol * max(float(np.linalg.norm(theta)), 1e-300):
             break
-    A = np.swapaxes(theta.reshape(K, d, d), 1, 2).copy()
+    A = np.swapaxes(theta.reshape(K, d, d), 1, 2) + O
     A[~active] = 0.0
     b = -np.einsum("kij,kj->ki", A, attractors)
     return A, b, attractors, rates

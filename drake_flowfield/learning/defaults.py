@@ -9,11 +9,12 @@ paper's (``dynamics="free"``).
 
 from __future__ import annotations
 
-__all__ = ["POLYORDER", "SKILL_DEFAULTS", "SMOOTHING_TIME", "WEIGHTING", "smoothing_window"]
+__all__ = ["POLYORDER", "SKILL_DEFAULTS", "SMOOTHING_TIME", "WEIGHTING",
+           "skill_params", "smoothing_window"]
 
 #: FlowField parameters of a learned skill.
 SKILL_DEFAULTS = dict(n_components="auto", dynamics="chained", lookahead_time=0.3,
-                      contraction=0.5, min_width="auto")
+                      contraction=0.5, min_width="auto", across_contraction=0.0)
 #: The weighting scheme of a learned skill.
 WEIGHTING = "gated"
 #: Savitzky-Golay smoothing window of the demonstrations [s].
@@ -32,3 +33,11 @@ def smoothing_window(seconds: float, dt: float, polyorder: int = POLYORDER) -> i
         return 0
     ratio = round(seconds / dt, 6)                  # 0.3 / 0.01 is 30, not 29.999...
     return max(2 * int(ratio // 2) + 1, polyorder + 2)
+
+
+def skill_params(weighting: str, **overrides) -> dict:
+    """The FlowField parameters of a learned skill under ``weighting``:
+    :data:`SKILL_DEFAULTS`, then ``overrides``."""
+    params = dict(SKILL_DEFAULTS, weighting=weighting)
+    params.update(overrides)
+    return params

@@ -134,6 +134,12 @@ class FlowField(FieldEvaluationMixin, BaseEstimator):
         ``"chained"`` only: each local system contracts at least at this
         fraction, in [0, 1], of the rate at which the demonstrations approach
         its attractor.
+    across_contraction : float, default=0.0
+        ``"chained"`` only: across the component's direction of motion each
+        local system contracts at least at this multiple of that rate (0, or
+        not above ``contraction``: no more than ``contraction`` asks), so
+        that a tip pushed off the path comes back while it moves on
+        (docs/method.md, section 10).
     min_width : float or "auto", default=0.0
         ``"chained"`` only: the region's smallest standard deviation across
         the direction of motion [units of X]: ``min_width**2`` is added to each
@@ -202,7 +208,8 @@ class FlowField(FieldEvaluationMixin, BaseEstimator):
     def __init__(self, n_components=8, weighting="independent", *, random_state=0,
                  max_components=15, reg_covar=1e-4, ridge=1e-3, c_bounds=(0.05, 20.0),
                  gate_radii=(3.0, 5.0), min_std=0.0, n_init=1, max_iter=200,
-                 dynamics="free", lookahead_time=0.3, contraction=0.5, min_width=0.0):
+                 dynamics="free", lookahead_time=0.3, contraction=0.5, min_width=0.0,
+                 across_contraction=0.0):
         self.n_components = n_components
         self.weighting = weighting
         self.random_state = random_state
@@ -218,6 +225,7 @@ class FlowField(FieldEvaluationMixin, BaseEstimator):
         self.lookahead_time = lookahead_time
         self.contraction = contraction
         self.min_width = min_width
+        self.across_contraction = across_contraction
 
     # ------------------------------------------------------------------ fit
     def _check_params(self):
@@ -230,6 +238,7 @@ class FlowField(FieldEvaluationMixin, BaseEstimator):
         _validate.positive_finite(self.lookahead_time, "lookahead_time")
         if _validate.nonnegative_finite(self.contraction, "contraction") > 1.0:
             raise InputError(f"contraction: must lie in [0, 1], got {self.contraction!r}")
+        _validate.nonnegative_finite(self.across_contraction, "across_contraction")
         if not (isinstance(self.min_width, str) and self.min_width == "auto"):
             _validate.nonnegative_finite(self.min_width, "min_width")
         for name in ("ridge", "min_std"):
@@ -346,7 +355,9 @@ class FlowField(FieldEvaluationMixin, BaseEstimator):
         attractors = chain.chained_attractors(H, targets, target_phase,
                                               center[d] + scale * gm.means_[order, d], means)
         A, b, attractors, _ = chain.fit_contracting_systems(
-            X, Xdot, targets, H, float(self.contraction), attractors=attractors)
+            X, Xdot, targets, H, float(self.contraction), attractors=attractors,
+            across=float(self.across_contraction),
+            across_space=chain.across_projectors(directions))
         start, end, path, paths, duration = fitting.demonstration_summary(X, Xdot, groups)
         self._set_fitted(means=means, covariances=covariances, A=A, b=b, component_c=component_c,
                          component_skill=np.zeros(K, dtype=int), skill_names=["skill"],
