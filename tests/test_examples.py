@@ -105,3 +105,11 @@ def test_arc_demos_example_writes_planar_demonstrations(tmp_path, capsys):
         _load("arc_demos").main(["--out", str(tmp_path / "b.npz"), "--sweep", "400"])
     assert err.value.code == 2 and "sweep_deg" in capsys.readouterr().err
     assert not (tmp_path / "b.npz").exists()
+
+
+def test_pull_torque_example_measures_the_demos_pull(demo_out):
+    """The README's torque rows: smooth under the chained skills' schemes, bounded or not."""
+    r = _load("pull_torque").main([str(demo_out), "--weightings", "gated", "--until", "4.6"])[0]
+    print(f"\n{r}")
+    assert len(r["rms_second_difference_N_m"]) == 7
+    assert 0.0 < r["worst_N_m"] <= 0.05

@@ -107,16 +107,22 @@ def test_switching_to_b_draws_b(summary):
         s = summary[w]
         print(f"\n{w}: drawn B mean distance {s['drawn_mean_distance_mm']:.1f} mm, "
               f"arc ratio {s['drawn_arc_ratio']:.3f} (of what remained after the release "
-              f"{s['drawn_arc_ratio_remaining']:.3f}); ends {s['drawn_end_error_mm']:.1f} mm "
+              f"{s['drawn_arc_ratio_remaining']:.3f}; passed {s['drawn_arc_passed_remaining']:.3f}"
+              f"); ends "
+              f"{s['drawn_end_error_mm']:.1f} mm "
               f"from the demonstrations' ends; RMS velocity error "
               f"{s['rms_velocity_error_mm_per_s']:.1f} mm/s")
     # Both schemes' chained skills finish B from where the hand releases it (about
-    # 4 cm up its stem: the field drives the tip while the hand still holds it).
+    # 4 cm up its stem: the field drives the tip while the hand still holds it): the
+    # skills issue's criteria, from the release (>= 95 % of the remaining arc passed
+    # within 10 mm, ending within 10 mm of the ends, near the demonstrations). The drawn path is
+    # shorter than the demonstrations' (their hand's tremor is not drawn): the length
+    # ratio is not a criterion, but a letter cut short would show in it too.
     for w in ("independent", "gated"):
         s = summary[w]
-        assert s["drawn_mean_distance_mm"] < 5
-        assert s["drawn_arc_ratio"] >= 0.85
-        assert s["drawn_arc_ratio_remaining"] >= 0.95
+        assert s["drawn_mean_distance_mm"] < 3
+        assert s["drawn_arc_passed_remaining"] >= 0.95
+        assert s["drawn_arc_ratio"] >= 0.85 and s["drawn_arc_ratio_remaining"] >= 0.9
         assert s["drawn_end_error_mm"] < 10
 
 

@@ -78,7 +78,8 @@ def test_summary_keys_carry_their_units(arm7_run, demo_out):
             assert key not in summary, key            # only the unit-suffixed names
         numbers = [k for k, v in summary.items() if isinstance(v, (int, float, list))
                    and not isinstance(v, bool) and k != "skills"]
-        unitless = {"drawn_arc_ratio", "drawn_arc_ratio_remaining", "push_weight_sum"}
+        unitless = {"drawn_arc_ratio", "drawn_arc_ratio_remaining", "drawn_arc_passed_remaining",
+                    "push_weight_sum"}
         for key in numbers:
             assert key in unitless or key.rsplit("_", 1)[-1] in (
                 "N", "J", "W", "mm", "s", "m", "s2") or "_mm_per_s" in key \

@@ -26,7 +26,10 @@ the value in that unit, :data:`UNITS`: ``pull_work_J``, ``drawn_mean_distance_mm
   ``drawn_arc_ratio_remaining``: the same arc over the mean length of the
   demonstrations from their points nearest the release position to their
   ends (the hand releases the tip a little way into the skill, so the full
-  ratio cannot reach 1); ``drawn_end_error`` [m]: the mean distance from the
+  ratio cannot reach 1; the drawn path, smoother than a hand's, is shorter);
+  ``drawn_arc_passed_remaining``: the share of those remaining arcs up to the
+  furthest point the drawn path passes within 10 mm (the robustness
+  campaign's "passed"; mean over the demonstrations); ``drawn_end_error`` [m]: the mean distance from the
   last drawn point to the demonstrations' end points.
 - ``energy_pull``, ``energy_after_release``, ``energy_run`` [J]: the net
   energy the controller injected (net of gravity compensation, the
@@ -157,6 +160,7 @@ def scenario_metrics(cfg, logs, demos_by_skill, hold_window: float = 3.0) -> dic
         remaining = float(np.mean([_arc(x[int(np.argmin(np.linalg.norm(x - p_rel, axis=1))):])
                                    for x in demos]))
         out["drawn_arc_ratio_remaining"] = _arc(near) / remaining if remaining > 0 else 0.0
+        out["drawn_arc_passed_remaining"] = _passed(demos, p_rel, drawn)
         out["drawn_end_error"] = float(np.mean([np.linalg.norm(drawn[-1] - x[-1])
                                                 for x in demos]))
     # Autonomous motion: no grasp and an active field.
@@ -175,6 +179,27 @@ def scenario_metrics(cfg, logs, demos_by_skill, hold_window: float = 3.0) -> dic
     out["peak_torque_abs"] = np.abs(tau).max(axis=0).tolist()
     out["peak_tip_speed"] = float(np.linalg.norm(v, axis=1).max())
     return with_units(out)
+
+
+#: How close the tip must come to a demonstration's point to pass it [m] (the robustness
+#: campaign's path tolerance).
+PASS_DISTANCE = 0.010
+
+
+def _passed(demos, p_rel, drawn) -> float:
+    """Mean over the demonstrations, each from its point nearest ``p_rel`` to its end, of
+    the fraction of that arc up to the furthest point the drawn path passes within
+    :data:`PASS_DISTANCE` (the robustness campaign's "passed")."""
+    tree = cKDTree(drawn)
+    passed = []
+    for x in demos:
+        rem = x[int(np.argmin(np.linalg.norm(x - p_rel, axis=1))):]
+        s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(rem, axis=0), axis=1))])
+        if len(rem) < 2 or not s[-1] > 0:
+            continue
+        near = tree.query(rem)[0] <= PASS_DISTANCE
+        passed.append(float(s[near].max()) / float(s[-1]) if near.any() else 0.0)
+    return float(np.mean(passed)) if passed else 0.0
 
 
 def ratios(summary: dict) -> dict:
@@ -244,6 +269,7 @@ release_settle_time_s             | commanded speed < 1 mm/s after [s]         |
 drawn_mean_distance_mm            | drawn {skill}: mean distance to demos [mm] | 1
 drawn_arc_ratio                   | drawn {skill}: arc length / demos'         | 2
 drawn_arc_ratio_remaining         | drawn {skill}: arc / demos' after release  | 2
+drawn_arc_passed_remaining        | drawn {skill}: share of the rest passed    | 2
 drawn_end_error_mm                | drawn {skill}: end to demos' ends [mm]     | 1
 rms_velocity_error_mm_per_s       | RMS velocity error [mm/s]                  | 1
 rms_acceleration_error_mm_per_s2  | RMS acceleration error [mm/s^2]            | 0
