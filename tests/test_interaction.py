@@ -110,16 +110,9 @@ def test_free_space_push_is_light_and_the_tip_comes_to_rest(letters):
 
 
 # ------------------------------------------------------------------ the hand's pull
-@pytest.mark.parametrize("weighting", ["independent", "gated", "gmm"])
-def test_a_hand_moving_the_arm_meets_no_torque_chatter(letters, weighting):
-    """The cause of the former alternation (docs/method.md, section 11): the explicit
-    damping held for 1 ms along the wrist's light directions (h D / lambda > 1 once the
-    free-space friction acts) and the desired position re-anchored only every 10 ms.
-    Every scheme under the package's speed bound (the gmm field, unbounded, commands
-    1.3 m/s far from the data and drives the pen into the board: see
-    test_unbounded_gmm_runs_away_within_the_tank_and_the_torque_limits)."""
-    field, _ = letters_field(weighting=weighting)
-    field = BoundedField(field, max_speed=_VMAX)
+def _hand_pull(letters, field):
+    """The hand grasps the tip mid-A and takes it 25 cm away in 2 s: (built, logs, the
+    grasp's samples after its first and before its last 50 ms)."""
     p_mid = path_point(letters[0], 0.5)
     away = away_point({"A": letters[0], "B": letters[1]}, 0.25)
     grasp = GraspSegment(0.2, 2.5, np.array([away]), times=[2.2], K_h=HAND[0], D_h=HAND[1],
@@ -127,13 +120,30 @@ def test_a_hand_moving_the_arm_meets_no_torque_chatter(letters, weighting):
     built = MakeArmDiagram(field, q0=WamPenIK(p_mid), segments=[grasp], log_period=1e-3)
     r = simulate(built, 2.5)
     t = np.asarray(r["t"]).reshape(-1)
-    i0, i1 = np.searchsorted(t, 0.25), np.searchsorted(t, 2.45)
-    tau = np.asarray(r["tau"])[i0:i1]
-    d2 = np.sqrt(np.mean(np.diff(tau, 2, axis=0) ** 2, axis=0))
+    return built, r, slice(np.searchsorted(t, 0.25), np.searchsorted(t, 2.45))
+
+
+def _second_difference_rms(tau):
+    """RMS over time of the second difference of each joint torque (nv,) [N m]."""
+    return np.sqrt(np.mean(np.diff(tau, 2, axis=0) ** 2, axis=0))
+
+
+@pytest.mark.parametrize("weighting", ["independent", "gated", "gmm"])
+def test_a_hand_moving_the_arm_meets_no_torque_chatter(letters, weighting):
+    """The cause of the former alternation (docs/method.md, section 11): the explicit
+    damping held for 1 ms along the wrist's light directions (h D / lambda > 1 once the
+    free-space friction acts) and the desired position re-anchored only every 10 ms.
+    Every scheme under the package's speed bound (the gmm field, unbounded, commands
+    1.3 m/s far from the data and drives the wrist into its joint limit: see
+    test_unbounded_gmm_runs_away_within_the_tank_and_the_torque_limits)."""
+    field, _ = letters_field(weighting=weighting)
+    built, r, grasp = _hand_pull(letters, BoundedField(field, max_speed=_VMAX))
+    tau = np.asarray(r["tau"])[grasp]
+    d2 = _second_difference_rms(tau)
     inc = np.diff(tau, axis=0)
     lag1 = np.array([np.corrcoef(inc[:-1, j], inc[1:, j])[0, 1] for j in range(6)])
-    force = np.linalg.norm(r["f_human"][i0:i1], axis=1).mean()
-    moved = np.linalg.norm(r["p_WT"][i1] - r["p_WT"][i0])
+    force = np.linalg.norm(r["f_human"][grasp], axis=1).mean()
+    moved = np.linalg.norm(r["p_WT"][grasp.stop] - r["p_WT"][grasp.start])
     margin = _tank_margin(r, built.systems["controller"].energy_tank.initial)
     print(f"\n{weighting}: hand moved the tip {moved * 1e3:.0f} mm, mean force {force:.1f} N; "
           f"RMS 2nd difference of tau {np.round(d2, 4)} N m (max {d2.max():.4f}); lag-1 "
@@ -145,16 +155,10 @@ def test_a_hand_moving_the_arm_meets_no_torque_chatter(letters, weighting):
 
 
 def test_unbounded_gmm_runs_away_within_the_tank_and_the_torque_limits(letters):
-    field, _ = letters_field(weighting="gmm")
-    p_mid = path_point(letters[0], 0.5)
-    away = away_point({"A": letters[0], "B": letters[1]}, 0.25)
-    grasp = GraspSegment(0.2, 2.5, np.array([away]), times=[2.2], K_h=HAND[0], D_h=HAND[1],
-                         from_tip=True)
-    built = MakeArmDiagram(field, q0=WamPenIK(p_mid), segments=[grasp], log_period=1e-3)
-    r = simulate(built, 2.5)
+    built, r, grasp = _hand_pull(letters, letters_field(weighting="gmm")[0])
     controller = built.systems["controller"]
     tau = np.asarray(r["tau"])
-    d2 = np.sqrt(np.mean(np.diff(tau[250:2450], 2, axis=0) ** 2, axis=0))
+    d2 = _second_difference_rms(tau[grasp])
     speed = np.linalg.norm(r["v_WT_desired"], axis=1).max()
     print(f"\nunbounded gmm: commanded up to {speed:.2f} m/s; RMS 2nd difference of tau "
           f"{np.round(d2, 3)} N m; peak |tau| {np.round(np.abs(tau).max(axis=0), 1)} N m")

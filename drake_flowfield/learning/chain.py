@@ -190,11 +190,7 @@ def transverse_floor(covariances, directions, min_width: float):
     -------
     ndarray, shape (K, d, d)
     """
-    K, d = directions.shape
-    norm = np.linalg.norm(directions, axis=1, keepdims=True)
-    t = np.divide(directions, norm, out=np.zeros_like(directions), where=norm > 0)
-    across = np.eye(d)[None] - t[:, :, None] * t[:, None, :]
-    return covariances + min_width ** 2 * across
+    return covariances + min_width ** 2 * across_projectors(directions, still=1.0)
 
 
 def _project_contracting(A, eps):
@@ -240,14 +236,16 @@ def chained_attractors(H, T, target_phase, component_phase, means):
     return attractors
 
 
-def across_projectors(directions) -> np.ndarray:
+def across_projectors(directions, still: float = 0.0) -> np.ndarray:
     """Projectors (K, d, d) ``I - t_k t_k^T`` across each component's unit mean velocity
-    ``t_k`` (zero for a component that does not move).
+    ``t_k``; ``still * I`` for a component that does not move.
 
     Parameters
     ----------
     directions : ndarray, shape (K, d)
         Mean velocities (any length).
+    still : float
+        The multiple of I for a component whose mean velocity is zero.
 
     Returns
     -------
@@ -257,7 +255,7 @@ def across_projectors(directions) -> np.ndarray:
     norm = np.linalg.norm(directions, axis=1, keepdims=True)
     t = np.divide(directions, norm, out=np.zeros_like(directions), where=norm > 0)
     moving = (norm[:, 0] > 0)[:, None, None]
-    return np.where(moving, np.eye(d)[None] - t[:, :, None] * t[:, None, :], 0.0)
+    return np.where(moving, np.eye(d)[None] - t[:, :, None] * t[:, None, :], still * np.eye(d))
 
 
 def fit_contracting_systems(X, Xdot, T, H, contraction: float, *, attractors=None,

@@ -325,15 +325,14 @@ class FlowFieldSource(LeafSystem):
                 raise _validate.InputError("smoothing_time: needs presentation='polynomial'")
             self._filter = SmoothingFilter(smoothing_time, smoothing_order, self._anchor_period)
         i0, n_filter = 30 + K + n_gains, 0 if self._filter is None else self._filter.size
-        self._i_filter, self._i_tf = slice(i0, i0 + n_filter), i0 + n_filter
-        x0 = np.zeros(i0 + n_filter + 1)
+        self._i_filter = slice(i0, i0 + n_filter)
+        self._i_tf = i0 + n_filter if self._filter is not None else None
+        x0 = np.zeros(i0 + n_filter + (self._filter is not None))   # the filter rests on 0
         x0[self._i_p] = p_WT_initial
         x0[self._i_pa] = p_WT_initial
         x0[self._i_act] = x0[self._i_act_prev] = 1.0
         if gains is not None:
             x0[self._i_gains] = self._Gains(np.zeros(K))
-        if self._filter is not None:
-            x0[self._i_filter] = self._filter.reset(np.zeros(3), np.zeros(3))
         self._state_index = self.DeclareDiscreteState(x0)
 
         self._p_port = self.DeclareVectorInputPort("p_WT", 3)
