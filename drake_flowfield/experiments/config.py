@@ -247,6 +247,10 @@ class GainsConfig:
     # The activation of the weights that schedules the gains: smoothstep | linear | constant
     # (constant: the paper's constant gains everywhere; drake_flowfield.learning.activation).
     activation: str = "smoothstep"
+    # The leash of the desired position's anchor [m] (FlowFieldSource(leash=...),
+    # docs/method.md, section 11; its LEASH): a push inside a region is undone by the
+    # stiffness; 0: anchored on the measured tip, as in the paper.
+    leash: float = 0.003
 
 
 @dc.dataclass

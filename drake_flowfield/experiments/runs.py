@@ -134,8 +134,8 @@ def controller_options(cfg: ScenarioConfig) -> dict:
 
 
 def source_options(cfg: ScenarioConfig) -> dict:
-    """The FlowFieldSource's keyword arguments of the scenario (the activation function)."""
-    return dict(activation=cfg.gains.activation)
+    """The FlowFieldSource's keyword arguments of the scenario (the activation function, the leash)."""
+    return dict(activation=cfg.gains.activation, leash=cfg.gains.leash)
 
 
 def pooled_field(cfg: ScenarioConfig, skills: dict) -> FlowField:

@@ -14,7 +14,8 @@ from drake_flowfield.learning.activation import check_activation, full_sum
 from drake_flowfield.robot.systems._checks import all_finite
 from drake_flowfield.robot.systems._smoothing import SmoothingFilter
 
-__all__ = ["FlowFieldSource", "PRESENTATIONS", "ACCELERATION_ALONG", "SMOOTHING_TIME"]
+__all__ = ["FlowFieldSource", "PRESENTATIONS", "ACCELERATION_ALONG", "LEASH", "SMOOTHING_TIME",
+           "leashed"]
 
 #: How the desired position is presented between two updates.
 PRESENTATIONS = ("polynomial", "hold")
@@ -23,6 +24,10 @@ ACCELERATION_ALONG = ("desired", "measured")
 #: A delay of the desired motion's smoothing filter [s] that removes the 10 ms ripple
 #: (docs/method.md, section 11); the filter is off by default.
 SMOOTHING_TIME = 0.03
+#: The default leash of the anchor [m] (``FlowFieldSource(leash=...)``): at the
+#: WAM's 1500 N/m the stiffness pulls the tip back to its reference with at most
+#: 4.5 N, and a 10 N push for 0.2 s inside a region is undone (docs/method.md, 11).
+LEASH = 0.003
 
 
 def _check_field(field) -> int:
@@ -84,6 +89,33 @@ def _advanced(m, px, py, pz, vx, vy, vz, ax, ay, az, tau) -> list:
     t2 = 0.5 * tau
     w = _clipped(m, vx + t2 * ax, vy + t2 * ay, vz + t2 * az)
     return [px + tau * w[0], py + tau * w[1], pz + tau * w[2]]
+
+
+def leashed(p_WT, p_desired, leash: float) -> np.ndarray:
+    """The anchor of a leashed source: ``p_desired`` moved to within ``leash`` of the tip.
+
+    Parameters
+    ----------
+    p_WT : array, shape (3,)
+        The measured tip position [m] (finite).
+    p_desired : array, shape (3,)
+        Where the held command carried the desired position [m].
+    leash : float
+        The largest distance of the anchor from the tip [m], >= 0.
+
+    Returns
+    -------
+    ndarray, shape (3,)
+        ``p_desired`` if it is within ``leash`` of ``p_WT``, else the point at
+        distance ``leash`` from ``p_WT`` towards it; ``p_WT`` if ``p_desired``
+        is not finite.
+    """
+    p = np.asarray(p_WT, dtype=float)
+    d = np.asarray(p_desired, dtype=float) - p
+    n = math.sqrt(float(d @ d))
+    if not math.isfinite(n):
+        return p.copy()
+    return p + (d if n <= leash else d * (leash / n))
 
 
 def _field_at(field, fast, K, along_desired, p, v_meas):
@@ -148,6 +180,13 @@ class FlowFieldSource(LeafSystem):
 
     Because the anchor is the measured position, no spring pulls the tip back
     to a stored path after a person has moved it (docs/method.md, section 5).
+    With a ``leash`` l > 0 the anchor is instead where the held command carried
+    the desired position, moved to within l of the measured tip
+    (:func:`leashed`), and the field is evaluated there: the reference runs on
+    the field's own flow, a push that moves the tip less than l from it is
+    undone by the stiffness, and a hand that moves the tip farther drags the
+    reference l behind (it then feels at most K l, less where the gains fade
+    with the activation; docs/method.md, section 11).
     Everything an update computes (anchor, v_k, a_k, weights, activation,
     fault flag, update time and, with gains, the gains) is discrete state.
 
@@ -260,12 +299,16 @@ class FlowFieldSource(LeafSystem):
         (1 to 6) equal lags of rate ``smoothing_order / T``
         (:class:`~drake_flowfield.robot.systems._smoothing.SmoothingFilter`;
         docs/method.md, section 11). A fault still holds zero at once.
+    leash : float, default=:data:`LEASH`
+        The largest distance [m] of the anchor from the measured tip (above;
+        under ``max_speed`` it shrinks with the presented speed). 0 or None:
+        the paper's eq. (7), anchored on the tip at every anchor period.
     """
 
     def __init__(self, field, period=0.01, *, presentation="polynomial",
                  acceleration_along="desired", p_WT_initial=None, gains=None,
                  anchor_period=None, activation="smoothstep", activation_full="auto",
-                 max_speed=None, smoothing_time=None, smoothing_order=3):
+                 max_speed=None, smoothing_time=None, smoothing_order=3, leash=LEASH):
         super().__init__()
         self._K = _check_field(field)
         if gains is not None:
@@ -291,6 +334,7 @@ class FlowFieldSource(LeafSystem):
             max_speed = getattr(field, "max_speed", None)
         self._max_speed = None if max_speed is None else \
             _validate.positive_finite(max_speed, "max_speed")
+        self._leash = 0.0 if leash is None else _validate.nonnegative_finite(leash, "leash")
         p_WT_initial = np.zeros(3) if p_WT_initial is None else \
             _validate.vector(p_WT_initial, "p_WT_initial", 3)
         K = self._K
@@ -383,6 +427,11 @@ class FlowFieldSource(LeafSystem):
         """The bound on the presented speed [m/s], or None."""
         return self._max_speed
 
+    @property
+    def leash(self) -> float:
+        """The largest distance of the anchor from the measured tip [m] (0: on the tip)."""
+        return self._leash
+
     # --------------------------------------------------------------- update
     def _FieldAt(self, p, v_meas):
         """v_d, a_d, weights at p, or None if anything is not finite (:func:`_field_at`)."""
@@ -403,12 +452,14 @@ class FlowFieldSource(LeafSystem):
         else:
             v_meas = self._v_port.Eval(context)
             v_ok = all_finite(v_meas)
-        result = self._FieldAt(p, v_meas) if (p_ok and v_ok) else None
-        x[self._i_act_prev] = x[self._i_act]
         t = context.get_time()
         old = context.get_discrete_state(self._state_index)
         # The first update (or a repeated one at the same time): nothing presented before.
         first = old.GetAtIndex(self._i_updated) == 0.0 or not old.GetAtIndex(self._i_t) < t
+        if p_ok and self._leash > 0 and not first:
+            p = self._Leashed(context, p)
+        result = self._FieldAt(p, v_meas) if (p_ok and v_ok) else None
+        x[self._i_act_prev] = x[self._i_act]
         x[self._i_updated] = 1.0
         before = self._Desired(context)[3:9]     # the velocity and acceleration presented until now
         if result is None:
@@ -444,13 +495,26 @@ class FlowFieldSource(LeafSystem):
         if self._gains is not None:
             x[self._i_gains] = self._Gains(x[self._i_w])
 
+    def _Leashed(self, context, p):
+        """The anchor for the measured tip p: the desired position presented now, leashed.
+
+        Under a speed bound m the leash shrinks with the presented speed,
+        ``l (1 - |v_d| / m)``: the stiffness's pull back to the reference then
+        adds no speed where the command is already at the bound.
+        """
+        desired = self._Desired(context)
+        leash = self._leash
+        if self._max_speed is not None:
+            leash *= max(0.0, 1.0 - math.hypot(*desired[3:6]) / self._max_speed)
+        return leashed(p, desired[:3], leash)
+
     def Reanchor(self, context, discrete_state):
         """Eq. (7) at the anchor period: the desired position anchored on the measured tip,
         with the velocity presented now (written in place, as :meth:`UpdateAnchor`)."""
         x = discrete_state.get_mutable_vector(self._state_index).get_mutable_value()
         p = self._p_port.Eval(context)
         if all_finite(p):
-            x[self._i_pa] = p
+            x[self._i_pa] = p if self._leash == 0 else self._Leashed(context, p)
         else:           # a blind step: where the desired position would have been
             x[self._i_pa] = self._Desired(context)[:3]
         x[self._i_va.start:self._i_aa.stop] = self._Presented(x, context.get_time())
