@@ -31,7 +31,7 @@ the settings are :class:`~drake_flowfield.bench.lasa_protocol.Protocol`):
 * number of components: by BIC in 1..15 (``est_options.maxK = 15`` of the
   script) for the free fits and GMR, at a fixed K (8 by default) for every
   method, and ``"auto"`` for the chained methods (their own rule, one
-  component per 0.4 lookahead distances of arc, ``learn``'s default; they
+  component per 0.3 lookahead distances of arc, ``learn``'s default; they
   have no BIC mode). The BIC search of the flow field
   is run once per (motion, split, seed) on the position mixture, which all
   three free schemes share (the weights do not enter EM), on every 2nd training

@@ -37,7 +37,7 @@ METHODS = ("independent", "gmm", "gated", "gmr", "chained-independent", "chained
 #: The chained methods and the weighting scheme of each.
 CHAINED_METHODS = {"chained-independent": "independent", "chained-gated": "gated"}
 #: How K is chosen: ``"bic"`` by BIC in 1..max_components (the free fits and
-#: GMR), ``"auto"`` by the chained fit's own rule, one component per 0.4
+#: GMR), ``"auto"`` by the chained fit's own rule, one component per 0.3
 #: lookahead distances of arc (``n_components="auto"``, ``learn``'s default;
 #: the chained methods only), ``"fixed"`` the same K for every method.
 K_MODES = ("bic", "auto", "fixed")

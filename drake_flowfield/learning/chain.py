@@ -59,7 +59,7 @@ __all__ = ["arc_coordinates", "auto_component_count", "auto_min_width",
 #: The region's minimum width of ``min_width="auto"``, as a fraction of the data's extent.
 AUTO_WIDTH_FRACTION = 0.05
 #: Component spacing of ``n_components="auto"``, as a fraction of the lookahead.
-AUTO_SPACING_FRACTION = 0.4
+AUTO_SPACING_FRACTION = 0.3
 #: Most components ``n_components="auto"`` gives.
 AUTO_MAX_COMPONENTS = 60
 #: Prior weight of the ridge towards ``-lambda_k I`` (relative to the data term).

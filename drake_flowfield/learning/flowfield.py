@@ -80,7 +80,7 @@ class FlowField(FieldEvaluationMixin, BaseEstimator):
         ``1 .. max_components`` by the Bayesian information criterion of the
         position mixture (of the positions and the arc coordinate for
         ``"chained"`` dynamics), or, for ``"chained"`` dynamics, ``"auto"``:
-        one component per 0.4 lookahead distances of the demonstrations' mean
+        one component per 0.3 lookahead distances of the demonstrations' mean
         arc length (at most 60). The mixtures are fitted by scikit-learn's
         ``GaussianMixture`` EM (full covariances, k-means start), batched over
         the components (:func:`drake_flowfield.learning.mixture.fit_gaussian_mixture`,
