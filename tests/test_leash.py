@@ -26,8 +26,10 @@ _KEEP = []      # Python systems with events are not freed: keep their simulator
 
 def test_leashed_keeps_the_point_within_the_leash_radially():
     p = np.array([0.1, -0.2, 0.3])
-    near = p + np.array([0.001, 0.002, -0.002])            # 3 mm away: kept
+    near = p + np.array([0.0, 0.0012, -0.0016])            # 2 mm away: kept
     np.testing.assert_array_equal(leashed(p, near, 0.003), near)
+    edge = p + np.array([0.001, 0.002, -0.002])            # 3 mm away: on the leash
+    np.testing.assert_allclose(leashed(p, edge, 0.003), edge, atol=1e-15)
     far = p + np.array([0.0, 0.03, 0.04])                  # 50 mm away: pulled in to 3 mm
     out = leashed(p, far, 0.003)
     assert abs(np.linalg.norm(out - p) - 0.003) < 1e-15
@@ -67,6 +69,56 @@ def test_the_reference_runs_one_leash_ahead_of_a_held_tip():
     assert np.linalg.norm(paper - p, axis=1).max() <= 0.1 * _H + 1e-12
 
 
+def _gaps(source, v, n, v_tip, blind=(), failing=None):
+    """|p_d - tip| [m] at the 1 ms ticks while the field is the constant v and the tip moves
+    at v_tip; a NaN measurement at the ticks in ``blind``; ``failing(k)`` True: the field
+    raises ArithmeticError at tick k."""
+    sim = Simulator(source)
+    _KEEP.append(sim)
+    ctx = sim.get_mutable_context()
+    p0 = np.array([0.8, 0.0, 0.5])
+    source.GetInputPort("v_WT").FixValue(ctx, v_tip)
+    source.GetInputPort("p_WT").FixValue(ctx, p0)
+    sim.Initialize()
+    out = []
+    for k in range(1, n + 1):
+        tip = p0 + (k - 1) * _H * v_tip
+        source.GetInputPort("p_WT").FixValue(ctx, np.full(3, np.nan) if k - 1 in blind else tip)
+        if failing is not None:
+            source._field.failing = failing(k - 1)
+        sim.AdvanceTo(k * _H)
+        out.append(np.linalg.norm(source.GetOutputPort("p_WT_desired").Eval(ctx) - tip))
+    return np.array(out)
+
+
+class _SometimesFailing(ConstantField):
+    failing = False
+
+    def velocity(self, X):
+        if self.failing:
+            raise ArithmeticError("a field that fails")
+        return super().velocity(X)
+
+
+def test_after_a_fault_the_reference_restarts_on_the_tip():
+    """A blind update (NaN) must not leave the reference with a stale lag, and a failing
+    field must not hold it a leash away at full gains: a fault anchors on the tip, and the
+    reference then starts again from there (lagging only by the smooth return of the
+    command from zero, half a field period of velocity)."""
+    v = np.array([0.2, 0.0, 0.0])
+    clean = _gaps(FlowFieldSource(ConstantField(v), _DT, anchor_period=_H), v, 300, v)
+    blind = _gaps(FlowFieldSource(ConstantField(v), _DT, anchor_period=_H), v, 300, v,
+                  blind=(100,))
+    assert clean[20:].max() <= 0.2 * _H + 1e-12
+    assert blind[150:].max() <= 0.2 * (_H + 0.55 * _DT)       # 1.3 mm; a stale anchor: 3 mm
+    # The tip lags the field (half its speed): the reference runs one leash ahead, until the
+    # field fails; the fault anchors on the tip itself (then the tip moves on, 0.1 mm a tick).
+    src = FlowFieldSource(_SometimesFailing(v), _DT, anchor_period=_H)
+    failed = _gaps(src, v, 300, 0.5 * v, failing=lambda k: 100 <= k < 110)
+    assert failed[60:100].min() >= LEASH - 1e-12
+    assert failed[100:110].max() <= 0.1 * _H + 1e-12
+
+
 @pytest.mark.parametrize("bad", [-0.001, np.nan, np.inf, "3 mm"])
 def test_bad_leash_is_refused_by_name(bad):
     with pytest.raises(InputError, match="leash"):
@@ -96,8 +148,10 @@ def _push_recovery(skill_file, leash, t0=4.5):
     force = 10.0 * along / np.linalg.norm(along)
     t, p = run([PushSegment(t0, t0 + 0.2, force)], t0 + 1.25)
 
+    window = ref[int(np.searchsorted(t, t0 - 0.5)):]      # the stretch drawn from then on
+
     def off(time):
-        return float(np.min(np.linalg.norm(ref - p[int(np.searchsorted(t, time))], axis=1)))
+        return float(np.min(np.linalg.norm(window - p[int(np.searchsorted(t, time))], axis=1)))
 
     return off(t0 + 1.2), off(t0 + 0.2)
 

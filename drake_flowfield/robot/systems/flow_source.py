@@ -25,8 +25,9 @@ ACCELERATION_ALONG = ("desired", "measured")
 #: (docs/method.md, section 11); the filter is off by default.
 SMOOTHING_TIME = 0.03
 #: The default leash of the anchor [m] (``FlowFieldSource(leash=...)``): at the
-#: WAM's 1500 N/m the stiffness pulls the tip back to its reference with at most
-#: 4.5 N, and a 10 N push for 0.2 s inside a region is undone (docs/method.md, 11).
+#: WAM's 1500 N/m the stiffness pulls the tip back to its anchor with at most
+#: 4.5 N (plus K h |v_d| for the desired position's advance over one anchor period
+#: h), and a 10 N push for 0.2 s inside a region is undone (docs/method.md, 11).
 LEASH = 0.003
 
 
@@ -152,7 +153,7 @@ def _field_at(field, fast, K, along_desired, p, v_meas):
 
 
 class FlowFieldSource(LeafSystem):
-    """The desired tip motion of a flow field, re-anchored on the measured tip.
+    """The desired tip motion of a flow field, anchored on the measured tip within a leash.
 
     .. pydrake_system::
 
@@ -172,21 +173,24 @@ class FlowFieldSource(LeafSystem):
         - D_trans (gains given)
 
     At every field update ``t_k`` (a periodic discrete update, period ``dt``)
-    it reads the MEASURED tip position ``x = p_WT(t_k)`` and computes::
+    it reads the measured tip position ``p_WT(t_k)``, takes the anchor ``x``
+    and computes::
 
         v_k = field.velocity(x)                     # eq. (1)
         a_k = field.acceleration(x, v_k)            # docs/method.md, section 4
         a   = activation(field.weights(x))          # drake_flowfield.learning.activation
 
-    Because the anchor is the measured position, no spring pulls the tip back
-    to a stored path after a person has moved it (docs/method.md, section 5).
-    With a ``leash`` l > 0 the anchor is instead where the held command carried
-    the desired position, moved to within l of the measured tip
-    (:func:`leashed`), and the field is evaluated there: the reference runs on
-    the field's own flow, a push that moves the tip less than l from it is
-    undone by the stiffness, and a hand that moves the tip farther drags the
-    reference l behind (it then feels at most K l, less where the gains fade
-    with the activation; docs/method.md, section 11).
+    The anchor ``x`` is the desired position the held command carried to
+    ``t_k``, moved to within the ``leash`` l of the measured tip
+    (:func:`leashed`; default :data:`LEASH`, 3 mm): the reference runs on the
+    field's own flow, a push that moves the tip less than l from it is undone
+    by the stiffness, and a hand that moves the tip farther drags the
+    reference l behind (it then feels at most ``K (l + h |v_d|)``, h the
+    anchor period, less where the gains fade with the activation;
+    docs/method.md, section 11). With ``leash=0`` the anchor is the measured
+    tip itself, the paper's eq. (7): no spring then pulls the tip back to
+    where the field was taking it (docs/method.md, section 5). After a faulty
+    update the anchor is the measured tip until a good one.
     Everything an update computes (anchor, v_k, a_k, weights, activation,
     fault flag, update time and, with gains, the gains) is discrete state.
 
@@ -196,38 +200,44 @@ class FlowFieldSource(LeafSystem):
       acceleration, ``v_d(t) = v_k + (t - t_k) a_k``, and the desired position
       follows eq. (7) at the anchor period ``h`` (``anchor_period``, default
       ``dt``): at every anchor time ``t_j`` (a multiple of h) the source
-      re-anchors on the measured tip and presents
-      ``p_d(t) = p_WT(t_j) + (t - t_j) v_d(t_j) + 0.5 (t - t_j)^2 a_k``.
+      re-anchors (on the tip, within the leash) at ``p_a(t_j)`` and presents
+      ``p_d(t) = p_a(t_j) + (t - t_j) v_d(t_j) + 0.5 (t - t_j)^2 a_k``.
       With ``h = dt`` this is the eq. (7) polynomial evaluated at the time
       since the update (equal to eq. (7) at ``t - t_k = dt``); with h the
       controller's period (what :func:`~drake_flowfield.robot.diagram.BuildArmDiagram`
-      sets) the position error the stiffness sees is at most one torque
-      period of velocity error, with no jump at the field updates
+      sets) the desired position moves on by at most one torque period of
+      velocity between anchors, with no jump at the field updates
       (docs/method.md, section 11).
     - ``"hold"``: eq. (7)'s ``p_d(t_k + dt) = x + dt v_k + 0.5 dt^2 a_k`` and
-      ``v_k`` held for the whole period, as printed in the paper. The
-      position error then averages about ``-dt v_d / 2``, a constant forward
-      pull that makes the tip run slightly faster than the field (by
-      ``K dt / (2 D)`` relative, for gains K, D). Only with ``h = dt``.
+      ``v_k`` held for the whole period, as printed in the paper. Anchored on
+      the tip (``leash=0``), the position error then averages about
+      ``-dt v_d / 2``, a constant forward pull that makes the tip run slightly
+      faster than the field (by ``K dt / (2 D)`` relative, for gains K, D).
+      Only with ``h = dt``.
 
     The activation is presented continuous in time, one field period late:
     ``a(t) = a_{k-1} + (t - t_k) / dt (a_k - a_{k-1})``. The presented
     velocity is at most ``max_speed`` in magnitude (radially clipped: the
     held acceleration would otherwise carry a bounded field's velocity over
     its bound between updates), and so is the mean velocity at which the
-    desired position leaves its anchor, ``|p_d(t) - p_WT(t_j)| <= max_speed
+    desired position leaves its anchor, ``|p_d(t) - p_a(t_j)| <= max_speed
     (t - t_j)`` (the ``tau^2 a / 2`` of eq. (7) included; docs/method.md,
-    section 11).
+    section 11); under the bound the leash shrinks to ``l (1 - |v_d| /
+    max_speed)``, so that catching up with the reference adds no speed at the
+    bound.
 
     The acceleration is taken along the desired velocity by default (the
     consistent choice: the derivative of eq. (1) along the field's own flow);
-    ``acceleration_along="measured"`` takes it along the measured ``v_WT``.
+    ``acceleration_along="measured"`` takes it along the measured ``v_WT``
+    (at the anchor, which with a leash is not the tip: the derivative then
+    mixes the reference's position with the tip's velocity).
     The acceleration is held over the period in both presentations.
 
     Fail-safe: if the measurement or a field output is not finite (or the field
     raises ArithmeticError, or a ValueError other than InputError), the update
     holds zero velocity and acceleration, anchors on the measured position if
-    it is finite (else on the last finite anchor), sets the weights to zero,
+    it is finite (not leashed; else on the last finite anchor), sets the
+    weights to zero,
     the activation to 1 (the full gains: the arm is held damped while the
     source is blind) and raises ``fault`` to 1 until the next good update.
     Outputs are never non-finite. A field that refuses to evaluate (an
@@ -281,7 +291,8 @@ class FlowFieldSource(LeafSystem):
         ``variable_gains=True``.
     anchor_period : float, optional
         The period h [s] at which the desired position is re-anchored on the
-        measured tip; ``dt`` divided by a whole number (default ``dt``).
+        measured tip (within the leash); ``dt`` divided by a whole number
+        (default ``dt``).
     activation : {"smoothstep", "linear", "constant"}, default="smoothstep"
         The activation function of the weights
         (:mod:`drake_flowfield.learning.activation`).
@@ -438,7 +449,7 @@ class FlowFieldSource(LeafSystem):
         return _field_at(self._field, self._fast, self._K, self._along == "desired", p, v_meas)
 
     def UpdateAnchor(self, context, discrete_state):
-        """The initialisation and field update: anchor, v_d, a_d, weights at the measured tip.
+        """The initialisation and field update: anchor (the tip, within the leash), v_d, a_d, weights.
 
         Written in place into ``discrete_state`` (Drake starts it as a copy
         of the context's). A subclass may override it (e.g. to model a
@@ -456,6 +467,7 @@ class FlowFieldSource(LeafSystem):
         old = context.get_discrete_state(self._state_index)
         # The first update (or a repeated one at the same time): nothing presented before.
         first = old.GetAtIndex(self._i_updated) == 0.0 or not old.GetAtIndex(self._i_t) < t
+        p_meas = p
         if p_ok and self._leash > 0 and not first:
             p = self._Leashed(context, p)
         result = self._FieldAt(p, v_meas) if (p_ok and v_ok) else None
@@ -464,7 +476,7 @@ class FlowFieldSource(LeafSystem):
         before = self._Desired(context)[3:9]     # the velocity and acceleration presented until now
         if result is None:
             if p_ok:
-                x[self._i_p] = p
+                x[self._i_p] = p_meas           # a fault anchors on the tip, leash or not
             x[self._i_v] = 0.0
             x[self._i_a] = 0.0
             x[self._i_w] = 0.0
@@ -500,8 +512,13 @@ class FlowFieldSource(LeafSystem):
 
         Under a speed bound m the leash shrinks with the presented speed,
         ``l (1 - |v_d| / m)``: the stiffness's pull back to the reference then
-        adds no speed where the command is already at the bound.
+        adds no speed where the command is already at the bound. While the
+        last field update was a fault (a blind measurement, a field that
+        failed, or none finite yet) the anchor is the tip itself: the
+        reference restarts on the tip instead of keeping a stale lag.
         """
+        if context.get_discrete_state(self._state_index).GetAtIndex(self._i_fault) != 0.0:
+            return p
         desired = self._Desired(context)
         leash = self._leash
         if self._max_speed is not None:
@@ -509,8 +526,9 @@ class FlowFieldSource(LeafSystem):
         return leashed(p, desired[:3], leash)
 
     def Reanchor(self, context, discrete_state):
-        """Eq. (7) at the anchor period: the desired position anchored on the measured tip,
-        with the velocity presented now (written in place, as :meth:`UpdateAnchor`)."""
+        """Eq. (7) at the anchor period: the desired position anchored on the measured tip
+        (within the leash), with the velocity presented now (written in place, as
+        :meth:`UpdateAnchor`)."""
         x = discrete_state.get_mutable_vector(self._state_index).get_mutable_value()
         p = self._p_port.Eval(context)
         if all_finite(p):
