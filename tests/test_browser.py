@@ -296,6 +296,9 @@ def test_live_in_a_browser_grasp_guide_release_disconnect_stop(browser, line_sce
         _keys(driver, "g")
         t_grasp = live.sim_time(live.expect("grasp at"))
         step("grasp")
+        # The grasp moves the sliders to the tip (from the server): key presses that reach
+        # the browser before that message are overwritten by it, so let it arrive first.
+        live.until(t_grasp + 0.5)
         _keys(driver, Keys.ARROW_UP * 20)
         _move_slider(driver, "hand x [m]", -0.15)
         live.until(live.now() + 2.0)                    # 0.18 m at the hand's 0.3 m/s: 0.6 s
