@@ -111,12 +111,13 @@ def leashed(p_WT, p_desired, leash: float) -> np.ndarray:
         distance ``leash`` from ``p_WT`` towards it; ``p_WT`` if ``p_desired``
         is not finite.
     """
-    p = np.asarray(p_WT, dtype=float)
-    d = np.asarray(p_desired, dtype=float) - p
-    n = math.sqrt(float(d @ d))
+    px, py, pz = (float(c) for c in p_WT)
+    dx, dy, dz = float(p_desired[0]) - px, float(p_desired[1]) - py, float(p_desired[2]) - pz
+    n = math.sqrt(dx * dx + dy * dy + dz * dz)
     if not math.isfinite(n):
-        return p.copy()
-    return p + (d if n <= leash else d * (leash / n))
+        return np.array([px, py, pz])
+    s = 1.0 if n <= leash else leash / n
+    return np.array([px + s * dx, py + s * dy, pz + s * dz])
 
 
 def _field_at(field, fast, K, along_desired, p, v_meas):
@@ -467,13 +468,14 @@ class FlowFieldSource(LeafSystem):
         old = context.get_discrete_state(self._state_index)
         # The first update (or a repeated one at the same time): nothing presented before.
         first = old.GetAtIndex(self._i_updated) == 0.0 or not old.GetAtIndex(self._i_t) < t
+        desired = self._Desired(context)         # what was presented until now
         p_meas = p
         if p_ok and self._leash > 0 and not first:
-            p = self._Leashed(context, p)
+            p = self._Leashed(context, p, desired)
         result = self._FieldAt(p, v_meas) if (p_ok and v_ok) else None
         x[self._i_act_prev] = x[self._i_act]
         x[self._i_updated] = 1.0
-        before = self._Desired(context)[3:9]     # the velocity and acceleration presented until now
+        before = desired[3:9]
         if result is None:
             if p_ok:
                 x[self._i_p] = p_meas           # a fault anchors on the tip, leash or not
@@ -507,7 +509,7 @@ class FlowFieldSource(LeafSystem):
         if self._gains is not None:
             x[self._i_gains] = self._Gains(x[self._i_w])
 
-    def _Leashed(self, context, p):
+    def _Leashed(self, context, p, desired=None):
         """The anchor for the measured tip p: the desired position presented now, leashed.
 
         Under a speed bound m the leash shrinks with the presented speed,
@@ -515,11 +517,13 @@ class FlowFieldSource(LeafSystem):
         adds no speed where the command is already at the bound. While the
         last field update was a fault (a blind measurement, a field that
         failed, or none finite yet) the anchor is the tip itself: the
-        reference restarts on the tip instead of keeping a stale lag.
+        reference restarts on the tip instead of keeping a stale lag. ``desired``:
+        :meth:`_Desired` of the context, if the caller has it already.
         """
         if context.get_discrete_state(self._state_index).GetAtIndex(self._i_fault) != 0.0:
             return p
-        desired = self._Desired(context)
+        if desired is None:
+            desired = self._Desired(context)
         leash = self._leash
         if self._max_speed is not None:
             leash *= max(0.0, 1.0 - math.hypot(*desired[3:6]) / self._max_speed)
