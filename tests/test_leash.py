@@ -1,13 +1,22 @@
-"""The leashed anchor (FlowFieldSource ``leash``, docs/method.md 11).
+"""The leashed anchor and reference (FlowFieldSource ``leash``, ``reference_leash``,
+docs/method.md 11).
 
 - :func:`leashed` keeps a point within the leash of the tip, radially, and
   falls back to the tip on a non-finite point;
 - a source whose tip is held still lets its reference run on along the field
-  until it is exactly one leash ahead, then holds it there; with no leash the
-  desired position never leaves the tip by more than one period's motion;
+  until it is one reference leash ahead, then holds it there, while the
+  desired position stays one leash ahead towards it; at a region's edge
+  (activation below 1) the reference leash shrinks to the leash over the
+  reference memory (1 s) while the tip is held off, so the reference comes
+  back to one leash ahead; with the reference
+  leash at the leash both are the same point; with no leash the desired
+  position never leaves the tip by more than one period's motion;
 - on the WAM, a 10 N push for 0.2 s while the demo's letter A is drawn: with
   the leash the tip is back within 3 mm of the undisturbed drawing 1 s after
-  the push, without it (the paper's anchoring) it is not;
+  the push, without it (the paper's anchoring) it is not; one along the board
+  at the top of B's upper bowl moves the tip 13 mm: with the reference leash
+  the tip is back on the path (within 1 mm) 1 s later, with the reference
+  dragged along (``reference_leash=leash``) it is 11-12 mm off;
 - bad values are refused by name.
 """
 
@@ -18,7 +27,8 @@ from pydrake.systems.analysis import Simulator
 from drake_flowfield import InputError
 from drake_flowfield.learning.fields import ConstantField
 from drake_flowfield.robot.systems import FlowFieldSource
-from drake_flowfield.robot.systems.flow_source import LEASH, leashed
+from drake_flowfield.robot.systems.flow_source import (LEASH, REFERENCE_LEASH,
+                                                        REFERENCE_MEMORY, leashed)
 
 _H, _DT = 1e-3, 0.01
 _KEEP = []      # Python systems with events are not freed: keep their simulators
@@ -38,8 +48,9 @@ def test_leashed_keeps_the_point_within_the_leash_radially():
     np.testing.assert_array_equal(leashed(p, np.array([np.nan, 0.0, 0.0]), 0.003), p)
 
 
-def _desired_with_the_tip_held(source, p, n):
-    """Desired positions (n, 3) at the 1 ms ticks with the tip held at ``p``."""
+def _desired_with_the_tip_held(source, p, n, reference=None):
+    """Desired positions (n, 3) at the 1 ms ticks with the tip held at ``p`` (and the
+    references, appended to the list ``reference``)."""
     sim = Simulator(source)
     _KEEP.append(sim)
     ctx = sim.get_mutable_context()
@@ -50,6 +61,8 @@ def _desired_with_the_tip_held(source, p, n):
     for k in range(1, n + 1):
         sim.AdvanceTo(k * _H)
         out.append(source.GetOutputPort("p_WT_desired").Eval(ctx).copy())
+        if reference is not None:
+            reference.append(source.reference(ctx))
     return np.array(out)
 
 
@@ -67,6 +80,59 @@ def test_the_reference_runs_one_leash_ahead_of_a_held_tip():
     paper = _desired_with_the_tip_held(
         FlowFieldSource(ConstantField(v), _DT, anchor_period=_H, leash=0), p, 200)
     assert np.linalg.norm(paper - p, axis=1).max() <= 0.1 * _H + 1e-12
+
+
+class _HalfActive(ConstantField):
+    """A constant field whose one weight is 0.5: activation 0.5, as at a region's edge."""
+
+    n_components_ = 1
+
+    def weights(self, x):
+        return np.array([0.5])
+
+
+def test_a_held_tip_keeps_the_reference_one_reference_leash_ahead_inside_a_region():
+    v = np.array([0.06, -0.08, 0.0])                        # 0.1 m/s
+    p = np.array([0.8, 0.0, 0.5])
+    refs = []
+    desired = _desired_with_the_tip_held(
+        FlowFieldSource(ConstantField(v), _DT, anchor_period=_H), p, 400, refs)
+    r = np.linalg.norm(np.array(refs) - p, axis=1)
+    d = np.linalg.norm(desired - p, axis=1)
+    # Fully active: the reference runs on at 0.1 m/s until it is 15 mm ahead (150 ms),
+    # then stays there; the desired position stops 3 mm ahead after 30 ms.
+    assert abs(r[99] - 0.010) < 1e-9
+    assert np.all(r[170:] >= REFERENCE_LEASH - 1e-12)
+    assert np.all(r[170:] <= REFERENCE_LEASH + 0.1e-3 + 1e-12)
+    assert np.all(d[40:] >= LEASH - 1e-12) and np.all(d[40:] <= LEASH + 0.1e-3 + 1e-12)
+    for q in (desired[-1], refs[-1]):                       # both straight ahead along v
+        np.testing.assert_allclose((q - p) / np.linalg.norm(q - p), v / 0.1, atol=1e-9)
+    # reference_leash at the leash (or below): the reference is the desired position.
+    refs = []
+    same = _desired_with_the_tip_held(FlowFieldSource(ConstantField(v), _DT, anchor_period=_H,
+                                                      reference_leash=LEASH), p, 200, refs)
+    np.testing.assert_array_equal(np.array(refs), same)
+    assert np.linalg.norm(same - p, axis=1).max() <= LEASH + 0.1e-3 + 1e-12
+
+
+def test_at_a_regions_edge_a_held_tip_has_the_reference_back_within_the_reference_memory():
+    """Half active (a hand guiding the tip in, or holding it at the edge): once the
+    reference is more than the leash off the tip (30 ms), its leash shrinks from 15 mm at
+    12 mm/s (to the leash in REFERENCE_MEMORY = 1 s). The reference, running on at
+    0.1 m/s, meets the shrinking leash at 13.7 mm after 137 ms and is then dragged back
+    with it, to one leash after 1.03 s."""
+    v = np.array([0.06, -0.08, 0.0])                        # 0.1 m/s
+    p = np.array([0.8, 0.0, 0.5])
+    refs = []
+    desired = _desired_with_the_tip_held(
+        FlowFieldSource(_HalfActive(v), _DT, anchor_period=_H), p, 1200, refs)
+    r = np.linalg.norm(np.array(refs) - p, axis=1)
+    d = np.linalg.norm(desired - p, axis=1)
+    rate = (REFERENCE_LEASH - LEASH) / REFERENCE_MEMORY
+    t_meet = (REFERENCE_LEASH + rate * LEASH / 0.1) / (0.1 + rate)
+    assert abs(r.max() - 0.1 * t_meet) < 0.2e-3
+    assert np.all(r[1040:] <= LEASH + 0.1e-3 + 1e-12) and np.all(r[1040:] >= LEASH - 1e-12)
+    assert np.all(d[40:] >= LEASH - 1e-12) and np.all(d[40:] <= LEASH + 0.1e-3 + 1e-12)
 
 
 def _gaps(source, v, n, v_tip, blind=(), failing=None):
@@ -119,16 +185,17 @@ def test_after_a_fault_the_reference_restarts_on_the_tip():
     assert failed[100:110].max() <= 0.1 * _H + 1e-12
 
 
+@pytest.mark.parametrize("name", ["leash", "reference_leash", "reference_memory"])
 @pytest.mark.parametrize("bad", [-0.001, np.nan, np.inf, "3 mm"])
-def test_bad_leash_is_refused_by_name(bad):
-    with pytest.raises(InputError, match="leash"):
-        FlowFieldSource(ConstantField(np.zeros(3)), _DT, leash=bad)
+def test_bad_leash_is_refused_by_name(name, bad):
+    with pytest.raises(InputError, match=name):
+        FlowFieldSource(ConstantField(np.zeros(3)), _DT, **{name: bad})
 
 
-def _push_recovery(skill_file, leash, t0=4.5):
+def _push_recovery(skill_file, leash, t0=4.5, force=None, reference_leash=REFERENCE_LEASH):
     """Distance [m] of the tip from its undisturbed drawing 1 s after a 10 N, 0.2 s push
-    along the board, across A's stroke, at ``t0`` [s] from A's start (and the distance at the
-    push's end)."""
+    (``force`` [N], default along the board, across the stroke) at ``t0`` [s] from the
+    skill's start (and the distance at the push's end)."""
     from drake_flowfield import FlowField
     from drake_flowfield.robot.arm import WamPenIK
     from drake_flowfield.robot.diagram import MakeArmDiagram, simulate
@@ -139,13 +206,16 @@ def _push_recovery(skill_file, leash, t0=4.5):
 
     def run(segments, duration):
         logs = simulate(MakeArmDiagram(field, q0=q0, segments=segments, log_period=0.01,
-                                       source=dict(leash=leash)), duration)
+                                       source=dict(leash=leash,
+                                                   reference_leash=reference_leash)),
+                        duration)
         return np.asarray(logs["t"]).reshape(-1), np.asarray(logs["p_WT"])
 
     t, ref = run([], t0 + 3.0)          # the undisturbed drawing, on beyond the pushed run
-    k = int(np.searchsorted(t, t0))
-    along = np.cross(ref[k + 1] - ref[k - 1], [-1.0, 0.0, 0.0])   # in the board, across the stroke
-    force = 10.0 * along / np.linalg.norm(along)
+    if force is None:
+        k = int(np.searchsorted(t, t0))
+        along = np.cross(ref[k + 1] - ref[k - 1], [-1.0, 0.0, 0.0])   # in the board, across
+        force = 10.0 * along / np.linalg.norm(along)
     t, p = run([PushSegment(t0, t0 + 0.2, force)], t0 + 1.25)
 
     window = ref[int(np.searchsorted(t, t0 - 0.5)):]      # the stretch drawn from then on
@@ -165,6 +235,24 @@ def test_a_push_inside_the_region_is_undone_with_the_leash(demo_out, weighting):
     assert after <= 0.003                     # the skills issue's recovery: within 3 mm
 
 
+#: 10 N along the board, mostly up, at the top of B's upper bowl 1.98 s after its start
+#: (a push of the robustness campaign that the 3 mm leash alone did not undo).
+_B_PUSH = (1.98, [1.73, 1.09, 9.79])
+
+
+@pytest.mark.parametrize("weighting", ["independent", "gated"])
+def test_the_reference_leash_undoes_a_push_that_moves_the_tip_beyond_the_leash(demo_out,
+                                                                             weighting):
+    after, at_end = _push_recovery(demo_out / f"skill_B_{weighting}.json", LEASH, *_B_PUSH)
+    dragged, _ = _push_recovery(demo_out / f"skill_B_{weighting}.json", LEASH, *_B_PUSH,
+                                reference_leash=LEASH)
+    print(f"\n{weighting}, B: {at_end * 1e3:.1f} mm off at the push's end; 1 s after "
+          f"{after * 1e3:.2f} mm, {dragged * 1e3:.2f} mm with the reference dragged along")
+    assert at_end > 0.010
+    assert after <= 0.001                     # 0.00 mm (the skills issue asks 3 mm)
+    assert dragged > 0.008                    # 12.3 and 10.9 mm: the field alone is slow
+
+
 def test_without_the_leash_independent_weights_lose_the_pushed_letter(demo_out):
     """The paper's anchoring: the push carries the tip where the independent weights fade
     (their sum about 0.01), and 1 s later it is still centimetres off the drawing."""
@@ -174,11 +262,16 @@ def test_without_the_leash_independent_weights_lose_the_pushed_letter(demo_out):
     assert at_end > 0.015 and after > 0.010
 
 
-def test_a_scenario_passes_its_leash_to_the_source_and_refuses_a_negative_one():
+def test_a_scenario_passes_its_leashes_to_the_source_and_refuses_negative_ones():
     from drake_flowfield.experiments.config import GainsConfig, ScenarioConfig
     from drake_flowfield.experiments.runs import source_options
 
-    assert GainsConfig().leash == LEASH == FlowFieldSource.__init__.__kwdefaults__["leash"]
-    assert source_options(ScenarioConfig(gains=GainsConfig(leash=0.0)))["leash"] == 0.0
-    with pytest.raises(InputError, match="gains.leash"):
-        ScenarioConfig(gains=GainsConfig(leash=-0.001)).validate()
+    defaults = FlowFieldSource.__init__.__kwdefaults__
+    assert GainsConfig().leash == LEASH == defaults["leash"]
+    assert GainsConfig().reference_leash == REFERENCE_LEASH == defaults["reference_leash"]
+    assert GainsConfig().reference_memory == REFERENCE_MEMORY == defaults["reference_memory"]
+    options = source_options(ScenarioConfig(gains=GainsConfig(leash=0.0, reference_leash=0.02)))
+    assert options["leash"] == 0.0 and options["reference_leash"] == 0.02
+    for name in ("leash", "reference_leash"):
+        with pytest.raises(InputError, match=f"gains.{name}"):
+            ScenarioConfig(gains=GainsConfig(**{name: -0.001})).validate()

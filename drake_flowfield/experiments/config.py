@@ -251,6 +251,14 @@ class GainsConfig:
     # docs/method.md, section 11; its LEASH): a push inside a region is undone by the
     # stiffness; 0: anchored on the measured tip, as in the paper.
     leash: float = 0.003
+    # The leash of the reference the field is evaluated at [m]
+    # (FlowFieldSource(reference_leash=...), its REFERENCE_LEASH): the reference runs
+    # on along the field while a push moves the tip less than this; <= leash: the
+    # reference is the desired position.
+    reference_leash: float = 0.015
+    # [s] (> 0): how long the reference keeps its own way while the tip is held off it
+    # (FlowFieldSource(reference_memory=...), its REFERENCE_MEMORY).
+    reference_memory: float = 1.0
 
 
 @dc.dataclass

@@ -134,8 +134,11 @@ def controller_options(cfg: ScenarioConfig) -> dict:
 
 
 def source_options(cfg: ScenarioConfig) -> dict:
-    """The FlowFieldSource's keyword arguments of the scenario (the activation function, the leash)."""
-    return dict(activation=cfg.gains.activation, leash=cfg.gains.leash)
+    """The FlowFieldSource's keyword arguments of the scenario (the activation function, the
+    leashes)."""
+    g = cfg.gains
+    return dict(activation=g.activation, leash=g.leash, reference_leash=g.reference_leash,
+                reference_memory=g.reference_memory)
 
 
 def pooled_field(cfg: ScenarioConfig, skills: dict) -> FlowField:

@@ -14,8 +14,8 @@ from drake_flowfield.learning.activation import check_activation, full_sum
 from drake_flowfield.robot.systems._checks import all_finite
 from drake_flowfield.robot.systems._smoothing import SmoothingFilter
 
-__all__ = ["FlowFieldSource", "PRESENTATIONS", "ACCELERATION_ALONG", "LEASH", "SMOOTHING_TIME",
-           "leashed"]
+__all__ = ["FlowFieldSource", "PRESENTATIONS", "ACCELERATION_ALONG", "LEASH", "REFERENCE_LEASH",
+           "REFERENCE_MEMORY", "SMOOTHING_TIME", "leashed"]
 
 #: How the desired position is presented between two updates.
 PRESENTATIONS = ("polynomial", "hold")
@@ -29,6 +29,17 @@ SMOOTHING_TIME = 0.03
 #: 4.5 N (plus K h |v_d| for the desired position's advance over one anchor period
 #: h), and a 10 N push for 0.2 s inside a region is undone (docs/method.md, 11).
 LEASH = 0.003
+#: The default leash of the reference [m] (``FlowFieldSource(reference_leash=...)``):
+#: the reference runs on along the field until the tip is this far from it, so a
+#: 10 N push for 0.2 s (about 14 mm on the WAM) leaves it on the path, and the
+#: desired position, :data:`LEASH` from the tip towards it, brings the tip back.
+REFERENCE_LEASH = 0.015
+#: How long [s] the reference keeps its own way at a region's edge while the tip is
+#: held off it (``FlowFieldSource(reference_memory=...)``): the reference leash then
+#: shrinks to the leash at a constant rate over this time, so a hand that guides the
+#: tip into a region or pulls it out soon has the reference with it; it grows back at
+#: the same rate.
+REFERENCE_MEMORY = 1.0
 
 
 def _check_field(field) -> int:
@@ -181,17 +192,21 @@ class FlowFieldSource(LeafSystem):
         a_k = field.acceleration(x, v_k)            # docs/method.md, section 4
         a   = activation(field.weights(x))          # drake_flowfield.learning.activation
 
-    The anchor ``x`` is the desired position the held command carried to
-    ``t_k``, moved to within the ``leash`` l of the measured tip
-    (:func:`leashed`; default :data:`LEASH`, 3 mm): the reference runs on the
-    field's own flow, a push that moves the tip less than l from it is undone
-    by the stiffness, and a hand that moves the tip farther drags the
-    reference l behind (it then feels at most ``K (l + h |v_d|)``, h the
-    anchor period, less where the gains fade with the activation;
-    docs/method.md, section 11). With ``leash=0`` the anchor is the measured
-    tip itself, the paper's eq. (7): no spring then pulls the tip back to
-    where the field was taking it (docs/method.md, section 5). After a faulty
-    update the anchor is the measured tip until a good one.
+    The anchor ``x`` is the reference: where the held command carried it to
+    ``t_k``, moved to within the ``reference_leash`` r of the measured tip
+    (:func:`leashed`; default :data:`REFERENCE_LEASH`, 15 mm). The desired
+    position is anchored within the ``leash`` l of the tip towards the
+    reference (default :data:`LEASH`, 3 mm). So the reference runs on the
+    field's own flow, a push that moves the tip less than r from it is
+    undone by the stiffness, which pulls the tip back towards the reference
+    with at most ``K (l + h |v_d|)`` (h the anchor period, less where the
+    gains fade with the activation), and a hand that moves the tip farther
+    drags the reference r behind (docs/method.md, section 11). With
+    ``reference_leash <= leash`` the reference is the desired position
+    itself; with ``leash=0`` the anchor is the measured tip, the paper's
+    eq. (7): no spring then pulls the tip back to where the field was taking
+    it (docs/method.md, section 5). After a faulty update the anchor is the
+    measured tip until a good one.
     Everything an update computes (anchor, v_k, a_k, weights, activation,
     fault flag, update time and, with gains, the gains) is discrete state.
 
@@ -223,7 +238,7 @@ class FlowFieldSource(LeafSystem):
     its bound between updates), and so is the mean velocity at which the
     desired position leaves its anchor, ``|p_d(t) - p_a(t_j)| <= max_speed
     (t - t_j)`` (the ``tau^2 a / 2`` of eq. (7) included; docs/method.md,
-    section 11); under the bound the leash shrinks to ``l (1 - |v_d| /
+    section 11); under the bound both leashes shrink by ``(1 - |v_d| /
     max_speed)``, so that catching up with the reference adds no speed at the
     bound.
 
@@ -315,12 +330,29 @@ class FlowFieldSource(LeafSystem):
         The largest distance [m] of the anchor from the measured tip (above;
         under ``max_speed`` it shrinks with the presented speed). 0 or None:
         the paper's eq. (7), anchored on the tip at every anchor period.
+    reference_leash : float, default=:data:`REFERENCE_LEASH`
+        The largest distance [m] of the reference from the measured tip
+        (above; it shrinks like the leash). The field is evaluated at the
+        reference, which runs on along the field while a push moves the tip
+        less than this; the desired position stays within ``leash`` of the
+        tip towards it, so the stiffness pulls the tip back to the path with
+        no more force than the leash allows. At most ``leash`` (or None): the
+        reference is the desired position. Only with ``presentation="polynomial"``
+        and a leash.
+    reference_memory : float, default=:data:`REFERENCE_MEMORY`
+        [s] (> 0): while the tip is more than ``leash`` from a reference
+        whose activation is below 1 (at a region's edge), the reference
+        leash shrinks to the leash at a constant rate over this time (and
+        grows back at the same rate otherwise), so that a hand that guides
+        the tip into a region or pulls it out soon has the reference with
+        it; inside a region it stays.
     """
 
     def __init__(self, field, period=0.01, *, presentation="polynomial",
                  acceleration_along="desired", p_WT_initial=None, gains=None,
                  anchor_period=None, activation="smoothstep", activation_full="auto",
-                 max_speed=None, smoothing_time=None, smoothing_order=3, leash=LEASH):
+                 max_speed=None, smoothing_time=None, smoothing_order=3, leash=LEASH,
+                 reference_leash=REFERENCE_LEASH, reference_memory=REFERENCE_MEMORY):
         super().__init__()
         self._K = _check_field(field)
         if gains is not None:
@@ -347,6 +379,14 @@ class FlowFieldSource(LeafSystem):
         self._max_speed = None if max_speed is None else \
             _validate.positive_finite(max_speed, "max_speed")
         self._leash = 0.0 if leash is None else _validate.nonnegative_finite(leash, "leash")
+        memory = 0.0 if reference_leash is None else \
+            _validate.nonnegative_finite(reference_leash, "reference_leash")
+        # Without a leash (the paper's eq. 7) or with the held presentation (whose
+        # desired position is the field's anchor itself) the reference is the
+        # desired position.
+        self._memory = max(memory, self._leash) \
+            if self._leash > 0 and self._presentation == "polynomial" else self._leash
+        self._memory_time = _validate.positive_finite(reference_memory, "reference_memory")
         p_WT_initial = np.zeros(3) if p_WT_initial is None else \
             _validate.vector(p_WT_initial, "p_WT_initial", 3)
         K = self._K
@@ -383,9 +423,18 @@ class FlowFieldSource(LeafSystem):
         i0, n_filter = 30 + K + n_gains, 0 if self._filter is None else self._filter.size
         self._i_filter = slice(i0, i0 + n_filter)
         self._i_tf = i0 + n_filter if self._filter is not None else None
-        x0 = np.zeros(i0 + n_filter + (self._filter is not None))   # the filter rests on 0
+        # Then the reference's anchor (3): where the field is evaluated, within the
+        # reference leash of the tip (the position anchor is within the leash of the
+        # tip towards it; both advance from their anchor time with the same motion),
+        # and the reference leash now (1), between the leash and reference_leash.
+        i1 = i0 + n_filter + (self._filter is not None)
+        self._i_pr = slice(i1, i1 + 3)
+        self._i_mem = i1 + 3
+        x0 = np.zeros(i1 + 4)                                        # the filter rests on 0
         x0[self._i_p] = p_WT_initial
         x0[self._i_pa] = p_WT_initial
+        x0[self._i_pr] = p_WT_initial
+        x0[self._i_mem] = self._memory
         x0[self._i_act] = x0[self._i_act_prev] = 1.0
         if gains is not None:
             x0[self._i_gains] = self._Gains(np.zeros(K))
@@ -444,6 +493,19 @@ class FlowFieldSource(LeafSystem):
         """The largest distance of the anchor from the measured tip [m] (0: on the tip)."""
         return self._leash
 
+    @property
+    def reference_leash(self) -> float:
+        """The largest distance of the reference from the measured tip [m] (the leash
+        if the reference is the desired position)."""
+        return self._memory
+
+    def reference(self, context) -> np.ndarray:
+        """The reference (3,) [m] in this system's ``context``: where the field was last
+        evaluated, advanced with the presented motion (the desired position itself when
+        the reference is not kept apart, ``reference_leash <= leash``)."""
+        desired = self._Desired(context)
+        return np.array(self._Reference(context, desired))
+
     # --------------------------------------------------------------- update
     def _FieldAt(self, p, v_meas):
         """v_d, a_d, weights at p, or None if anything is not finite (:func:`_field_at`)."""
@@ -470,13 +532,16 @@ class FlowFieldSource(LeafSystem):
         first = old.GetAtIndex(self._i_updated) == 0.0 or not old.GetAtIndex(self._i_t) < t
         desired = self._Desired(context)         # what was presented until now
         p_meas = p
+        p_anchor = p
+        memory = old.GetAtIndex(self._i_mem)
         if p_ok and self._leash > 0 and not first:
-            p = self._Leashed(context, p, desired)
+            p, p_anchor, memory = self._Leashed(context, p, desired)
         result = self._FieldAt(p, v_meas) if (p_ok and v_ok) else None
         x[self._i_act_prev] = x[self._i_act]
         x[self._i_updated] = 1.0
         before = desired[3:9]
         if result is None:
+            p_anchor = p_meas if p_ok else x[self._i_p]
             if p_ok:
                 x[self._i_p] = p_meas           # a fault anchors on the tip, leash or not
             x[self._i_v] = 0.0
@@ -503,31 +568,63 @@ class FlowFieldSource(LeafSystem):
             x[self._i_filter] = self._filter.reset(x[self._i_v], x[self._i_a])
             x[self._i_tf] = t
         x[self._i_t] = t
-        x[self._i_pa] = x[self._i_p]
+        x[self._i_pr] = x[self._i_p]
+        x[self._i_pa] = p_anchor
+        x[self._i_mem] = memory
         x[self._i_ta] = t
         x[self._i_va.start:self._i_aa.stop] = self._Presented(x, t)
         if self._gains is not None:
             x[self._i_gains] = self._Gains(x[self._i_w])
 
-    def _Leashed(self, context, p, desired=None):
-        """The anchor for the measured tip p: the desired position presented now, leashed.
+    def _Reference(self, context, desired) -> list:
+        """The reference now (3 floats) [m]: its anchor advanced as the desired position."""
+        if self._memory == self._leash:
+            return desired[:3]
+        x = context.get_discrete_state(self._state_index).get_value()
+        px, py, pz = x[self._i_pr].tolist()
+        ux, uy, uz, bx, by, bz = x[self._i_va.start:self._i_aa.stop].tolist()
+        tau = min(max(context.get_time() - x[self._i_ta], 0.0), self._anchor_period)
+        return _advanced(self._max_speed, px, py, pz, ux, uy, uz, bx, by, bz, tau)
 
-        Under a speed bound m the leash shrinks with the presented speed,
-        ``l (1 - |v_d| / m)``: the stiffness's pull back to the reference then
-        adds no speed where the command is already at the bound. While the
-        last field update was a fault (a blind measurement, a field that
-        failed, or none finite yet) the anchor is the tip itself: the
-        reference restarts on the tip instead of keeping a stale lag. ``desired``:
-        :meth:`_Desired` of the context, if the caller has it already.
+    def _Leashed(self, context, p, desired=None):
+        """The reference and the position anchor (3,) each for the measured tip p, and the
+        reference leash after this anchor period [m].
+
+        The reference (where the field is evaluated) is the one presented now
+        within the reference leash m of p; the anchor of the desired position
+        is within ``leash`` l of p towards it. m shrinks towards l at the rate
+        ``(reference_leash - l) / reference_memory`` while the tip is more
+        than l from a reference that is not fully active (its activation
+        below 1: at a region's edge, where a hand guides the tip in or pulls
+        it out), and grows back at that rate otherwise. Under a speed bound
+        both leashes shrink further by ``1 - |v_d| / m_speed``: the
+        stiffness's pull back to the reference then adds no speed where the
+        command is already at the bound. While the last field
+        update was a fault (a blind measurement, a field that failed, or none
+        finite yet) both points are the tip itself: the reference restarts on
+        the tip instead of keeping a stale lag. ``desired``: :meth:`_Desired`
+        of the context, if the caller has it already.
         """
-        if context.get_discrete_state(self._state_index).GetAtIndex(self._i_fault) != 0.0:
-            return p
+        state = context.get_discrete_state(self._state_index)
+        memory = state.GetAtIndex(self._i_mem)
+        if state.GetAtIndex(self._i_fault) != 0.0:
+            return p, p, memory
         if desired is None:
             desired = self._Desired(context)
-        leash = self._leash
+        shrink = 1.0
         if self._max_speed is not None:
-            leash *= max(0.0, 1.0 - math.hypot(*desired[3:6]) / self._max_speed)
-        return leashed(p, desired[:3], leash)
+            shrink = max(0.0, 1.0 - math.hypot(*desired[3:6]) / self._max_speed)
+        if self._memory == self._leash:
+            anchor = leashed(p, desired[:3], self._leash * shrink)
+            return anchor, anchor, memory
+        r = self._Reference(context, desired)
+        # Held off a reference that is not fully active (at a region's edge: a hand that
+        # guides the tip in or pulls it out): the reference leash shrinks.
+        off = math.dist(r, p) > self._leash and state.GetAtIndex(self._i_act) < 1.0
+        rate = (self._memory - self._leash) * self._anchor_period / self._memory_time
+        memory = max(self._leash, memory - rate) if off else min(self._memory, memory + rate)
+        reference = leashed(p, r, memory * shrink)
+        return reference, leashed(p, reference, self._leash * shrink), memory
 
     def Reanchor(self, context, discrete_state):
         """Eq. (7) at the anchor period: the desired position anchored on the measured tip
@@ -536,9 +633,14 @@ class FlowFieldSource(LeafSystem):
         x = discrete_state.get_mutable_vector(self._state_index).get_mutable_value()
         p = self._p_port.Eval(context)
         if all_finite(p):
-            x[self._i_pa] = p if self._leash == 0 else self._Leashed(context, p)
+            if self._leash == 0:
+                x[self._i_pa] = x[self._i_pr] = p
+            else:
+                x[self._i_pr], x[self._i_pa], x[self._i_mem] = self._Leashed(context, p)
         else:           # a blind step: where the desired position would have been
-            x[self._i_pa] = self._Desired(context)[:3]
+            desired = self._Desired(context)
+            x[self._i_pr] = self._Reference(context, desired)
+            x[self._i_pa] = desired[:3]
         x[self._i_va.start:self._i_aa.stop] = self._Presented(x, context.get_time())
         x[self._i_ta] = context.get_time()
 
