@@ -91,14 +91,23 @@ class _HalfActive(ConstantField):
         return np.array([0.5])
 
 
-def test_a_held_tip_keeps_the_reference_one_reference_leash_ahead_inside_a_region():
-    v = np.array([0.06, -0.08, 0.0])                        # 0.1 m/s
-    p = np.array([0.8, 0.0, 0.5])
+_V = np.array([0.06, -0.08, 0.0])                           # 0.1 m/s
+_P = np.array([0.8, 0.0, 0.5])
+
+
+def _held(field, n):
+    """A default source on ``field`` with the tip held at _P for n ticks: the references
+    (n, 3), the desired positions (n, 3) and their distances from the tip (n,) each."""
     refs = []
-    desired = _desired_with_the_tip_held(
-        FlowFieldSource(ConstantField(v), _DT, anchor_period=_H), p, 400, refs)
-    r = np.linalg.norm(np.array(refs) - p, axis=1)
-    d = np.linalg.norm(desired - p, axis=1)
+    desired = _desired_with_the_tip_held(FlowFieldSource(field, _DT, anchor_period=_H), _P,
+                                         n, refs)
+    refs = np.array(refs)
+    return refs, desired, np.linalg.norm(refs - _P, axis=1), np.linalg.norm(desired - _P, axis=1)
+
+
+def test_a_held_tip_keeps_the_reference_one_reference_leash_ahead_inside_a_region():
+    v, p = _V, _P
+    refs, desired, r, d = _held(ConstantField(v), 400)
     # Fully active: the reference runs on at 0.1 m/s until it is 15 mm ahead (150 ms),
     # then stays there; the desired position stops 3 mm ahead after 30 ms.
     assert abs(r[99] - 0.010) < 1e-9
@@ -121,13 +130,7 @@ def test_at_a_regions_edge_a_held_tip_has_the_reference_back_within_the_referenc
     12 mm/s (to the leash in REFERENCE_MEMORY = 1 s). The reference, running on at
     0.1 m/s, meets the shrinking leash at 13.7 mm after 137 ms and is then dragged back
     with it, to one leash after 1.03 s."""
-    v = np.array([0.06, -0.08, 0.0])                        # 0.1 m/s
-    p = np.array([0.8, 0.0, 0.5])
-    refs = []
-    desired = _desired_with_the_tip_held(
-        FlowFieldSource(_HalfActive(v), _DT, anchor_period=_H), p, 1200, refs)
-    r = np.linalg.norm(np.array(refs) - p, axis=1)
-    d = np.linalg.norm(desired - p, axis=1)
+    _, _, r, d = _held(_HalfActive(_V), 1200)
     rate = (REFERENCE_LEASH - LEASH) / REFERENCE_MEMORY
     t_meet = (REFERENCE_LEASH + rate * LEASH / 0.1) / (0.1 + rate)
     assert abs(r.max() - 0.1 * t_meet) < 0.2e-3

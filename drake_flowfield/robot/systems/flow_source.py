@@ -577,14 +577,14 @@ class FlowFieldSource(LeafSystem):
             x[self._i_gains] = self._Gains(x[self._i_w])
 
     def _Reference(self, context, desired) -> list:
-        """The reference now (3 floats) [m]: its anchor advanced as the desired position."""
+        """The reference now (3 floats) [m]: its anchor moved on by what the desired
+        position (``desired``, :meth:`_Desired`) moved on from its own anchor, the two
+        advancing with the same presented motion since the same anchor time."""
         if self._memory == self._leash:
             return desired[:3]
         x = context.get_discrete_state(self._state_index).get_value()
-        px, py, pz = x[self._i_pr].tolist()
-        ux, uy, uz, bx, by, bz = x[self._i_va.start:self._i_aa.stop].tolist()
-        tau = min(max(context.get_time() - x[self._i_ta], 0.0), self._anchor_period)
-        return _advanced(self._max_speed, px, py, pz, ux, uy, uz, bx, by, bz, tau)
+        rx, ry, rz, ax, ay, az = x[self._i_pr].tolist() + x[self._i_pa].tolist()
+        return [rx + desired[0] - ax, ry + desired[1] - ay, rz + desired[2] - az]
 
     def _Leashed(self, context, p, desired=None):
         """The reference and the position anchor (3,) each for the measured tip p, and the
