@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from drake_flowfield import demonstrations_to_xy, load_letter
+from drake_flowfield import InputError, demonstrations_to_xy, load_letter
 from drake_flowfield.data.demos import load_demonstrations, save_demonstrations
 from drake_flowfield.data.strokes import BoardFrame, letter_to_board
 
@@ -106,7 +106,7 @@ def test_missing_demonstration_file(tmp_path):
 def test_letters_on_the_board_never_meet_themselves(name):
     board = BoardFrame(origin_W=np.array([0.8, 0.0, 0.45]))
     letter = load_letter(name)
-    paths = letter_to_board(letter.demos[:6], board, height=0.16)
+    paths = letter_to_board(letter.demos[:6], board, height=0.16, dt=letter.dt)
     for p in paths:
         height = p[:, 2].max() - p[:, 2].min()
         s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(p, axis=0), axis=1))])
@@ -119,6 +119,40 @@ def test_letters_on_the_board_never_meet_themselves(name):
         # Every later stroke that meets the letter is on a layer 3 cm above it.
         assert d[apart].min() > 0.02
         assert p[0, 0] == pytest.approx(0.8) and np.all(p[:, 0] <= 0.8 + 1e-12)
+
+
+def _first_lift(p, lifted):
+    """Index of the first sample lifted more than ``lifted`` [m] off the board (x = 0.8)."""
+    return int(np.argmax(0.8 - p[:, 0] > lifted))
+
+
+def test_the_pen_lifts_at_the_same_place_in_every_demonstration_and_not_too_fast():
+    """docs/method.md, section 10: the lifts are taken at the same fraction of the arc
+    length, so every demonstration of A lifts near its apex (by samples, demonstration 0
+    lifted 5 cm below it); with the handwriting's dt the pen moves off and onto the board
+    at most MAX_LIFT_SPEED."""
+    from drake_flowfield.data.strokes import MAX_LIFT_SPEED
+
+    board = BoardFrame(origin_W=np.array([0.8, 0.0, 0.45]))
+    letter = load_letter("A")
+    paths = letter_to_board(letter.demos[:5], board, height=0.16, lift_height=0.05,
+                            dt=letter.dt)
+    apex = [p[np.argmax(p[:, 2])] for p in paths]
+    lifts = [p[_first_lift(p, 0.025)] for p in paths]            # half-way up
+    far = [np.linalg.norm((q - a)[1:]) for q, a in zip(lifts, apex)]
+    speed = [np.abs(np.diff(p[:, 0])).max() / letter.dt for p in paths]
+    print(f"\nA: half-way up {np.round(np.array(far) * 1e3, 1)} mm from the apex on the "
+          f"board; lift speed at most {max(speed):.3f} m/s (limit {MAX_LIFT_SPEED})")
+    assert max(far) <= 0.02
+    assert max(speed) <= MAX_LIFT_SPEED * (1 + 1e-9)
+    for p, q in zip(paths, letter_to_board(letter.demos[:5], board, height=0.16,
+                                           lift_height=0.05)):
+        np.testing.assert_array_equal(p[:, 1:], q[:, 1:])       # the board path is kept
+    for bad in (0.0, -0.01, np.nan):
+        with pytest.raises(InputError, match="dt"):
+            letter_to_board(letter.demos[:2], board, dt=bad)
+        with pytest.raises(InputError, match="max_lift_speed"):
+            letter_to_board(letter.demos[:2], board, dt=0.01, max_lift_speed=bad)
 
 
 def test_groups_give_each_sample_its_demonstration():

@@ -76,7 +76,11 @@ def test_gmm_moves_on_and_costs_more_effort(summary):
           f"hand effort {g['pull_work_J']:.1f} J vs {i['pull_work_J']:.1f} J (ratio {ratio:.1f}), "
           f"mean force {g['pull_force_mean_N']:.1f} N vs {i['pull_force_mean_N']:.1f} N")
     assert g["release_displacement_mm"] > 50
-    assert ratio > 1.5
+    # The damping no longer resists a hand that drags the reference, under any scheme
+    # (docs/method.md, section 11): what makes the gmm pull dearer is its field's leashed
+    # pull everywhere, 2.2 times the mean force and 1.5 times the work of independent
+    # weights (before the release 11 and 3.5 times).
+    assert ratio > 1.2
     assert g["pull_force_mean_N"] > 1.5 * i["pull_force_mean_N"]
 
 

@@ -231,16 +231,19 @@ def wam_controllers(wam):
                                                 energy_tank=False),
         "scheduled": ImpedanceController(plant, instance, tip, activation_input=True,
                                          energy_tank=False),
+        "dragged": ImpedanceController(plant, instance, tip, activation_input=True,
+                                       drag_input=True, energy_tank=False),
     }
     return plant, np.asarray(WAM_DRAWING_POSTURE, float), ctrls, instance
 
 
 @pytest.mark.parametrize("name", ["pose", "position", "variable gains", "critical damping",
-                                  "scheduled"])
+                                  "scheduled", "dragged"])
 def test_controller_law_compiled_and_python_agree_with_the_reference(kernels, wam_controllers,
                                                                      name):
     """The controller's generalized forces: compiled kernel, pure-Python kernel, reference
-    (with the damping sampled at the controller's period)."""
+    (with the damping sampled at the controller's period; dragged: the translational
+    damping ``D - (D - d_free) w w^T`` for the drag w, d_free the free-space damping)."""
     plant, q0, ctrls, _ = wam_controllers
     ctrl = ctrls[name]
     ctx = ctrl.CreateDefaultContext()
@@ -262,9 +265,16 @@ def test_controller_law_compiled_and_python_agree_with_the_reference(kernels, wa
         for port, value in zip(("p_WT_desired", "v_WT_desired", "a_WT_desired"), desired):
             ctrl.GetInputPort(port).FixValue(ctx, value)
         a = 1.0
-        if name == "scheduled":
+        if name in ("scheduled", "dragged"):
             a = float(RNG.uniform(0.0, 1.0))
             ctrl.GetInputPort("activation").FixValue(ctx, [a])
+        KD_now = KD
+        if name == "dragged":
+            u = RNG.normal(size=3)
+            w = RNG.uniform(0.0, 1.0) * u / np.linalg.norm(u)
+            ctrl.GetInputPort("drag").FixValue(ctx, w)
+            KD_now = KD.copy()
+            KD_now[3:, 9:] -= (120.0 - ctrl.free_space.damping) * np.outer(w, w)
         kernels(True)
         fast, fault_fast = ctrl.CalcGeneralizedForces(ctx, R_WD)
         kernels(False)
@@ -274,8 +284,8 @@ def test_controller_law_compiled_and_python_agree_with_the_reference(kernels, wa
         if m == 3:
             J, Jdot_v = J[3:], Jdot_v[3:]
         free = ctrl.free_space
-        terms = reference.impedance_terms(M, Cv, X34, J, Jdot_v, v, *desired, R_WD, KD, 50.0,
-                                          1e-3, ctrl.gains.damping_ratio, a, free.damping,
+        terms = reference.impedance_terms(M, Cv, X34, J, Jdot_v, v, *desired, R_WD, KD_now,
+                                          50.0, 1e-3, ctrl.gains.damping_ratio, a, free.damping,
                                           free.friction, free.friction_speed, ctrl.period)
         ref = terms[0] + terms[1] - tau_g
         worst = max(worst, float(np.max(np.abs(fast - slow))))

@@ -24,6 +24,12 @@ from drake_flowfield._validate import InputError
 
 __all__ = ["BoardFrame", "letter_to_board", "pen_lift_profile"]
 
+#: Largest speed of the pen off or onto the board [m/s] in the handwriting's own time
+#: (:func:`letter_to_board` with ``dt``).
+MAX_LIFT_SPEED = 0.6
+#: Width of the Gaussian that rounds a speed-limited lift [samples].
+LIFT_SMOOTHING = 2.0
+
 
 @dataclass(frozen=True)
 class BoardFrame:
@@ -144,15 +150,27 @@ def _bridge_short_touch_downs(lift, max_phase, height):
 def letter_to_board(demos, board: BoardFrame, *, height: float = 0.19,
                     clearance: float = 0.02, lift_height: float = 0.03,
                     min_separation: float = 0.035, layered: bool = True, reference=None,
-                    min_down: float = 0.04):
+                    min_down: float = 0.04, dt: float | None = None,
+                    max_lift_speed: float = MAX_LIFT_SPEED):
     """Map 2-D letter demonstrations onto the board as 3-D pen paths.
 
     All demonstrations share one scale and one centre (those of ``reference``,
     default all of them together), so the human variation between them is
     kept. The pen lifts are taken at the same phase (fraction of the
-    demonstration's samples) in every demonstration: the lift profile is the
-    largest of the demonstrations' own profiles at that phase, so that every
-    demonstration lifts the pen for the same strokes.
+    demonstration's arc length on the board) in every demonstration: the lift
+    profile is the largest of the demonstrations' own profiles at that phase,
+    so that every demonstration lifts the pen for the same strokes and at the
+    same places, whatever the writer's speed along the way. (A fraction of the
+    samples instead puts a slow writer's lift elsewhere on the letter: 5 cm
+    below the apex of A for the package's first demonstration.)
+
+    Where a writer stops (A's apex), a lift placed by arc length would be
+    near-instant in time; with ``dt`` given, each demonstration's lift is
+    raised to the smallest profile above it whose speed is at most
+    ``max_lift_speed`` (the pen starts up earlier and comes down later), then
+    smoothed over ``LIFT_SMOOTHING`` samples, which rounds the corners where
+    a lift reaches its plateau (on the package's letters, 5 cm lifts, up to
+    4 mm lower there than without the limit).
 
     Parameters
     ----------
@@ -169,6 +187,12 @@ def letter_to_board(demos, board: BoardFrame, *, height: float = 0.19,
     min_down : float
         The pen stays up across a touch-down shorter than this [m] of arc
         between two lifts (0: never bridged).
+    dt : float, optional
+        Sample period of the demonstrations [s]; without it the lifts' speed
+        is not limited.
+    max_lift_speed : float
+        Largest speed of the pen off or onto the board [m/s], in the
+        demonstrations' own time (``dt``).
 
     Returns
     -------
@@ -183,14 +207,52 @@ def letter_to_board(demos, board: BoardFrame, *, height: float = 0.19,
     scale = height / (hi[1] - lo[1])
     center = 0.5 * (lo + hi)
     uvs = [(demo - center) * scale for demo in demos]
+    if dt is not None and not (np.isfinite(dt) and dt > 0):
+        raise InputError(f"dt: the sample period must be a positive number of seconds, got {dt!r}")
+    if not (np.isfinite(max_lift_speed) and max_lift_speed > 0):
+        raise InputError(f"max_lift_speed: must be a positive speed [m/s], got {max_lift_speed!r}")
+    fractions = [_arc_fraction(uv) for uv in uvs]
     phase = np.linspace(0.0, 1.0, 501)
     common = np.zeros_like(phase)
-    for uv in uvs:
+    for uv, frac in zip(uvs, fractions):
         lift = pen_lift_profile(uv, clearance=clearance, height=lift_height,
                                 min_separation=min_separation, layered=layered)
-        common = np.maximum(common, np.interp(phase, np.linspace(0, 1, len(uv)), lift))
+        common = np.maximum(common, _interp_max(phase, frac, lift))
     if min_down > 0 and lift_height > 0:
         arc = np.mean([np.sum(np.linalg.norm(np.diff(uv, axis=0), axis=1)) for uv in uvs])
         common = _bridge_short_touch_downs(common, min_down / max(arc, 1e-12), lift_height)
-    return [board.to_world(uv, np.interp(np.linspace(0, 1, len(uv)), phase, common))
-            for uv in uvs]
+    paths = []
+    for uv, frac in zip(uvs, fractions):
+        lift = np.interp(frac, phase, common)
+        if dt is not None:
+            lift = _speed_limited(lift, max_lift_speed * dt)
+        paths.append(board.to_world(uv, lift))
+    return paths
+
+
+def _arc_fraction(uv):
+    """Fraction (T,) of the planar path's arc length up to each sample (0 to 1)."""
+    s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(uv, axis=0), axis=1))])
+    if not s[-1] > 0:
+        raise InputError("demos: a demonstration does not move on the board")
+    return s / s[-1]
+
+
+def _interp_max(phase, frac, lift):
+    """The lift (P,) at each of ``phase``, the largest where the path pauses (equal fractions).
+
+    Samples where the writer stands still share one arc fraction; the lift there is
+    the largest of theirs, so a lift that starts during a pause is not lost.
+    """
+    keys, inverse = np.unique(frac, return_inverse=True)
+    top = np.full(len(keys), -np.inf)
+    np.maximum.at(top, inverse, lift)
+    return np.interp(phase, keys, top)
+
+
+def _speed_limited(lift, step):
+    """The smallest profile (T,) above ``lift`` that changes by at most ``step`` per sample,
+    smoothed with a Gaussian of ``LIFT_SMOOTHING`` samples (a person's pen, not a corner)."""
+    i = np.arange(len(lift))
+    cone = lift[None, :] - step * np.abs(i[:, None] - i[None, :])
+    return gaussian_filter1d(cone.max(axis=1), LIFT_SMOOTHING, mode="nearest")

@@ -259,6 +259,11 @@ class GainsConfig:
     # [s] (> 0): how long the reference keeps its own way while the tip is held off it
     # (FlowFieldSource(reference_memory=...), its REFERENCE_MEMORY).
     reference_memory: float = 1.0
+    # Along a drag of the reference (a hand that moves the tip its reference leash away,
+    # FlowFieldSource's drag output) the translational damping is the free-space damping
+    # (ImpedanceController(drag_input=True), docs/method.md, section 11); false: D
+    # everywhere in a region.
+    drag_release: bool = True
 
 
 @dc.dataclass

@@ -44,8 +44,10 @@ def letter_paths(name: str, n: int, height: float, *, lift_height: float = PEN_L
     -------
     paths : list of ndarray, each shape (T, 3)
         Pen-tip positions p_WT [m] in the world frame, ``height`` [m] tall, the pen
-        lifted by ``lift_height`` [m] per layer, kept up across touch-downs shorter
-        than ``min_down`` [m] (:func:`~drake_flowfield.data.strokes.letter_to_board`).
+        lifted by ``lift_height`` [m] per layer at the same fractions of the arc in
+        every demonstration, at most ``MAX_LIFT_SPEED`` in the handwriting's time,
+        kept up across touch-downs shorter than ``min_down`` [m]
+        (:func:`~drake_flowfield.data.strokes.letter_to_board`).
     dt : float
         Sample period of the handwriting [s].
     """
@@ -55,7 +57,7 @@ def letter_paths(name: str, n: int, height: float, *, lift_height: float = PEN_L
                          f"{len(letter.demos)} demonstrations, asked for {n}")
     board = BoardFrame(origin_W=letter_center(name))
     return letter_to_board(letter.demos[:n], board, height=height, lift_height=lift_height,
-                           min_down=min_down), letter.dt
+                           min_down=min_down, dt=letter.dt), letter.dt
 
 
 def letters_field(n_per_letter: int = 9, weighting: str = "independent", n_demos: int = 5):

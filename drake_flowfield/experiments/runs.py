@@ -127,10 +127,14 @@ def _initial_posture(cfg: ScenarioConfig, demos_by_skill) -> np.ndarray:
 def controller_options(cfg: ScenarioConfig) -> dict:
     """The ImpedanceController's keyword arguments of the scenario's gains and periods."""
     g = cfg.gains
-    return dict(period=cfg.torque_period, K_trans=g.K_trans, D_trans=g.D_trans,
-                K_rot=tuple(g.K_rot), D_rot=tuple(g.D_rot), null_damping=g.null_damping,
-                free_space=dict(damping=g.free_space_damping, friction=g.free_space_friction),
-                energy_tank=dict(capacity=g.tank_capacity, enabled=g.energy_tank))
+    options = dict(period=cfg.torque_period, K_trans=g.K_trans, D_trans=g.D_trans,
+                   K_rot=tuple(g.K_rot), D_rot=tuple(g.D_rot), null_damping=g.null_damping,
+                   free_space=dict(damping=g.free_space_damping,
+                                   friction=g.free_space_friction),
+                   energy_tank=dict(capacity=g.tank_capacity, enabled=g.energy_tank))
+    if not g.drag_release:      # (else the diagram releases it where the gains allow)
+        options["drag_input"] = False
+    return options
 
 
 def source_options(cfg: ScenarioConfig) -> dict:

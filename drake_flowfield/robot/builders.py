@@ -75,7 +75,10 @@ def AddImpedanceController(builder, plant, instance, tip_frame, *, desired=None,
         ``variable_gains=True``); or a fixed tip position p_WT [m] to hold
         (zero desired velocity and acceleration); or None for gravity
         compensation only. A source with an ``activation`` output schedules
-        the controller's gains (``activation_input=True`` unless given).
+        the controller's gains (``activation_input=True`` unless given); one
+        with a ``drag`` output releases the damping along the drag
+        (``drag_input=True`` unless given, where the gains allow it:
+        :meth:`ImpedanceController.drag_compatible`).
     estimated_state : OutputPort, optional
         What the controller reads as the arm's state; default
         ``plant.get_state_output_port(instance)``.
@@ -89,6 +92,10 @@ def AddImpedanceController(builder, plant, instance, tip_frame, *, desired=None,
         kwargs.setdefault("desired_input", "stacked")
     if is_system and desired.HasOutputPort("activation"):  # gains scheduled by the field
         kwargs.setdefault("activation_input", True)
+    if is_system and desired.HasOutputPort("drag") and "drag_input" not in kwargs:
+        kwargs["drag_input"] = ImpedanceController.drag_compatible(
+            kwargs.get("D_trans", 120.0), kwargs.get("damping_ratio"),
+            kwargs.get("variable_gains", False))
     controller = builder.AddSystem(ImpedanceController(plant, instance, tip_frame, **kwargs))
     controller.set_name("impedance_controller")
     builder.Connect(plant.get_state_output_port(instance) if estimated_state is None
@@ -119,6 +126,11 @@ def _ConnectDesired(builder, source, controller):
             raise _validate.InputError("activation_input: needs a source with an 'activation' "
                                        "output (a FlowFieldSource)")
         builder.Connect(source.GetOutputPort("activation"), controller.GetInputPort("activation"))
+    if controller.HasInputPort("drag"):
+        if not source.HasOutputPort("drag"):
+            raise _validate.InputError("drag_input: needs a source with a 'drag' output "
+                                       "(a FlowFieldSource)")
+        builder.Connect(source.GetOutputPort("drag"), controller.GetInputPort("drag"))
 
 
 def _AddHeldPosition(builder, p_WT_hold, controller):
@@ -137,6 +149,9 @@ def _AddHeldPosition(builder, p_WT_hold, controller):
     if controller.HasInputPort("activation"):
         raise _validate.InputError("activation_input: needs a FlowFieldSource (a held position "
                                    "has no activation)")
+    if controller.HasInputPort("drag"):
+        raise _validate.InputError("drag_input: needs a FlowFieldSource (a held position has no "
+                                   "reference to drag)")
     stacked = controller.HasInputPort("desired_WT")
     for name, value in zip(DESIRED_PORTS, (p, np.zeros(3), np.zeros(3))):
         src = builder.AddSystem(ConstantVectorSource(value))

@@ -15,7 +15,7 @@ from drake_flowfield.robot.systems._checks import all_finite
 from drake_flowfield.robot.systems._smoothing import SmoothingFilter
 
 __all__ = ["FlowFieldSource", "PRESENTATIONS", "ACCELERATION_ALONG", "LEASH", "REFERENCE_LEASH",
-           "REFERENCE_MEMORY", "SMOOTHING_TIME", "leashed"]
+           "REFERENCE_MEMORY", "SMOOTHING_TIME", "DRAG_ONSET", "DRAG_SPEED", "drag", "leashed"]
 
 #: How the desired position is presented between two updates.
 PRESENTATIONS = ("polynomial", "hold")
@@ -40,6 +40,14 @@ REFERENCE_LEASH = 0.015
 #: tip into a region or pulls it out soon has the reference with it; it grows back at
 #: the same rate.
 REFERENCE_MEMORY = 1.0
+#: Where the drag begins, as a fraction of the reference leash (:func:`drag`): a
+#: 10 N push for 0.2 s (about 13 mm on the WAM, under 0.8 of the 15 mm reference
+#: leash) drags nothing, a hand that takes the tip the whole reference leash away does.
+DRAG_ONSET = 0.8
+#: The speed [m/s] at which the tip moving away from the reference drags it fully
+#: (:func:`drag`): a tip held back or catching up (moving towards its reference, or
+#: not at all) drags nothing, so the damping still drives it on after the reference.
+DRAG_SPEED = 0.02
 
 
 def _check_field(field) -> int:
@@ -101,6 +109,46 @@ def _advanced(m, px, py, pz, vx, vy, vz, ax, ay, az, tau) -> list:
     t2 = 0.5 * tau
     w = _clipped(m, vx + t2 * ax, vy + t2 * ay, vz + t2 * az)
     return [px + tau * w[0], py + tau * w[1], pz + tau * w[2]]
+
+
+def _step(u) -> float:
+    """The C2 smoothstep of u clipped to [0, 1]."""
+    u = min(max(u, 0.0), 1.0)
+    return min(u * u * u * (10.0 + u * (-15.0 + 6.0 * u)), 1.0)
+
+
+def drag(p_WT, p_reference, reference_leash: float, v_WT) -> list:
+    """How hard the tip drags the reference: ``s u`` (3 floats) [-], ``|s u| = s`` in [0, 1].
+
+    ``u`` is the unit vector from the reference to the tip and ``s = S((d / m -
+    DRAG_ONSET) / (1 - DRAG_ONSET)) S(v_WT . u / DRAG_SPEED)``, S the C2
+    smoothstep clipped to [0, 1], for the tip at distance d from the reference
+    on its leash m, moving at ``v_WT``: 0 while the tip is within
+    :data:`DRAG_ONSET` of the reference leash or does not move away from the
+    reference (held back, or catching up), 1 where a hand moves the tip away
+    at :data:`DRAG_SPEED` or faster with the reference on its full leash
+    behind. Zero for ``m <= 0``, the tip on the reference or a velocity that
+    is not finite.
+
+    Parameters
+    ----------
+    p_WT, p_reference : array, shape (3,)
+        The measured tip and the reference [m] (finite).
+    reference_leash : float
+        m [m].
+    v_WT : array, shape (3,)
+        The measured tip velocity [m/s].
+    """
+    dx, dy, dz = (float(p_WT[i]) - float(p_reference[i]) for i in range(3))
+    d = math.sqrt(dx * dx + dy * dy + dz * dz)
+    if not reference_leash > 0 or not d > 0:
+        return [0.0, 0.0, 0.0]
+    away = (float(v_WT[0]) * dx + float(v_WT[1]) * dy + float(v_WT[2]) * dz) / d
+    if not math.isfinite(away):
+        return [0.0, 0.0, 0.0]
+    k = _step((d / reference_leash - DRAG_ONSET) / (1.0 - DRAG_ONSET)) * \
+        _step(away / DRAG_SPEED) / d
+    return [k * dx, k * dy, k * dz]
 
 
 def leashed(p_WT, p_desired, leash: float) -> np.ndarray:
@@ -266,8 +314,9 @@ class FlowFieldSource(LeafSystem):
     Input ports
     -----------
     p_WT : (3,) measured tip position in the world frame [m].
-    v_WT : (3,) measured tip velocity in the world frame [m/s] (used only when
-        ``acceleration_along="measured"``).
+    v_WT : (3,) measured tip velocity in the world frame [m/s] (used when
+        ``acceleration_along="measured"``, and for the ``drag``: not
+        connected, the source drags nothing).
 
     Output ports
     ------------
@@ -282,6 +331,12 @@ class FlowFieldSource(LeafSystem):
     activation : (1,) the field's activation in [0, 1] [-], for an
         ImpedanceController built with ``activation_input=True``.
     fault : (1,) 1.0 while the last update was faulty, else 0.0.
+    drag : (3,) how hard the tip drags the reference, :func:`drag` [-] (at the
+        last anchor time; zero without a reference leash, after a faulty
+        update and while blind), for an ImpedanceController built with
+        ``drag_input=True``: along it the controller damps the tip no more
+        than in free space, so a hand that moves the arm within a region is
+        not held back by the damping (docs/method.md, section 11).
     K_trans, D_trans : (9,) each, with ``gains``: see below.
 
     Parameters
@@ -430,7 +485,9 @@ class FlowFieldSource(LeafSystem):
         i1 = i0 + n_filter + (self._filter is not None)
         self._i_pr = slice(i1, i1 + 3)
         self._i_mem = i1 + 3
-        x0 = np.zeros(i1 + 4)                                        # the filter rests on 0
+        # Then the drag (3) of the reference by the tip at the last anchor time (:func:`drag`).
+        self._i_drag = slice(i1 + 4, i1 + 7)
+        x0 = np.zeros(i1 + 7)                                        # the filter rests on 0
         x0[self._i_p] = p_WT_initial
         x0[self._i_pa] = p_WT_initial
         x0[self._i_pr] = p_WT_initial
@@ -461,6 +518,8 @@ class FlowFieldSource(LeafSystem):
             "activation", 1, self.CalcActivation, prerequisites_of_calc=state_and_time)
         self._fault_port = self.DeclareVectorOutputPort(
             "fault", 1, self.CalcFault, prerequisites_of_calc={self.xd_ticket()})
+        self._drag_port = self.DeclareVectorOutputPort(
+            "drag", 3, self.CalcDrag, prerequisites_of_calc={self.xd_ticket()})
         if gains is not None:
             self.DeclareVectorOutputPort("K_trans", 9, self.CalcStiffness,
                                          prerequisites_of_calc={self.xd_ticket()})
@@ -571,6 +630,8 @@ class FlowFieldSource(LeafSystem):
         x[self._i_pr] = x[self._i_p]
         x[self._i_pa] = p_anchor
         x[self._i_mem] = memory
+        x[self._i_drag] = self._Drag(context, p_meas, x[self._i_pr], memory) \
+            if p_ok and result is not None else 0.0
         x[self._i_ta] = t
         x[self._i_va.start:self._i_aa.stop] = self._Presented(x, t)
         if self._gains is not None:
@@ -637,12 +698,22 @@ class FlowFieldSource(LeafSystem):
                 x[self._i_pa] = x[self._i_pr] = p
             else:
                 x[self._i_pr], x[self._i_pa], x[self._i_mem] = self._Leashed(context, p)
+            x[self._i_drag] = self._Drag(context, p, x[self._i_pr], x[self._i_mem]) \
+                if x[self._i_fault] == 0.0 else 0.0
         else:           # a blind step: where the desired position would have been
             desired = self._Desired(context)
             x[self._i_pr] = self._Reference(context, desired)
             x[self._i_pa] = desired[:3]
+            x[self._i_drag] = 0.0
         x[self._i_va.start:self._i_aa.stop] = self._Presented(x, context.get_time())
         x[self._i_ta] = context.get_time()
+
+    def _Drag(self, context, p, reference, memory) -> list:
+        """:func:`drag` of the reference by the tip p moving at the measured v_WT; zero
+        without a reference leash or with ``v_WT`` not connected."""
+        if not self._memory > self._leash or not self._v_port.HasValue(context):
+            return [0.0, 0.0, 0.0]
+        return drag(p, reference, memory, self._v_port.Eval(context))
 
     def _StepFilter(self, context, discrete_state):
         """The smoothing filter advanced to the context's time on the held command."""
@@ -756,3 +827,7 @@ class FlowFieldSource(LeafSystem):
     def CalcFault(self, context, output: BasicVector):
         x = context.get_discrete_state(self._state_index).get_value()
         output.SetFromVector([x[self._i_fault]])
+
+    def CalcDrag(self, context, output: BasicVector):
+        x = context.get_discrete_state(self._state_index).get_value()
+        output.SetFromVector(x[self._i_drag])

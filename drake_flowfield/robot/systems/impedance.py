@@ -139,6 +139,7 @@ class ImpedanceController(LeafSystem):
         - K_trans (variable_gains=True)
         - D_trans (variable_gains=True)
         - activation (activation_input=True)
+        - drag (drag_input=True)
         output_ports:
         - actuation
         - fault
@@ -236,6 +237,11 @@ class ImpedanceController(LeafSystem):
     activation : (1,) with ``activation_input=True``: the field's activation
         in [0, 1] (a FlowFieldSource's ``activation``); not finite: the
         fail-safe.
+    drag : (3,) with ``drag_input=True``: ``w = s u`` [-], ``|w| <= 1`` (a
+        FlowFieldSource's ``drag``): the translational damping becomes
+        ``D - (D - drag_damping) w w^T``, so along a drag (``s = 1``) the tip
+        is damped by ``drag_damping`` and across it by D. Not finite or
+        ``|w| > 1``: the fail-safe.
 
     Output ports
     ------------
@@ -302,6 +308,14 @@ class ImpedanceController(LeafSystem):
     sampled_damping : bool, default=True
         Replace D by the damping the sample-and-hold can apply (False: the
         printed law's D, held).
+    drag_input : bool, default=False
+        Adds the input ``drag``. Needs an isotropic constant ``D_trans`` (a
+        scalar, or ``d I``), no ``damping_ratio`` and no ``variable_gains``.
+    drag_damping : float, optional
+        The translational damping along a full drag [N s/m] (> 0); default
+        the free-space damping (``free_space``): a hand that moves the arm
+        inside a region meets no more damping than outside one, plus the
+        stiffness's leashed pull.
     """
 
     def __init__(self, plant, instance, tip_frame, *, period=None,
@@ -311,7 +325,8 @@ class ImpedanceController(LeafSystem):
                  task="pose", R_WT_desired=None, gravity_compensation_only=False,
                  singular_damping=1e-3, effort_limits=None, variable_gains=False,
                  desired_input="separate", activation_input=False, free_space=None,
-                 energy_tank=True, sampled_damping=True):
+                 energy_tank=True, sampled_damping=True, drag_input=False,
+                 drag_damping=None):
         super().__init__()
         self._task = _validate.choice(task, "task", TASKS)
         self._nq, self._nv = _arm_dimensions(plant, instance, task)
@@ -344,7 +359,30 @@ class ImpedanceController(LeafSystem):
         self._free = FreeSpace.of(free_space)
         self._tank = EnergyTank.of(energy_tank)
         self._sample_period = self._period if sampled_damping else 0.0
+        self._drag = bool(drag_input)
+        self._drag_release = 0.0
+        if self._drag:
+            if not self.drag_compatible(D_trans, damping_ratio, variable_gains):
+                raise _validate.InputError(
+                    "drag_input: needs an isotropic constant D_trans (a scalar or d I), without "
+                    "damping_ratio and variable_gains")
+            d_drag = self._free.damping if drag_damping is None else \
+                _validate.positive_finite(drag_damping, "drag_damping")
+            self._drag_release = float(self._gains.D_trans[0, 0]) - d_drag
+        elif drag_damping is not None:
+            _validate.positive_finite(drag_damping, "drag_damping")
         self._DeclarePortsAndState()
+
+    @staticmethod
+    def drag_compatible(D_trans=120.0, damping_ratio=None, variable_gains=False) -> bool:
+        """Whether a controller with these arguments can take the ``drag`` input."""
+        if damping_ratio is not None or variable_gains:
+            return False
+        try:
+            D = _validate.spd_matrix(D_trans, "D_trans", 3)
+        except _validate.InputError:
+            return False
+        return bool(np.allclose(D, D[0, 0] * np.eye(3), rtol=1e-12, atol=0.0))
 
     def _DeclarePortsAndState(self):
         """Inputs, the plant-context cache entry, the discrete state, events and outputs."""
@@ -361,6 +399,8 @@ class ImpedanceController(LeafSystem):
             self._D_port = self.DeclareVectorInputPort("D_trans", 9)
         if self._scheduled:
             self._activation_port = self.DeclareVectorInputPort("activation", 1)
+        if self._drag:
+            self._drag_port = self.DeclareVectorInputPort("drag", 3)
         # The plant context at the estimated state, recomputed when that input changes.
         model = AbstractValue.Make(plant.CreateDefaultContext())
         self._plant_context_entry = self.DeclareCacheEntry(
@@ -406,6 +446,11 @@ class ImpedanceController(LeafSystem):
     def energy_tank(self) -> EnergyTank:
         """The energy tank's parameters."""
         return self._tank
+
+    @property
+    def drag_damping(self):
+        """The translational damping along a full drag [N s/m] (None without ``drag_input``)."""
+        return float(self._gains.D_trans[0, 0]) - self._drag_release if self._drag else None
 
     @property
     def free_space(self) -> FreeSpace:
@@ -492,6 +537,8 @@ class ImpedanceController(LeafSystem):
             return -tau_g, True, v, tau_g, 0.0
         p_d, v_d, a_d, activation = desired
         KD = self._KD if not self._variable else self._VariableGains(context)
+        if self._drag and KD is not None:
+            KD = self._Dragged(context, KD)
         if KD is None:
             return -tau_g, True, v, tau_g, 0.0
         terms = self._ImpedanceTerms(plant_context, v, p_d, v_d, a_d, R_WD, KD, activation)
@@ -548,6 +595,21 @@ class ImpedanceController(LeafSystem):
                                 R_WD, KD, g.null_damping, g.singular_damping, g.damping_ratio,
                                 float(activation), f.damping, f.friction, f.friction_speed,
                                 self._sample_period)
+
+    def _Dragged(self, context, KD):
+        """KD with the translational damping released along the ``drag`` input; None if
+        that input is not finite or longer than 1."""
+        w = self._drag_port.Eval(context)
+        wx, wy, wz = float(w[0]), float(w[1]), float(w[2])
+        s = wx * wx + wy * wy + wz * wz
+        if not s <= 1.0 + 1e-9:           # (NaN too)
+            return None
+        if s == 0.0 or self._drag_release == 0.0:
+            return KD
+        m = KD.shape[0]
+        KD = KD.copy()
+        KD[m - 3:, 2 * m - 3:] -= self._drag_release * np.outer(w, w)
+        return KD
 
     def _VariableGains(self, context):
         """``[K_T D_T]`` with the K_trans, D_trans inputs in its translational block; None if
