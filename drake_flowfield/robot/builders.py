@@ -93,8 +93,9 @@ def AddImpedanceController(builder, plant, instance, tip_frame, *, desired=None,
     if is_system and desired.HasOutputPort("activation"):  # gains scheduled by the field
         kwargs.setdefault("activation_input", True)
     if is_system and desired.HasOutputPort("drag") and "drag_input" not in kwargs:
+        defaults = ImpedanceController.__init__.__kwdefaults__
         kwargs["drag_input"] = ImpedanceController.drag_compatible(
-            kwargs.get("D_trans", 120.0), kwargs.get("damping_ratio"),
+            kwargs.get("D_trans", defaults["D_trans"]), kwargs.get("damping_ratio"),
             kwargs.get("variable_gains", False))
     controller = builder.AddSystem(ImpedanceController(plant, instance, tip_frame, **kwargs))
     controller.set_name("impedance_controller")

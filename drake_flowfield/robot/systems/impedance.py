@@ -374,7 +374,7 @@ class ImpedanceController(LeafSystem):
         self._DeclarePortsAndState()
 
     @staticmethod
-    def drag_compatible(D_trans=120.0, damping_ratio=None, variable_gains=False) -> bool:
+    def drag_compatible(D_trans, damping_ratio=None, variable_gains=False) -> bool:
         """Whether a controller with these arguments can take the ``drag`` input."""
         if damping_ratio is not None or variable_gains:
             return False
