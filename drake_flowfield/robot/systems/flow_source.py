@@ -11,6 +11,7 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 from drake_flowfield import _validate
 from drake_flowfield.learning.activation import activation as field_activation
 from drake_flowfield.learning.activation import check_activation, full_sum
+from drake_flowfield.robot._law_kernel import _smoothstep
 from drake_flowfield.robot.systems._checks import all_finite
 from drake_flowfield.robot.systems._smoothing import SmoothingFilter
 
@@ -111,12 +112,6 @@ def _advanced(m, px, py, pz, vx, vy, vz, ax, ay, az, tau) -> list:
     return [px + tau * w[0], py + tau * w[1], pz + tau * w[2]]
 
 
-def _step(u) -> float:
-    """The C2 smoothstep of u clipped to [0, 1]."""
-    u = min(max(u, 0.0), 1.0)
-    return min(u * u * u * (10.0 + u * (-15.0 + 6.0 * u)), 1.0)
-
-
 def drag(p_WT, p_reference, reference_leash: float, v_WT) -> list:
     """How hard the tip drags the reference: ``s u`` (3 floats) [-], ``|s u| = s`` in [0, 1].
 
@@ -146,8 +141,8 @@ def drag(p_WT, p_reference, reference_leash: float, v_WT) -> list:
     away = (float(v_WT[0]) * dx + float(v_WT[1]) * dy + float(v_WT[2]) * dz) / d
     if not math.isfinite(away):
         return [0.0, 0.0, 0.0]
-    k = _step((d / reference_leash - DRAG_ONSET) / (1.0 - DRAG_ONSET)) * \
-        _step(away / DRAG_SPEED) / d
+    k = _smoothstep((d / reference_leash - DRAG_ONSET) / (1.0 - DRAG_ONSET)) * \
+        _smoothstep(away / DRAG_SPEED) / d
     return [k * dx, k * dy, k * dz]
 
 
