@@ -303,7 +303,7 @@ def cmd_demo(args) -> int:
 
     _draw_to_files()
     return main_demo(_out_dir(args.out), jobs=args.jobs, quick=args.quick, html=args.html,
-                     tank=not args.no_tank)
+                     tank=not args.no_tank, max_speed=args.max_speed)
 
 
 def cmd_run(args) -> int:
@@ -342,7 +342,8 @@ def cmd_robustness(args) -> int:
     _draw_to_files()
     return main_robustness(args.skills, args.n, args.out, jobs=args.jobs,
                            scheduler=args.scheduler, seed=args.seed, kinds=kinds,
-                           prepare_out=_out_dir)
+                           prepare_out=_out_dir,
+                           **({} if args.max_speed is None else {"max_speed": args.max_speed}))
 
 
 def _add_live_parser(sub):
@@ -407,6 +408,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="also write replay_<scenario>_<weighting>.html (Meshcat, opens offline)")
     p.add_argument("--no-tank", action="store_true",
                    help="open the energy tank's gate (its books are still kept), to compare")
+    p.add_argument("--max-speed", type=float, default=None,
+                   help="bound on the commanded tip speed [m/s] (default: the scenario's "
+                        "0.25; 0: unbounded, as the paper ran it)")
 
     p = sub.add_parser("run", help="run one scenario described in YAML")
     p.add_argument("scenario", help="scenario YAML file (see examples/)")
@@ -480,6 +484,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0, help="seed of every random case")
     p.add_argument("--kinds", default="start,release,resume,switch,push,stop",
                    help="the kinds of case to run")
+    p.add_argument("--max-speed", type=float, default=None,
+                   help="bound on the commanded tip speed [m/s] (default: 0.25, as scenarios "
+                        "run it; 0: the field unbounded, as the paper ran it)")
 
     p = sub.add_parser("bench", help="benchmarks (lasa); bench --help", add_help=False)
     p.add_argument("suite", nargs="?", help="benchmark suite: lasa")

@@ -1,7 +1,7 @@
 """Torque smoothness in the demo's pull: the stop-and-switch run logged every 1 ms.
 
     python examples/pull_torque.py DEMO_DIR [--weightings independent gated gmm]
-                                   [--max-speed 0.25] [--until 7.0] [--json FILE]
+                                   [--max-speed 0] [--until 7.0] [--json FILE]
 
 DEMO_DIR is what ``drake-flowfield demo --out DEMO_DIR`` wrote (its skill and
 demonstration files). For each scheme it runs the demo's scenario
@@ -9,7 +9,8 @@ demonstration files). For each scheme it runs the demo's scenario
 every 1 ms, and prints the RMS of the second difference of every joint
 torque over the first grasp (its first and last 50 ms left out) [N m], the
 measure of docs/method.md, section 11 (the README's torque rows).
-``--max-speed`` bounds the commanded speed [m/s] (0: unbounded, as the demo).
+``--max-speed`` replaces the scenario's bound on the commanded speed, 0.25 m/s [m/s]
+(0: unbounded, as the paper ran it).
 """
 
 import argparse
@@ -22,10 +23,10 @@ from drake_flowfield.experiments.demo import demo_scenario
 from drake_flowfield.learning.flowfield import FlowField
 
 
-def pull_torque(demo_dir, weighting, max_speed=0.0, until=7.0) -> dict:
-    """The RMS second difference (7,) [N m] of the joint torques in the first grasp."""
-    cfg = demo_scenario(weighting)
-    cfg.max_speed = float(max_speed)
+def pull_torque(demo_dir, weighting, max_speed=None, until=7.0) -> dict:
+    """The RMS second difference (7,) [N m] of the joint torques in the first grasp, under
+    the scenario's speed bound or ``max_speed`` [m/s] (0: unbounded)."""
+    cfg = demo_scenario(weighting, max_speed=max_speed)
     g = cfg.grasps[0]
     cfg.duration = max(float(until), g.t_end)
     demos = {}
@@ -42,7 +43,7 @@ def pull_torque(demo_dir, weighting, max_speed=0.0, until=7.0) -> dict:
     i0, i1 = np.searchsorted(t, g.t_start + 0.05), np.searchsorted(t, g.t_end - 0.05)
     tau = np.asarray(logs["tau"])[i0:i1]
     d2 = np.sqrt(np.mean(np.diff(tau, 2, axis=0) ** 2, axis=0))
-    return {"weighting": weighting, "max_speed_m_per_s": float(max_speed),
+    return {"weighting": weighting, "max_speed_m_per_s": cfg.max_speed,
             "grasp_s": [g.t_start, g.t_end], "rms_second_difference_N_m": d2.tolist(),
             "worst_joint": int(np.argmax(d2)) + 1, "worst_N_m": float(d2.max()),
             "commanded_speed_max_m_per_s": float(
@@ -53,7 +54,8 @@ def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("demo_dir")
     p.add_argument("--weightings", nargs="+", default=["independent", "gated", "gmm"])
-    p.add_argument("--max-speed", type=float, default=0.0)
+    p.add_argument("--max-speed", type=float, default=None,
+                   help="[m/s] (default: the scenario's 0.25; 0: unbounded)")
     p.add_argument("--until", type=float, default=7.0)
     p.add_argument("--json", default="", help="also write the results to this file")
     args = p.parse_args(argv)

@@ -12,8 +12,9 @@ skills:
 start_skill: A                # start at the mean start point of A's demonstrations
 duration: 24.0                # [s]
 away_distance: 0.30           # [m] from every demonstration point, towards the robot
-max_speed: 0.0                # [m/s] bound on the commanded tip speed (0: none, as in the paper;
-                              # 0.25 is ISO 10218-1's reduced speed), see examples/SAFETY.md
+max_speed: 0.25               # [m/s] bound on the commanded tip speed: the default, ISO 10218-1's
+                              # reduced speed (0: none, as in the paper: stop_and_switch_unbounded.yaml);
+                              # see examples/SAFETY.md
 grasps:
   - t_start: 4.0              # [s] midway through A
     t_end: 7.0                # released here

@@ -28,8 +28,9 @@ from pydrake.systems.analysis import Simulator
 
 from drake_flowfield import InputError
 from drake_flowfield.learning.fields import ConstantField
+from drake_flowfield.learning.safety import BoundedField
 from drake_flowfield.robot.systems import FlowFieldSource, ImpedanceController
-from drake_flowfield.robot.systems.flow_source import DRAG_ONSET, DRAG_SPEED, drag
+from drake_flowfield.robot.systems.flow_source import DRAG_ONSET, DRAG_SPEED, DRAG_TIME, drag
 
 _H, _DT = 1e-3, 0.01
 _KEEP = []      # Python systems with events are not freed: keep their simulators
@@ -107,6 +108,14 @@ def test_a_tip_moved_back_drags_its_reference_and_one_held_or_following_does_not
     assert np.abs(none).max() == 0.0
     unconnected = _drags(_source(), _back, 300)
     assert np.abs(unconnected).max() == 0.0
+    # The drag eases in: by at most 1 / DRAG_TIME per second.
+    assert np.abs(np.diff(back, axis=0)).max() <= _H / DRAG_TIME + 1e-12
+    # Under a 0.2 m/s bound (below its knee) the same drag; under 0.11 m/s the reference
+    # leash shrinks, and the drag is measured against the leash it is on: full as well.
+    below = _drags(_source(max_speed=0.2), _back, 300, -0.5 * _V)
+    np.testing.assert_allclose(below, back, atol=1e-12)
+    above = _drags(_source(max_speed=0.11), _back, 300, -0.5 * _V)
+    np.testing.assert_allclose(above[150:], np.tile(-_V / 0.1, (150, 1)), atol=1e-9)
 
 
 class _Failing(ConstantField):
@@ -196,8 +205,9 @@ def test_the_builder_wires_the_drag_where_the_gains_allow_it_and_a_scenario_can_
     assert not built.systems["controller"].HasInputPort("drag")
 
 
-def _pull(skill_file, drag_release, t0=3.0, t_pull=0.3, speed=0.1):
-    """The demo's B (its skill file) drawn on the WAM from its start; from t0 a firm hand
+def _pull(skill_file, drag_release, t0=3.0, t_pull=0.3, speed=0.1, max_speed=0.0):
+    """The demo's B (its skill file, under ``max_speed`` [m/s] if > 0) drawn on the WAM
+    from its start; from t0 a firm hand
     (5000 N/m, 150 N s/m) takes the tip straight off the board at ``speed`` for ``t_pull``
     (at constant speed after a 50 ms ramp). Returns, over the pull's last third, the hand's
     mean force [N] and the least activation."""
@@ -208,6 +218,8 @@ def _pull(skill_file, drag_release, t0=3.0, t_pull=0.3, speed=0.1):
 
     field = FlowField.load(skill_file)
     start = np.mean([np.asarray(p)[0] for p in field.demonstration_paths_[0]], axis=0)
+    if max_speed > 0:
+        field = BoundedField(field, max_speed=max_speed)
     options = dict(drag_input=drag_release)
     p0 = np.asarray(simulate(MakeArmDiagram(field, q0=WamPenIK(start), controller=options),
                              t0)["p_WT"])[-1]
@@ -227,15 +239,19 @@ def _pull(skill_file, drag_release, t0=3.0, t_pull=0.3, speed=0.1):
     return force, float(np.asarray(r["activation"])[late].min())
 
 
-@pytest.mark.parametrize("weighting", ["independent", "gated"])
-def test_a_hand_that_drags_the_tip_inside_a_region_meets_the_free_space_damping(demo_out,
-                                                                                weighting):
-    on, act_on = _pull(demo_out / f"skill_B_{weighting}.json", True)
-    off, act_off = _pull(demo_out / f"skill_B_{weighting}.json", False)
-    print(f"\n{weighting}: B pulled off the board at 0.1 m/s (activation >= "
-          f"{min(act_on, act_off):.2f}): {on:.1f} N with the release, {off:.1f} N without")
+@pytest.mark.parametrize("weighting, max_speed", [("independent", 0.0), ("gated", 0.0),
+                                                  ("gated", 0.25)])
+def test_a_hand_that_drags_the_tip_inside_a_region_meets_the_free_space_damping(
+        demo_out, weighting, max_speed):
+    """Also under the scenarios' default speed bound."""
+    on, act_on = _pull(demo_out / f"skill_B_{weighting}.json", True, max_speed=max_speed)
+    off, act_off = _pull(demo_out / f"skill_B_{weighting}.json", False, max_speed=max_speed)
+    print(f"\n{weighting}, max_speed {max_speed}: B pulled off the board at 0.1 m/s "
+          f"(activation >= {min(act_on, act_off):.2f}): {on:.1f} N with the release, "
+          f"{off:.1f} N without")
     assert min(act_on, act_off) >= 0.99
     # K l + d v (the leashed pull, 4.5 N, and the damping at 0.1 m/s): 6.0 N with the free
     # space's 15 N s/m, 16.5 N with the 120 N s/m; the rest is the hand's own dynamics.
+    # Under the bound the leash is shorter (by 1 - |v_d| / max_speed), so is K l.
     assert on <= 4.5 + 15.0 * 0.1 + 2.0
-    assert off >= 4.5 + 120.0 * 0.1 - 1.5
+    assert off >= (0.0 if max_speed else 4.5) + 120.0 * 0.1 - 1.5

@@ -108,8 +108,12 @@ def test_arc_demos_example_writes_planar_demonstrations(tmp_path, capsys):
 
 
 def test_pull_torque_example_measures_the_demos_pull(demo_out):
-    """The README's torque rows: smooth under the chained skills' schemes, bounded or not."""
-    r = _load("pull_torque").main([str(demo_out), "--weightings", "gated", "--until", "4.6"])[0]
-    print(f"\n{r}")
-    assert len(r["rms_second_difference_N_m"]) == 7
-    assert 0.0 < r["worst_N_m"] <= 0.05
+    """The README's torque rows: under the scenario's default speed bound the pull is smooth
+    under every scheme (gmm included), and the bound holds for what the controller gets."""
+    for r in _load("pull_torque").main([str(demo_out), "--weightings", "gated", "gmm",
+                                        "--until", "4.6"]):
+        print(f"\n{r}")
+        assert r["max_speed_m_per_s"] == 0.25
+        assert len(r["rms_second_difference_N_m"]) == 7
+        assert 0.0 < r["worst_N_m"] <= 0.05
+        assert r["commanded_speed_max_m_per_s"] <= 0.25 + 1e-9

@@ -206,16 +206,19 @@ def test_cli_learn_fits_and_saves(tmp_path, capsys):
 
 def test_example_scenarios_load_and_validate():
     from drake_flowfield.resources import examples_dir
-    from drake_flowfield.experiments.config import load_scenario
+    from drake_flowfield.experiments.config import ScenarioConfig, load_scenario
 
     files = sorted(examples_dir().glob("*.yaml"))
-    assert {"stop_and_switch", "stop_and_switch_bounded", "resume", "switch", "push"} <= \
+    assert {"stop_and_switch", "stop_and_switch_unbounded", "resume", "switch", "push"} <= \
         {f.stem for f in files}
     for path in files:
         cfg = load_scenario(path)
         assert cfg.name == path.stem
         assert cfg.duration > max(s.t_end for s in [*cfg.grasps, *cfg.pushes])
-    assert load_scenario(examples_dir() / "stop_and_switch_bounded.yaml").max_speed == 0.25
+    # The speed bound is on by default (ISO 10218-1's 0.25 m/s); the paper's setting is 0.
+    assert load_scenario(examples_dir() / "stop_and_switch.yaml").max_speed == 0.25
+    assert load_scenario(examples_dir() / "stop_and_switch_unbounded.yaml").max_speed == 0.0
+    assert ScenarioConfig().max_speed == 0.25 and ScenarioConfig().max_acceleration == 2.0
 
 
 def test_a_skill_from_a_file_starts_at_its_stored_start_point(tmp_path):

@@ -10,7 +10,10 @@ docs/method.md 11).
   reference memory (1 s) while the tip is held off, so the reference comes
   back to one leash ahead; with the reference
   leash at the leash both are the same point; with no leash the desired
-  position never leaves the tip by more than one period's motion;
+  position never leaves the tip by more than one period's motion; under a
+  speed bound both leashes are whole up to 0.8 of it; above, the leash
+  shrinks at most at 1 / LEASH_TIME and the reference leash to the leash
+  over the reference memory;
 - on the WAM, a 10 N push for 0.2 s while the demo's letter A is drawn: with
   the leash the tip is back within 3 mm of the undisturbed drawing 1 s after
   the push, without it (the paper's anchoring) it is not; one along the board
@@ -27,8 +30,9 @@ from pydrake.systems.analysis import Simulator
 from drake_flowfield import InputError
 from drake_flowfield.learning.fields import ConstantField
 from drake_flowfield.robot.systems import FlowFieldSource
-from drake_flowfield.robot.systems.flow_source import (LEASH, REFERENCE_LEASH,
-                                                        REFERENCE_MEMORY, leashed)
+from drake_flowfield.robot.systems.flow_source import (LEASH, LEASH_KNEE, LEASH_TIME,
+                                                        REFERENCE_LEASH, REFERENCE_MEMORY,
+                                                        leashed)
 
 _H, _DT = 1e-3, 0.01
 _KEEP = []      # Python systems with events are not freed: keep their simulators
@@ -122,6 +126,30 @@ def test_a_held_tip_keeps_the_reference_one_reference_leash_ahead_inside_a_regio
                                                       reference_leash=LEASH), p, 200, refs)
     np.testing.assert_array_equal(np.array(refs), same)
     assert np.linalg.norm(same - p, axis=1).max() <= LEASH + 0.1e-3 + 1e-12
+
+
+def test_under_a_speed_bound_the_leashes_shrink_only_above_the_knee():
+    """The 0.1 m/s field with the tip held: under a 0.2 m/s bound (0.5 of it, below
+    LEASH_KNEE) both leashes are whole; under 0.11 m/s (0.91 of it) the leash's factor
+    falls to 1 - 0.109 / 0.2 = 0.45 at most 1 / LEASH_TIME per second, and the reference
+    leash shrinks to the leash over the reference memory (12 mm/s)."""
+    for max_speed, factor, reach in ((0.2, 1.0, REFERENCE_LEASH),
+                                     (0.11, 1.0 - (0.1 / 0.11 - LEASH_KNEE) / 0.2, LEASH)):
+        refs = []
+        desired = _desired_with_the_tip_held(
+            FlowFieldSource(ConstantField(_V), _DT, anchor_period=_H, max_speed=max_speed), _P,
+            1300, refs)
+        d = np.linalg.norm(desired - _P, axis=1)
+        r = np.linalg.norm(np.array(refs) - _P, axis=1)
+        assert np.all(r[1200:] >= reach - 1e-12)
+        assert np.all(r[1200:] <= reach + 0.1e-3 + 1e-12)
+        assert np.all(d[300:] >= factor * LEASH - 1e-12)
+        assert np.all(d[300:] <= factor * LEASH + 0.1e-3 + 1e-12)
+        # The factor swings by at most 1 / LEASH_TIME per second: the leash by 15 um/ms;
+        # the reference leash by at most 12 um/ms.
+        assert np.diff(d[40:]).min() >= -LEASH * _H / LEASH_TIME - 1e-12
+        assert np.diff(r[200:]).min() >= -(REFERENCE_LEASH - LEASH) * _H / REFERENCE_MEMORY \
+            - 1e-12
 
 
 def test_at_a_regions_edge_a_held_tip_has_the_reference_back_within_the_reference_memory():

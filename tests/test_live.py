@@ -18,10 +18,10 @@ from drake_flowfield.resources import examples_dir
 
 
 def test_a_live_scenario_has_no_script_and_the_speed_bound():
-    cfg = load_scenario(examples_dir() / "stop_and_switch.yaml")
+    cfg = load_scenario(examples_dir() / "stop_and_switch_unbounded.yaml")
     assert cfg.grasps and cfg.max_speed == 0
     live = live_scenario(cfg, weighting="gated", torque_period=0.01)
-    assert live.name == "live_stop_and_switch" and live.weighting == "gated"
+    assert live.name == "live_stop_and_switch_unbounded" and live.weighting == "gated"
     assert live.grasps == [] and live.pushes == [] and live.torque_period == 0.01
     assert live.max_speed == LIVE_MAX_SPEED == 0.25
     assert cfg.grasps and cfg.max_speed == 0                    # the given one is unchanged

@@ -243,7 +243,8 @@ def write_results(out: Path, results, pooled: dict, meta: dict) -> dict:
 
 
 def main_robustness(skill_files, n: int, out, *, jobs: int = 2, scheduler: str = "",
-                    seed: int = 0, kinds=R.KINDS, prepare_out=Path) -> int:
+                    seed: int = 0, kinds=R.KINDS, max_speed: float = R.DEFAULT_MAX_SPEED,
+                    prepare_out=Path) -> int:
     """``drake-flowfield robustness SKILLS... --n N --out DIR``: run, print, write.
 
     Everything is checked (the skill files, ``n``, ``jobs``, the scheduler)
@@ -259,7 +260,7 @@ def main_robustness(skill_files, n: int, out, *, jobs: int = 2, scheduler: str =
         raise InputError("SKILLS: give at least one skill file")
     R.check_skills(fields)
     pooled = R.pool_by_scheme(fields)
-    cases = R.make_cases(pooled, n, seed, kinds)
+    cases = R.make_cases(pooled, n, seed, kinds, max_speed=max_speed)
     client = connect(scheduler) if scheduler else None
     try:
         out = Path(prepare_out(out))
@@ -268,6 +269,7 @@ def main_robustness(skill_files, n: int, out, *, jobs: int = 2, scheduler: str =
         if client is not None:
             client.close()
     meta = {"skill_files": [str(p) for p in skill_files], "n": n, "seed": seed,
+            "max_speed_m_per_s": cases[0].max_speed if cases else max_speed,
             "cases": len(cases), "scheduler": scheduler or f"{jobs} local processes"}
     summary = write_results(out, results, pooled, meta)
     print(format_table(summary))

@@ -21,6 +21,7 @@ import numpy as np
 from drake_flowfield._validate import InputError, choice
 from drake_flowfield.learning.activation import ACTIVATIONS
 from drake_flowfield.learning.flowfield import WEIGHTINGS
+from drake_flowfield.learning.safety import DEFAULT_MAX_ACCELERATION, DEFAULT_MAX_SPEED
 
 __all__ = ["ArmSpec", "SkillConfig", "GraspConfig", "PushConfig", "GainsConfig", "TeachingConfig",
            "ScenarioConfig", "load_scenario", "parse_target", "push_direction",
@@ -298,10 +299,11 @@ class ScenarioConfig:
     torque_period: float = 0.001
     away_distance: float = 0.30
     # Safety envelope (drake_flowfield.learning.safety.BoundedField): bounds on the
-    # commanded tip speed [m/s] and acceleration [m/s^2]; 0 leaves the field
-    # unbounded, as in the paper's experiment.
-    max_speed: float = 0.0
-    max_acceleration: float = 0.0
+    # commanded tip speed [m/s] (default ISO 10218-1's reduced speed, 0.25) and
+    # acceleration [m/s^2] (default 2); max_speed 0 leaves the field unbounded, as in
+    # the paper's experiment (examples/stop_and_switch_unbounded.yaml).
+    max_speed: float = DEFAULT_MAX_SPEED
+    max_acceleration: float = DEFAULT_MAX_ACCELERATION
     away_direction: typing.List[float] = dc.field(default_factory=lambda: [-1.0, 0.0, 1.2])
 
     def validate(self, source: str = "scenario") -> "ScenarioConfig":
@@ -315,10 +317,11 @@ class ScenarioConfig:
                              f"choose one of {', '.join(WEIGHTINGS)}")
         for name in ("duration", "field_period", "time_step", "torque_period", "away_distance"):
             positive(name, getattr(self, name))
-        for name in ("max_speed", "max_acceleration"):
+        for name, zero in (("max_speed", "no bound"),
+                           ("max_acceleration", f"{DEFAULT_MAX_ACCELERATION:g} m/s^2")):
             v = getattr(self, name)
-            if not (math.isfinite(v) and v >= 0):
-                raise InputError(f"{source}: {name} must be >= 0 (0: no bound), got {v!r}")
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
+                raise InputError(f"{source}: {name} must be >= 0 (0: {zero}), got {v!r}")
         if not self.skills:
             raise InputError(f"{source}: skills: at least one skill is needed")
         names = [s.name for s in self.skills]

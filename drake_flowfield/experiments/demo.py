@@ -37,14 +37,19 @@ from drake_flowfield.learning.flowfield import WEIGHTINGS, FlowField
 __all__ = ["demo_scenario", "main_demo"]
 
 
-def demo_scenario(weighting: str, quick: bool = False, tank: bool = True) -> ScenarioConfig:
+def demo_scenario(weighting: str, quick: bool = False, tank: bool = True,
+                  max_speed=None) -> ScenarioConfig:
     """The demo's stop-and-switch scenario (``examples/stop_and_switch.yaml``); ``tank=False``
-    opens the energy tank's gate (for the comparison of the README)."""
+    opens the energy tank's gate (for the comparison of the README); ``max_speed`` [m/s]
+    replaces the file's speed bound (0: unbounded, as the paper ran it)."""
     from drake_flowfield.resources import examples_dir
 
     cfg = load_scenario(examples_dir() / "stop_and_switch.yaml")
     cfg.weighting = weighting
     cfg.gains.energy_tank = bool(tank)
+    if max_speed is not None:
+        cfg.max_speed = float(max_speed)
+        cfg.validate("--max-speed")
     if quick:
         cfg.teaching.demonstrations = 3
     return cfg
@@ -84,13 +89,14 @@ def _simulate_all(cfgs, per_scheme, demos_by_skill, out, progress, jobs):
 
 
 def main_demo(out: Path, jobs: int = 2, quick: bool = False, html: bool = False,
-              tank: bool = True) -> int:
-    """``drake-flowfield demo --out DIR [--html] [--no-tank]``: everything, for every scheme."""
+              tank: bool = True, max_speed=None) -> int:
+    """``drake-flowfield demo --out DIR [--html] [--no-tank] [--max-speed V]``: everything,
+    for every scheme."""
     from drake_flowfield.robot.diagram import MakeArmDiagram, write_graphviz
     from drake_flowfield.robot.systems import GraspSegment
 
     progress = Progress()
-    base = demo_scenario("independent", quick, tank)
+    base = demo_scenario("independent", quick, tank, max_speed)
     demos_by_skill, per_scheme = teach_and_learn(base, out, progress, jobs)
     for w, skills in per_scheme.items():
         for name, f in skills.items():
@@ -110,6 +116,7 @@ def main_demo(out: Path, jobs: int = 2, quick: bool = False, html: bool = False,
                              **M.with_units(pushes[c.weighting])} for c in cfgs}
     summary["_ratios"] = M.ratios(summary)
     summary["_info"] = {"wall_time_s": walls, "energy_tank": bool(tank),
+                        "max_speed_m_per_s": base.max_speed,
                         "demonstrations": {k: len(v) for k, v in demos_by_skill.items()}}
     atomic_write_text(out / "summary.json", json.dumps(summary, indent=1))
     progress("figures")

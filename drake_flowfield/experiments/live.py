@@ -7,7 +7,7 @@ from Meshcat's controls by a :class:`~drake_flowfield.robot.live.MeshcatHandTele
 (:mod:`drake_flowfield.robot.live`). The closed loop is the scenario's own
 (:func:`~drake_flowfield.experiments.runs.scenario_diagram`, so every
 controller option of a scenario applies), with the speed bound on: a scenario
-without ``max_speed`` gets :data:`LIVE_MAX_SPEED`. The diagram::
+with ``max_speed: 0`` (unbounded) gets :data:`LIVE_MAX_SPEED`. The diagram::
 
     [arm diagram of the scenario] --human.p_WH--> MeshcatHandTeleop --command--> human.command
     [arm diagram] --scene_graph.query--> MeshcatVisualizer
@@ -42,7 +42,7 @@ __all__ = ["CHUNK", "LIVE_EXTRA_KEYS", "LIVE_HAND", "LIVE_MAX_SPEED", "MAX_LAG",
            "build_live_loop", "default_live_scenario", "live_scenario", "main_live",
            "open_meshcat", "run_live", "slider_box"]
 
-#: The speed bound [m/s] where the scenario sets none (ISO 10218-1's reduced speed).
+#: The speed bound [m/s] where the scenario sets 0, none (ISO 10218-1's reduced speed).
 LIVE_MAX_SPEED = DEFAULT_MAX_SPEED
 #: The live hand (:class:`~drake_flowfield.robot.systems.LiveHand`): the scripted
 #: grasps' stiffness [N/m] and damping [N s/m], a bound on its force [N], a person's
@@ -79,7 +79,7 @@ def default_live_scenario() -> ScenarioConfig:
 
 def live_scenario(cfg: ScenarioConfig, *, weighting=None, torque_period=None) -> ScenarioConfig:
     """A copy of ``cfg`` for a live run: named ``live_<name>``, no scripted grasps or
-    pushes, the speed bound on (:data:`LIVE_MAX_SPEED` unless ``max_speed`` is set), and
+    pushes, the speed bound on (:data:`LIVE_MAX_SPEED` where ``max_speed`` is 0), and
     ``weighting`` and ``torque_period`` [s] if given."""
     cfg = copy.deepcopy(cfg)
     cfg.name = f"live_{cfg.name}"

@@ -38,6 +38,11 @@ the WAM in Drake and checks what the person expects of a skill that finishes:
     region: the arm must stop there and stay still, like after a pull (less
     than :data:`HOLD_DISPLACEMENT` in :data:`HOLD_TIME`, from 2 s after the push).
 
+Every case runs the field under the package's speed bound (a
+:class:`~drake_flowfield.learning.safety.BoundedField`, ``max_speed``
+0.25 m/s and 2 m/s^2 by default, as scenarios run it; ``max_speed=0``: the
+field unbounded, as the paper ran it).
+
 A case is a plain, picklable :class:`Case`; :func:`run_case` builds its own
 diagram (Drake diagrams do not pickle), so the cases run in worker
 processes (:func:`run_campaign`, local processes or a Dask cluster) with the
@@ -52,8 +57,9 @@ import math
 
 import numpy as np
 
-from drake_flowfield._validate import InputError
+from drake_flowfield._validate import InputError, nonnegative_finite
 from drake_flowfield.learning.flowfield import FlowField
+from drake_flowfield.learning.safety import DEFAULT_MAX_SPEED, BoundedField
 
 __all__ = ["ARC_FRACTION", "END_TOLERANCE", "KINDS", "PATH_TOLERANCE", "Case", "CaseResult",
            "check_skills", "make_cases", "run_case"]
@@ -121,6 +127,9 @@ class Case:
         ``"finish"`` or ``"stop"``.
     label : str
         What was drawn (for the table), e.g. the push direction.
+    max_speed : float
+        The bound on the commanded tip speed [m/s] (with the default bound on the
+        acceleration); 0: the field unbounded.
     """
 
     index: int
@@ -137,6 +146,7 @@ class Case:
     t_recover: float = math.nan
     expect: str = "finish"
     label: str = ""
+    max_speed: float = DEFAULT_MAX_SPEED
 
 
 @dc.dataclass(frozen=True)
@@ -276,7 +286,8 @@ def _clear_of_board(p):
 
 
 # -------------------------------------------------------------------- cases
-def make_cases(pooled: dict, n: int, seed: int = 0, kinds=KINDS) -> list:
+def make_cases(pooled: dict, n: int, seed: int = 0, kinds=KINDS,
+               max_speed: float = DEFAULT_MAX_SPEED) -> list:
     """The campaign's cases, every random number drawn here from ``seed``.
 
     Parameters
@@ -289,17 +300,20 @@ def make_cases(pooled: dict, n: int, seed: int = 0, kinds=KINDS) -> list:
     seed : int
     kinds : sequence of str
         A subset of :data:`KINDS`.
+    max_speed : float, default=:data:`~drake_flowfield.learning.safety.DEFAULT_MAX_SPEED`
+        [m/s] (>= 0; 0: unbounded), :attr:`Case.max_speed` of every case.
 
     Returns
     -------
     list of Case
     """
+    max_speed = nonnegative_finite(max_speed, "max_speed")
     rng = np.random.default_rng(seed)
     cases = []
     n_other = max(1, n // 5)
 
     def add(**kw):
-        cases.append(Case(index=len(cases), **kw))
+        cases.append(Case(index=len(cases), max_speed=max_speed, **kw))
 
     for weighting in sorted(pooled):
         field = pooled[weighting]
@@ -396,6 +410,7 @@ def run_case(case: Case, model_data: dict) -> CaseResult:
     from drake_flowfield.robot.systems import GraspSegment, PushSegment
 
     field = _field_for(case.weighting, model_data)
+    commanded = BoundedField(field, max_speed=case.max_speed) if case.max_speed > 0 else field
     segments = []
     for t0, t1, waypoints in case.grasps:
         t_move = t0 + 0.8 * (t1 - t0)
@@ -408,7 +423,7 @@ def run_case(case: Case, model_data: dict) -> CaseResult:
     q0 = WamPenIK(np.array(case.p0))
 
     def run(segs):
-        logs = simulate(MakeArmDiagram(field, q0=q0, segments=segs, log_period=LOG_PERIOD),
+        logs = simulate(MakeArmDiagram(commanded, q0=q0, segments=segs, log_period=LOG_PERIOD),
                         case.duration)
         return np.asarray(logs["t"]).reshape(-1), np.asarray(logs["p_WT"]), logs
 

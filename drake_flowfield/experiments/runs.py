@@ -184,9 +184,9 @@ def scenario_diagram(cfg: ScenarioConfig, skills: dict, demos_by_skill: dict, *,
     controller = controller_options(cfg)
     commanded = field
     if cfg.max_speed > 0:
-        from drake_flowfield.learning.safety import BoundedField
+        from drake_flowfield.learning.safety import DEFAULT_MAX_ACCELERATION, BoundedField
         commanded = BoundedField(field, max_speed=cfg.max_speed,
-                                 max_acceleration=cfg.max_acceleration or 2.0)
+                                 max_acceleration=cfg.max_acceleration or DEFAULT_MAX_ACCELERATION)
     gains = None
     if g.from_covariances:
         from drake_flowfield.learning.stiffness import CovarianceGains

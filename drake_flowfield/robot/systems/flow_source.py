@@ -16,7 +16,8 @@ from drake_flowfield.robot.systems._checks import all_finite
 from drake_flowfield.robot.systems._smoothing import SmoothingFilter
 
 __all__ = ["FlowFieldSource", "PRESENTATIONS", "ACCELERATION_ALONG", "LEASH", "REFERENCE_LEASH",
-           "REFERENCE_MEMORY", "SMOOTHING_TIME", "DRAG_ONSET", "DRAG_SPEED", "drag", "leashed"]
+           "REFERENCE_MEMORY", "SMOOTHING_TIME", "DRAG_ONSET", "DRAG_SPEED", "DRAG_TIME",
+           "LEASH_KNEE", "LEASH_TIME", "drag", "leashed"]
 
 #: How the desired position is presented between two updates.
 PRESENTATIONS = ("polynomial", "hold")
@@ -49,6 +50,28 @@ DRAG_ONSET = 0.8
 #: (:func:`drag`): a tip held back or catching up (moving towards its reference, or
 #: not at all) drags nothing, so the damping still drives it on after the reference.
 DRAG_SPEED = 0.02
+#: The least time [s] over which the source's drag output swings by 1 (it follows
+#: :func:`drag` at a rate of at most 1 / DRAG_TIME), so that the damping it releases
+#: changes over at least this time: :func:`drag` itself turns on within a few
+#: millimetres per second of tip speed, and where the damping's force is large (a hand
+#: that starts to move a tip the field drives at 0.25 m/s) a release from one anchor
+#: period to the next jumped the joint torques by up to 6 N m.
+DRAG_TIME = 0.05
+#: Under a speed bound m the leash is whole up to a presented speed of LEASH_KNEE m and
+#: shrinks linearly to 0 at m, so that the stiffness's pull towards the reference adds
+#: no speed at the bound: a leash l ahead of the tip drives it at most ``K l / D``
+#: faster than commanded (0.0375 m/s at the WAM's 1500 N/m and 120 N s/m), less than
+#: ``(1 - LEASH_KNEE) m`` (0.05 m/s at 0.25 m/s). Above the knee the reference leash
+#: also shrinks to the leash, over the reference memory (as at a region's edge), so a
+#: field that runs at the bound keeps its reference near the tip (a fault restarts the
+#: reference on the tip: with a 15 mm lead at 0.24 m/s that cost the paper's fit of A
+#: 10.6 mm). Below the knee a bounded skill recovers a push as an unbounded one does.
+LEASH_KNEE = 0.8
+#: The least time [s] over which the leash's factor under a speed bound swings from 1
+#: to 0 or back (it follows the presented speed at a rate of at most 1 / LEASH_TIME),
+#: so that a presented speed that jumps about the knee (gmm weights far from the
+#: data, saturated at the bound) moves the anchor, and the stiffness's force, smoothly.
+LEASH_TIME = 0.2
 
 
 def _check_field(field) -> int:
@@ -281,9 +304,12 @@ class FlowFieldSource(LeafSystem):
     its bound between updates), and so is the mean velocity at which the
     desired position leaves its anchor, ``|p_d(t) - p_a(t_j)| <= max_speed
     (t - t_j)`` (the ``tau^2 a / 2`` of eq. (7) included; docs/method.md,
-    section 11); under the bound both leashes shrink by ``(1 - |v_d| /
-    max_speed)``, so that catching up with the reference adds no speed at the
-    bound.
+    section 11); under the bound the leash is whole up to
+    :data:`LEASH_KNEE` (0.8) of it and shrinks linearly to 0 at it, its
+    factor following the presented speed over at least :data:`LEASH_TIME`
+    (0.2 s), so that catching up with the reference adds no speed at the
+    bound, and above the knee the reference leash shrinks to the leash over
+    ``reference_memory``.
 
     The acceleration is taken along the desired velocity by default (the
     consistent choice: the derivative of eq. (1) along the field's own flow);
@@ -327,8 +353,9 @@ class FlowFieldSource(LeafSystem):
         ImpedanceController built with ``activation_input=True``.
     fault : (1,) 1.0 while the last update was faulty, else 0.0.
     drag : (3,) how hard the tip drags the reference, :func:`drag` [-] (at the
-        last anchor time; zero without a reference leash, after a faulty
-        update and while blind), for an ImpedanceController built with
+        last anchor time, eased in and out over at least :data:`DRAG_TIME`;
+        zero at once without a reference leash, after a faulty update and
+        while blind), for an ImpedanceController built with
         ``drag_input=True``: along it the controller damps the tip no more
         than in free space, so a hand that moves the arm within a region is
         not held back by the damping (docs/method.md, section 11).
@@ -378,11 +405,13 @@ class FlowFieldSource(LeafSystem):
         docs/method.md, section 11). A fault still holds zero at once.
     leash : float, default=:data:`LEASH`
         The largest distance [m] of the anchor from the measured tip (above;
-        under ``max_speed`` it shrinks with the presented speed). 0 or None:
+        under ``max_speed`` it shrinks with the presented speed above
+        :data:`LEASH_KNEE` of it). 0 or None:
         the paper's eq. (7), anchored on the tip at every anchor period.
     reference_leash : float, default=:data:`REFERENCE_LEASH`
         The largest distance [m] of the reference from the measured tip
-        (above; it shrinks like the leash). The field is evaluated at the
+        (above; under ``max_speed`` it shrinks to ``leash`` above
+        :data:`LEASH_KNEE` of it). The field is evaluated at the
         reference, which runs on along the field while a push moves the tip
         less than this; the desired position stays within ``leash`` of the
         tip towards it, so the stiffness pulls the tip back to the path with
@@ -482,7 +511,10 @@ class FlowFieldSource(LeafSystem):
         self._i_mem = i1 + 3
         # Then the drag (3) of the reference by the tip at the last anchor time (:func:`drag`).
         self._i_drag = slice(i1 + 4, i1 + 7)
-        x0 = np.zeros(i1 + 7)                                        # the filter rests on 0
+        # Then the leash's factor under a speed bound (1) (:meth:`_Leashed`).
+        self._i_shrink = i1 + 7
+        x0 = np.zeros(i1 + 8)                                        # the filter rests on 0
+        x0[self._i_shrink] = 1.0
         x0[self._i_p] = p_WT_initial
         x0[self._i_pa] = p_WT_initial
         x0[self._i_pr] = p_WT_initial
@@ -589,7 +621,7 @@ class FlowFieldSource(LeafSystem):
         p_anchor = p
         memory = old.GetAtIndex(self._i_mem)
         if p_ok and self._leash > 0 and not first:
-            p, p_anchor, memory = self._Leashed(context, p, desired)
+            p, p_anchor, memory, x[self._i_shrink] = self._Leashed(context, p, desired)
         result = self._FieldAt(p, v_meas) if (p_ok and v_ok) else None
         x[self._i_act_prev] = x[self._i_act]
         x[self._i_updated] = 1.0
@@ -625,7 +657,8 @@ class FlowFieldSource(LeafSystem):
         x[self._i_pr] = x[self._i_p]
         x[self._i_pa] = p_anchor
         x[self._i_mem] = memory
-        x[self._i_drag] = self._Drag(context, p_meas, x[self._i_pr], memory) \
+        x[self._i_drag] = self._Drag(context, p_meas, x[self._i_pr], memory,
+                                     old.get_value()[self._i_drag]) \
             if p_ok and result is not None else 0.0
         x[self._i_ta] = t
         x[self._i_va.start:self._i_aa.stop] = self._Presented(x, t)
@@ -643,8 +676,8 @@ class FlowFieldSource(LeafSystem):
         return [rx + desired[0] - ax, ry + desired[1] - ay, rz + desired[2] - az]
 
     def _Leashed(self, context, p, desired=None):
-        """The reference and the position anchor (3,) each for the measured tip p, and the
-        reference leash after this anchor period [m].
+        """The reference and the position anchor (3,) each for the measured tip p, the
+        reference leash after this anchor period [m] and the leash's factor [-].
 
         The reference (where the field is evaluated) is the one presented now
         within the reference leash m of p; the anchor of the desired position
@@ -653,9 +686,13 @@ class FlowFieldSource(LeafSystem):
         than l from a reference that is not fully active (its activation
         below 1: at a region's edge, where a hand guides the tip in or pulls
         it out), and grows back at that rate otherwise. Under a speed bound
-        both leashes shrink further by ``1 - |v_d| / m_speed``: the
-        stiffness's pull back to the reference then adds no speed where the
-        command is already at the bound. While the last field
+        l is multiplied by a factor that follows ``1 - (|v_d| / m_speed -
+        LEASH_KNEE) / (1 - LEASH_KNEE)`` (clipped to [0, 1]) at a rate of at
+        most 1 / :data:`LEASH_TIME`: the stiffness's pull back to the
+        reference then adds no speed where the command stays at the bound.
+        m shrinks towards l, as at a region's edge, while the presented speed
+        is above ``LEASH_KNEE m_speed``; below, a push at a fast part of a
+        skill leaves the reference on the path as at a slow one. While the last field
         update was a fault (a blind measurement, a field that failed, or none
         finite yet) both points are the tip itself: the reference restarts on
         the tip instead of keeping a stale lag. ``desired``: :meth:`_Desired`
@@ -663,24 +700,30 @@ class FlowFieldSource(LeafSystem):
         """
         state = context.get_discrete_state(self._state_index)
         memory = state.GetAtIndex(self._i_mem)
+        shrink = state.GetAtIndex(self._i_shrink)
         if state.GetAtIndex(self._i_fault) != 0.0:
-            return p, p, memory
+            return p, p, memory, shrink
         if desired is None:
             desired = self._Desired(context)
-        shrink = 1.0
+        target = 1.0
         if self._max_speed is not None:
-            shrink = max(0.0, 1.0 - math.hypot(*desired[3:6]) / self._max_speed)
+            excess = math.hypot(*desired[3:6]) / self._max_speed - LEASH_KNEE
+            target = min(1.0, max(0.0, 1.0 - excess / (1.0 - LEASH_KNEE)))
+            step = self._anchor_period / LEASH_TIME
+            shrink = min(shrink + step, max(shrink - step, target))
         if self._memory == self._leash:
             anchor = leashed(p, desired[:3], self._leash * shrink)
-            return anchor, anchor, memory
+            return anchor, anchor, memory, shrink
         r = self._Reference(context, desired)
         # Held off a reference that is not fully active (at a region's edge: a hand that
-        # guides the tip in or pulls it out): the reference leash shrinks.
-        off = math.dist(r, p) > self._leash and state.GetAtIndex(self._i_act) < 1.0
+        # guides the tip in or pulls it out), or presented above the speed bound's knee:
+        # the reference leash shrinks.
+        off = math.dist(r, p) > self._leash and state.GetAtIndex(self._i_act) < 1.0 \
+            or target < 1.0
         rate = (self._memory - self._leash) * self._anchor_period / self._memory_time
         memory = max(self._leash, memory - rate) if off else min(self._memory, memory + rate)
-        reference = leashed(p, r, memory * shrink)
-        return reference, leashed(p, reference, self._leash * shrink), memory
+        reference = leashed(p, r, memory)
+        return reference, leashed(p, reference, self._leash * shrink), memory, shrink
 
     def Reanchor(self, context, discrete_state):
         """Eq. (7) at the anchor period: the desired position anchored on the measured tip
@@ -692,8 +735,10 @@ class FlowFieldSource(LeafSystem):
             if self._leash == 0:
                 x[self._i_pa] = x[self._i_pr] = p
             else:
-                x[self._i_pr], x[self._i_pa], x[self._i_mem] = self._Leashed(context, p)
-            x[self._i_drag] = self._Drag(context, p, x[self._i_pr], x[self._i_mem]) \
+                x[self._i_pr], x[self._i_pa], x[self._i_mem], x[self._i_shrink] = \
+                    self._Leashed(context, p)
+            x[self._i_drag] = self._Drag(context, p, x[self._i_pr], x[self._i_mem],
+                                         x[self._i_drag]) \
                 if x[self._i_fault] == 0.0 else 0.0
         else:           # a blind step: where the desired position would have been
             desired = self._Desired(context)
@@ -703,12 +748,19 @@ class FlowFieldSource(LeafSystem):
         x[self._i_va.start:self._i_aa.stop] = self._Presented(x, context.get_time())
         x[self._i_ta] = context.get_time()
 
-    def _Drag(self, context, p, reference, memory) -> list:
-        """:func:`drag` of the reference by the tip p moving at the measured v_WT; zero
+    def _Drag(self, context, p, reference, memory, previous) -> list:
+        """:func:`drag` of the reference by the tip p moving at the measured v_WT, moved
+        from the ``previous`` drag (3,) by at most ``anchor_period / DRAG_TIME``; zero
         without a reference leash or with ``v_WT`` not connected."""
         if not self._memory > self._leash or not self._v_port.HasValue(context):
             return [0.0, 0.0, 0.0]
-        return drag(p, reference, memory, self._v_port.Eval(context))
+        w = drag(p, reference, memory, self._v_port.Eval(context))
+        d = [w[i] - float(previous[i]) for i in range(3)]
+        n = math.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
+        step = self._anchor_period / DRAG_TIME
+        if n > step:
+            w = [float(previous[i]) + d[i] * (step / n) for i in range(3)]
+        return w
 
     def _StepFilter(self, context, discrete_state):
         """The smoothing filter advanced to the context's time on the held command."""

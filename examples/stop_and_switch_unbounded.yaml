@@ -1,10 +1,13 @@
-# The paper's experiment with gmm weights and the 0.25 m/s speed bound.
-# Without the bound the released arm runs off at up to 4 m/s; with it, at
-# most 0.25 m/s (it still moves on: gmm weights are active everywhere).
+# The paper's experiment as the paper ran it: gmm weights and no speed bound.
+# The pull drags the tip where the gmm field commands metres per second and
+# hundreds of m/s^2, the torques follow it to the effort limits, and the
+# released arm runs off; only the energy tank limits what it injects. With
+# the package's default 0.25 m/s bound (stop_and_switch.yaml) it runs off at
+# 0.25 m/s at most (gmm weights are active everywhere).
 #
 # The script is that of stop_and_switch.yaml. Run with:
-#   drake-flowfield run examples/stop_and_switch_bounded.yaml --out out/
-name: stop_and_switch_bounded
+#   drake-flowfield run examples/stop_and_switch_unbounded.yaml --out out/
+name: stop_and_switch_unbounded
 weighting: gmm                # independent | gmm | gated
 skills:
   - name: A                   # built-in letters, taught in simulation;
@@ -12,8 +15,8 @@ skills:
 start_skill: A                # start at the mean start point of A's demonstrations
 duration: 24.0                # [s]
 away_distance: 0.30           # [m] from every demonstration point, towards the robot
-max_speed: 0.25               # [m/s] bound on the commanded tip speed (0: none, as in the paper;
-                              # 0.25 is ISO 10218-1's reduced speed), see examples/SAFETY.md
+max_speed: 0.0                # [m/s] bound on the commanded tip speed (0: none, as in the paper;
+                              # the default 0.25 is ISO 10218-1's reduced speed), see examples/SAFETY.md
 grasps:
   - t_start: 4.0              # [s] midway through A
     t_end: 7.0                # released here
