@@ -92,3 +92,11 @@ class SkippingFlowFieldSource(FlowFieldSource):
         """How many updates were skipped, in the diagram's ``root_context``."""
         context = self.GetMyContextFromRoot(root_context)
         return int(context.get_discrete_state(self._skipped).GetAtIndex(0))
+
+
+def skipping_source_factory(skip_times=()):
+    """A source factory for BuildArmDiagram whose field updates at ``skip_times`` [s] do
+    not happen (:class:`SkippingFlowFieldSource`; none skipped for an empty list)."""
+    def factory(field, period, **kwargs):
+        return SkippingFlowFieldSource(field, period, skip_times, **kwargs)
+    return factory
