@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from drake_flowfield.robot.systems import FlowFieldSource
+from drake_flowfield.robot.systems import FieldSampler, FlowFieldSource
 
 
 class StateFaultInjector(LeafSystem):
@@ -69,24 +69,24 @@ def faulty_sensors(*, std_q=0.0, std_v=0.0, t_nan=None):
     return measurement
 
 
-class SkippingFlowFieldSource(FlowFieldSource):
-    """A FlowFieldSource whose updates at the given times do not happen (state kept).
+class SkippingFieldSampler(FieldSampler):
+    """A FieldSampler whose updates at the given times do not happen (state kept).
 
     How many were skipped is discrete state (:meth:`skipped`).
     """
 
-    def __init__(self, field, period, skip_times, **kwargs):
-        super().__init__(field, period, **kwargs)
+    def __init__(self, field, params, skip_times, **kwargs):
+        super().__init__(field, params, **kwargs)
         self._skip_times = np.asarray(skip_times, dtype=float)
         self._skipped = self.DeclareDiscreteState(1)
 
-    def UpdateAnchor(self, context, discrete_state):
+    def Update(self, context, discrete):
         t = context.get_time()
         if self._skip_times.size and np.min(np.abs(self._skip_times - t)) < 1e-7:
-            count = discrete_state.get_mutable_vector(self._skipped)
+            count = discrete.get_mutable_vector(self._skipped)
             count.SetAtIndex(0, count.GetAtIndex(0) + 1.0)
             return                    # the new state starts as a copy of the old: kept
-        super().UpdateAnchor(context, discrete_state)
+        super().Update(context, discrete)
 
     def skipped(self, root_context) -> int:
         """How many updates were skipped, in the diagram's ``root_context``."""
@@ -96,7 +96,10 @@ class SkippingFlowFieldSource(FlowFieldSource):
 
 def skipping_source_factory(skip_times=()):
     """A source factory for BuildArmDiagram whose field updates at ``skip_times`` [s] do
-    not happen (:class:`SkippingFlowFieldSource`; none skipped for an empty list)."""
+    not happen (:class:`SkippingFieldSampler`; none skipped for an empty list)."""
+    def sampler(field, params, **kwargs):
+        return SkippingFieldSampler(field, params, skip_times, **kwargs)
+
     def factory(field, period, **kwargs):
-        return SkippingFlowFieldSource(field, period, skip_times, **kwargs)
+        return FlowFieldSource(field, period, sampler_factory=sampler, **kwargs)
     return factory

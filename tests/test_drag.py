@@ -138,7 +138,11 @@ def test_after_a_faulty_update_the_source_drags_nothing():
         return _back(t)
     out = _drags(_source(field), tip, 400, -0.5 * _V)
     assert np.linalg.norm(out[190]) == pytest.approx(1.0, abs=1e-9)       # dragged
-    assert np.abs(out[200:]).max() == 0.0                                # failed: none
+    # The field fails at its update at 0.2 s (seen from out[200], at 0.201 s); the
+    # governor, whose step at 0.2 s runs beside that update, sees the fault at its next
+    # step and drags nothing from then on, at once.
+    assert np.linalg.norm(out[200]) == pytest.approx(1.0, abs=1e-9)
+    assert np.abs(out[201:]).max() == 0.0                                # failed: none
     out = _drags(_source(), lambda t: np.full(3, np.nan) if t > 0.25 else _back(t), 400,
                  -0.5 * _V)
     assert np.linalg.norm(out[240]) == pytest.approx(1.0, abs=1e-9)

@@ -44,7 +44,7 @@ from drake_flowfield.robot.diagram import (
 from drake_flowfield.learning.safety import BoundedField
 from drake_flowfield.data.strokes import BoardFrame, letter_to_board
 from drake_flowfield.robot.systems import PushSegment
-from fault_models import SkippingFlowFieldSource, faulty_sensors
+from fault_models import faulty_sensors, skipping_source_factory
 
 LOG_PERIOD = 0.002          # [s]
 REST_SPEED = 1e-3           # [m/s]
@@ -99,8 +99,7 @@ def build_faulty(field, q0, *, std_q=0.0, std_v=0.0, t_nan=None, skip_times=()):
     config = ArmDiagramConfig(arm=ArmConfig(q0=q0), control=ControlConfig(controller=CONTROLLER),
                               log_period=LOG_PERIOD)
 
-    def source_factory(field, period, **kwargs):
-        return SkippingFlowFieldSource(field, period, skip_times, **kwargs)
+    source_factory = skipping_source_factory(skip_times)
     return BuildArmDiagram(config, field, measurement=faulty_sensors(std_q=std_q, std_v=std_v,
                                                                      t_nan=t_nan),
                            source_factory=source_factory)
@@ -277,7 +276,7 @@ def test_skipped_and_late_flow_field_updates():
     skip = [0.5] + [1.0 + 0.01 * k for k in range(5)]       # one skipped; one 50 ms late
     built = build_faulty(skill("gated"), q0, skip_times=skip)
     r, context = run_faulty(built, 1.05 + RECOVERY_TIME + 0.35)
-    assert built.systems["source"].skipped(context) == len(skip)
+    assert built.systems["source"].sampler.skipped(context) == len(skip)
     kind, speed, dist = outcome(r, 1.05, reference()["p_WT"],
                                 "skipped (t = 0.5 s) and 50 ms late (t = 1.0 s) updates", limits)
     assert kind == "resumed"

@@ -182,7 +182,7 @@ def _gaps(source, v, n, v_tip, blind=(), failing=None):
         tip = p0 + (k - 1) * _H * v_tip
         source.GetInputPort("p_WT").FixValue(ctx, np.full(3, np.nan) if k - 1 in blind else tip)
         if failing is not None:
-            source._field.failing = failing(k - 1)
+            source.sampler._field.failing = failing(k - 1)
         sim.AdvanceTo(k * _H)
         out.append(np.linalg.norm(source.GetOutputPort("p_WT_desired").Eval(ctx) - tip))
     return np.array(out)

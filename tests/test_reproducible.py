@@ -25,7 +25,7 @@ from drake_flowfield.robot.diagram import (
     simulate,
 )
 from drake_flowfield.robot.systems import GraspSegment
-from fault_models import SkippingFlowFieldSource, faulty_sensors
+from fault_models import faulty_sensors, skipping_source_factory
 
 DURATION = 0.6      # [s]
 NAN_WINDOW = (0.2995, 0.3005)
@@ -44,11 +44,9 @@ def faulty_loop():
                                                  from_tip=True)]),
         log_period=1e-3, estimator_cutoff_hz=30.0)
 
-    def source_factory(field, period, **kwargs):
-        return SkippingFlowFieldSource(field, period, [0.25], **kwargs)
     return BuildArmDiagram(config, field,
                            measurement=faulty_sensors(std_q=1e-4, std_v=1e-2, t_nan=NAN_WINDOW),
-                           source_factory=source_factory)
+                           source_factory=skipping_source_factory([0.25]))
 
 
 def _assert_same(a, b):

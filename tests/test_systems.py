@@ -104,41 +104,27 @@ def test_flow_source_computes_eq7_exactly():
     v_d = f.velocity(p)
     a_d = f.acceleration(p, v_d)
     expected = p + dt * v_d + 0.5 * dt**2 * a_d
-    hold = FlowFieldSource(f, dt, presentation="hold")
-    ctx = _source_context(hold, p, v_meas)
-    np.testing.assert_allclose(hold.GetOutputPort("p_WT_desired").Eval(ctx), expected, atol=1e-15)
-    np.testing.assert_allclose(hold.GetOutputPort("v_WT_desired").Eval(ctx), v_d, atol=1e-15)
-    np.testing.assert_allclose(hold.GetOutputPort("a_WT_desired").Eval(ctx), a_d, atol=1e-15)
-    assert hold.GetOutputPort("fault").Eval(ctx)[0] == 0.0
-    assert hold.GetOutputPort("weights").Eval(ctx).shape == (0,)
-
-    poly = FlowFieldSource(f, dt)  # default: the polynomial presentation
+    poly = FlowFieldSource(f, dt)
     ctx = _source_context(poly, p, v_meas, t=1.0)
+    assert poly.GetOutputPort("fault").Eval(ctx)[0] == 0.0
+    assert poly.GetOutputPort("weights").Eval(ctx).shape == (0,)
     for tau in (0.0, 0.004, dt):
         ctx.SetTime(1.0 + tau)
         np.testing.assert_allclose(poly.GetOutputPort("p_WT_desired").Eval(ctx),
                                    p + tau * v_d + 0.5 * tau**2 * a_d, atol=1e-15)
         np.testing.assert_allclose(poly.GetOutputPort("v_WT_desired").Eval(ctx),
                                    v_d + tau * a_d, atol=1e-15)
+        np.testing.assert_allclose(poly.GetOutputPort("a_WT_desired").Eval(ctx), a_d,
+                                   atol=1e-15)
     # At tau = dt the polynomial is eq. (7).
     np.testing.assert_allclose(poly.GetOutputPort("p_WT_desired").Eval(ctx), expected, atol=1e-15)
-    # The stacked output is the three, bit for bit, in both presentations.
-    for source, context, times in ((poly, ctx, (1.0, 1.003, 1.0 + dt, 1.02)), (hold, None, (0.0,))):
-        context = context or _source_context(hold, p, v_meas)
-        for t in times:
-            if source is poly:
-                context.SetTime(t)
-            stacked = source.GetOutputPort("desired_WT").Eval(context)
-            np.testing.assert_array_equal(stacked, np.concatenate(
-                [source.GetOutputPort(n).Eval(context)
-                 for n in ("p_WT_desired", "v_WT_desired", "a_WT_desired")]))
-
-    # Along the measured velocity instead of the desired one.
-    meas = FlowFieldSource(f, dt, acceleration_along="measured", presentation="hold")
-    ctx = _source_context(meas, p, v_meas)
-    np.testing.assert_allclose(meas.GetOutputPort("a_WT_desired").Eval(ctx),
-                               f.acceleration(p, v_meas), atol=1e-15)
-    assert not np.allclose(f.acceleration(p, v_meas), a_d)
+    # The stacked output is the three, bit for bit.
+    for t in (1.0, 1.003, 1.0 + dt, 1.02):
+        ctx.SetTime(t)
+        stacked = poly.GetOutputPort("desired_WT").Eval(ctx)
+        np.testing.assert_array_equal(stacked, np.concatenate(
+            [poly.GetOutputPort(n).Eval(ctx)
+             for n in ("p_WT_desired", "v_WT_desired", "a_WT_desired")]))
 
 
 class _BrokenField:
@@ -220,8 +206,10 @@ def test_flow_source_refusal_of_the_field_raises_and_is_no_silent_fault():
 def test_flow_source_validation():
     with pytest.raises(ValueError, match="period"):
         FlowFieldSource(ZeroField(), 0.0)
-    with pytest.raises(ValueError, match="presentation"):
-        FlowFieldSource(ZeroField(), presentation="linear")
+    with pytest.raises(ValueError, match="anchor_period"):
+        FlowFieldSource(ZeroField(), 0.01, anchor_period=0.003)
+    with pytest.raises(TypeError, match="presentation"):
+        FlowFieldSource(ZeroField(), presentation="hold")      # removed: one presentation
     with pytest.raises(ValueError, match="velocity"):
         FlowFieldSource(object())
 

@@ -57,6 +57,7 @@ from drake_flowfield.robot.builders import (
 )
 from drake_flowfield.robot.graphviz import write_graphviz
 from drake_flowfield.robot.systems import FlowFieldSource, TipVelocityEstimator
+from drake_flowfield.robot.systems.flow_source import anchor_divisor
 
 __all__ = [
     "AddTipStateSource",
@@ -306,9 +307,8 @@ def _source_and_controller_options(control: ControlConfig, field):
 def _anchor_period(field_period, torque_period):
     """The torque period if it divides the field period into whole steps, else the field
     period (the desired position is then re-anchored at each field update only)."""
-    n = round(field_period / torque_period)
-    return field_period / n if n >= 1 and abs(n * torque_period - field_period) <= \
-        1e-9 * field_period else field_period
+    n = anchor_divisor(field_period, torque_period)
+    return field_period if n is None else field_period / n
 
 
 def _AddControl(builder, parts, control: ControlConfig, field, measured, source_factory):

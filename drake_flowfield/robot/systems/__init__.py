@@ -1,7 +1,8 @@
 """Drake systems of drake_flowfield: the flow-field source, the impedance controller,
 the scripted and the live human hand and the tip-state systems. Each keeps its state in its Context."""
 
-from drake_flowfield.robot.systems.flow_source import FlowFieldSource
+from drake_flowfield.robot.systems.field_sampler import FieldSampler
+from drake_flowfield.robot.systems.flow_source import FlowFieldCommand, FlowFieldSource
 from drake_flowfield.robot.systems.human import (
     GraspSegment,
     HumanForceScript,
@@ -18,10 +19,13 @@ from drake_flowfield.robot.systems.impedance import (
     damped_task_inertia,
     rotation_error,
 )
+from drake_flowfield.robot.systems.reference_governor import ReferenceGovernor
 from drake_flowfield.robot.systems.tip import TipStateSource, TipVelocityEstimator
 
 __all__ = [
     "EnergyTank",
+    "FieldSampler",
+    "FlowFieldCommand",
     "FlowFieldSource",
     "FreeSpace",
     "GraspSegment",
@@ -30,6 +34,7 @@ __all__ = [
     "ImpedanceGains",
     "LiveHand",
     "PushSegment",
+    "ReferenceGovernor",
     "TipStateSource",
     "TipVelocityEstimator",
     "damped_task_inertia",

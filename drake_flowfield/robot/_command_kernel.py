@@ -1,0 +1,519 @@
+"""The desired motion's laws between field updates, written once (docs/method.md, section 11).
+
+What :class:`~drake_flowfield.robot.systems.ReferenceGovernor` does at every
+anchor time and :class:`~drake_flowfield.robot.systems.FieldSampler` needs at
+every field update: the presentation of the sampled motion (the held
+velocity advancing with the held acceleration, blended into it from what was
+presented before), the speed clip, eq. (7) from the position anchor, the
+leash of the anchor and the reference leash with its memory and its speed
+knee, and the drag of the reference by the tip. Plain Python over floats and
+float arrays that numba compiles (:mod:`drake_flowfield._numba`);
+:func:`call` runs the compiled version, or the same functions' pure-Python
+``py_func`` where numba is off or fails. No Drake import.
+
+The arrays, all float64 and 1-D (the systems' state groups and the
+sampler's ports, in this order):
+
+- ``motion`` (9): the field's anchor ``p`` [m], the sampled velocity ``v_k``
+  [m/s] and acceleration ``a_k`` [m/s^2] at the last field update;
+- ``before`` (6): the velocity and acceleration presented just before the
+  last update (the new motion is blended in from them);
+- ``activation`` (2): the activation of the update before the last, and of
+  the last [-];
+- ``clock`` (5): the last update's time ``t_k`` [s], 1 once updated, 1 if
+  it was a first one (anchored on the tip), the fault flag before it, 1 if
+  the new motion is blended in from ``before`` (not after a first or a
+  faulty update);
+- ``fault`` (1): 1 while the last update was faulty;
+- ``reference`` (3): the reference's anchor [m]; ``anchor`` (4): the
+  position anchor [m] and its time [s]; ``leashes`` (2): the reference leash
+  now [m] and the leash's factor under the speed bound [-]; ``drag`` (3) [-].
+
+``params`` (:data:`N_PARAMS`) is :meth:`CommandParams.vector`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import types
+
+import numpy as np
+
+from drake_flowfield import _numba, _validate
+from drake_flowfield._numba import jit as _jit
+from drake_flowfield._numba import register_warmup
+from drake_flowfield.robot._law_kernel import _smoothstep
+
+__all__ = ["CommandParams", "DragParams", "LeashParams", "call", "command_at", "desired_at",
+           "drag", "governor_step", "leash_step", "leashed", "norm3", "presented"]
+
+
+@dataclasses.dataclass(frozen=True)
+class LeashParams:
+    """The leashes of the desired position and of the reference (docs/method.md, section 11).
+
+    Parameters
+    ----------
+    leash : float, default=0.003
+        The largest distance [m] of the desired position's anchor from the
+        measured tip (0: the paper's eq. (7), anchored on the tip). At the
+        WAM's 1500 N/m the stiffness then pulls the tip back to its anchor
+        with at most ``K (leash + h |v_d|)``.
+    reference_leash : float, default=0.015
+        The largest distance [m] of the reference (where the field is
+        evaluated) from the tip; at most ``leash``: the reference is the
+        desired position itself.
+    reference_memory : float, default=1.0
+        [s] (> 0): while the tip is held more than ``leash`` off a reference
+        that is not fully active (at a region's edge), or the presented speed
+        is above the knee, the reference leash shrinks to the leash at a
+        constant rate over this time, and grows back at that rate otherwise.
+    speed_knee : float, default=0.8
+        Under a speed bound m the leash is whole up to a presented speed of
+        ``speed_knee m`` and shrinks linearly to 0 at m.
+    knee_time : float, default=0.2
+        The least time [s] over which the leash's factor swings from 1 to 0.
+    """
+
+    leash: float = 0.003
+    reference_leash: float = 0.015
+    reference_memory: float = 1.0
+    speed_knee: float = 0.8
+    knee_time: float = 0.2
+
+    def __post_init__(self):
+        _validate.nonnegative_finite(self.leash, "leash")
+        _validate.nonnegative_finite(self.reference_leash, "reference_leash")
+        _validate.positive_finite(self.reference_memory, "reference_memory")
+        if not 0.0 < _validate.positive_finite(self.speed_knee, "speed_knee") < 1.0:
+            raise _validate.InputError(f"speed_knee: must be in (0, 1), got {self.speed_knee}")
+        _validate.positive_finite(self.knee_time, "knee_time")
+
+    @property
+    def separate(self) -> bool:
+        """Whether the reference is kept apart from the desired position."""
+        return self.leash > 0 and self.reference_leash > self.leash
+
+    @property
+    def effective_reference_leash(self) -> float:
+        """The reference leash [m] in force: the leash where the reference is not apart."""
+        return self.reference_leash if self.separate else self.leash
+
+
+@dataclasses.dataclass(frozen=True)
+class DragParams:
+    """How hard the tip drags its reference (:func:`drag`).
+
+    Parameters
+    ----------
+    onset : float, default=0.8
+        Where the drag begins, as a fraction of the reference leash: a push
+        that moves the tip less than this off the reference drags nothing.
+    speed : float, default=0.02
+        The speed [m/s] of the tip away from the reference at which it drags
+        fully; a tip held back or catching up drags nothing.
+    time : float, default=0.05
+        The least time [s] over which the drag output swings by 1, so the
+        damping it releases changes over at least this time.
+    """
+
+    onset: float = 0.8
+    speed: float = 0.02
+    time: float = 0.05
+
+    def __post_init__(self):
+        if not 0.0 <= _validate.nonnegative_finite(self.onset, "drag onset") < 1.0:
+            raise _validate.InputError(f"drag onset: must be in [0, 1), got {self.onset}")
+        _validate.positive_finite(self.speed, "drag speed")
+        _validate.positive_finite(self.time, "drag time")
+
+
+#: The length of :meth:`CommandParams.vector`.
+N_PARAMS = 12
+
+
+@dataclasses.dataclass(frozen=True)
+class CommandParams:
+    """Everything the governor's step reads besides its state and inputs.
+
+    ``period`` is the field period dt [s], ``anchor_period`` h [s] (dt
+    divided by a whole number), ``max_speed`` the bound on the presented
+    speed [m/s] (None: none).
+    """
+
+    period: float
+    anchor_period: float
+    max_speed: float = None
+    leash: LeashParams = LeashParams()
+    drag: DragParams = DragParams()
+
+    def vector(self) -> np.ndarray:
+        """(N_PARAMS,) the kernels' parameter vector."""
+        L, D = self.leash, self.drag
+        return np.array([self.period, self.anchor_period,
+                         0.0 if self.max_speed is None else self.max_speed,
+                         L.leash, L.effective_reference_leash, L.reference_memory,
+                         L.speed_knee, L.knee_time, D.onset, D.speed, D.time,
+                         1.0 if L.separate else 0.0])
+
+
+# ------------------------------------------------------------------ laws
+@_jit
+def _two_prod(a, b):
+    """a b as the exact sum of two floats (Dekker's product, no fused multiply-add)."""
+    p = a * b
+    t = 134217729.0 * a                     # 2^27 + 1: splits a into two 26-bit halves
+    ah = t - (t - a)
+    al = a - ah
+    t = 134217729.0 * b
+    bh = t - (t - b)
+    bl = b - bh
+    return p, ((ah * bh - p) + ah * bl + al * bh) + al * bl
+
+
+@_jit
+def _two_sum(a, b):
+    """a + b as the exact sum of two floats (Knuth's sum)."""
+    s = a + b
+    bb = s - a
+    return s, (a - (s - bb)) + (b - bb)
+
+
+@_jit
+def norm3(x, y, z):
+    """``sqrt(x^2 + y^2 + z^2)`` correctly rounded in nearly all cases, as Python's
+    ``math.hypot`` and ``math.dist`` (the squares summed in double-double, then one
+    correction of the square root), so a threshold on it decides as they do."""
+    x, y, z = abs(x), abs(y), abs(z)
+    m = max(x, max(y, z))
+    if not (m > 1e-150 and m < 1e150):      # zero, tiny, huge, inf or NaN: plainly
+        return math.sqrt(x * x + y * y + z * z) if m == m else m
+    p1, e1 = _two_prod(x, x)
+    p2, e2 = _two_prod(y, y)
+    p3, e3 = _two_prod(z, z)
+    s, e = _two_sum(p1, p2)
+    s, f = _two_sum(s, p3)
+    s, e = _two_sum(s, e + f + e1 + e2 + e3)
+    h = math.sqrt(s)
+    hh, he = _two_prod(h, h)
+    return h + (((s - hh) - he) + e) / (2.0 * h)
+
+
+@_jit
+def _clip_factor(m, vx, vy, vz):
+    """The factor that scales (vx, vy, vz) [m/s] down to the bound m (m <= 0: none)."""
+    if m > 0.0:
+        r = math.sqrt(vx * vx + vy * vy + vz * vz)
+        if r > m:
+            return m / r
+    return 1.0
+
+
+@_jit
+def presented(motion, before, clock, t, period, max_speed, out):
+    """The velocity and acceleration presented at time t [s], into ``out[0:6]``.
+
+    ``v_d = v_k + tau a_k + b dv`` and ``a_d = a_k + b da`` with ``tau = t -
+    t_k`` clipped to [0, dt], ``b = 1 - S(tau / dt)``, S the C2 smoothstep,
+    and ``[dv, da]`` what was presented before the update less ``[v_k,
+    a_k]`` (zero without a blend): at the update what was presented until
+    then, at the period's end the held ``v_k + dt a_k`` and ``a_k``,
+    continuous with no kink. The velocity is then clipped to the bound.
+    """
+    tau = min(max(t - clock[0], 0.0), period)
+    u = tau / period
+    b = 1.0 - u * u * u * (10.0 + u * (-15.0 + 6.0 * u))       # 1 - smoothstep(u)
+    d = np.zeros(6)
+    if clock[4] != 0.0:
+        for i in range(6):
+            d[i] = before[i] - motion[3 + i]
+    vx = motion[3] + tau * motion[6] + b * d[0]
+    vy = motion[4] + tau * motion[7] + b * d[1]
+    vz = motion[5] + tau * motion[8] + b * d[2]
+    k = _clip_factor(max_speed, vx, vy, vz)
+    if k != 1.0:
+        vx, vy, vz = k * vx, k * vy, k * vz
+    out[0], out[1], out[2] = vx, vy, vz
+    out[3] = motion[6] + b * d[3]
+    out[4] = motion[7] + b * d[4]
+    out[5] = motion[8] + b * d[5]
+
+
+@_jit
+def desired_at(anchor, motion, before, clock, t, params, out):
+    """Eq. (7) from the position anchor at time t [s], into ``out[0:3]`` [m].
+
+    ``p_d = p_a + tau w`` with ``w = v_a + tau a_a / 2`` (the mean velocity
+    since the anchor time ``t_a``, clipped to the bound), ``[v_a, a_a]`` the
+    motion presented at ``t_a`` (:func:`presented`: the sampled motion does
+    not change between the anchor time and the next field update), ``tau =
+    t - t_a`` clipped to [0, h].
+    """
+    m = params[2]
+    va = np.empty(6)
+    presented(motion, before, clock, anchor[3], params[0], m, va)
+    tau = min(max(t - anchor[3], 0.0), params[1])
+    t2 = 0.5 * tau
+    wx = va[0] + t2 * va[3]
+    wy = va[1] + t2 * va[4]
+    wz = va[2] + t2 * va[5]
+    k = _clip_factor(m, wx, wy, wz)
+    if k != 1.0:
+        wx, wy, wz = k * wx, k * wy, k * wz
+    out[0] = anchor[0] + tau * wx
+    out[1] = anchor[1] + tau * wy
+    out[2] = anchor[2] + tau * wz
+
+
+@_jit
+def command_at(anchor, reference, motion, before, activation, clock, fault, t, params, out):
+    """The command at time t [s]: ``out`` = [p_d (3), v_d (3), a_d (3), activation, p_r (3)]
+    (the reference ``p_r`` [m]: its anchor moved on as the desired position).
+
+    A faulty field update at or after the anchor time holds the command where
+    the field anchored it (the measured tip), with zero motion, until the
+    next anchor time re-anchors on the tip.
+    """
+    held = fault[0] != 0.0 and clock[0] >= anchor[3]
+    if held:
+        for i in range(3):
+            out[i] = motion[i]
+    else:
+        desired_at(anchor, motion, before, clock, t, params, out)
+    va = np.empty(6)
+    presented(motion, before, clock, t, params[0], params[2], va)
+    for i in range(6):
+        out[3 + i] = va[i]
+    period = params[0]
+    tau = min(max(t - clock[0], 0.0), period)
+    out[9] = activation[0] + (tau / period) * (activation[1] - activation[0])
+    r = np.empty(3)
+    _reference_now(reference, anchor, out, params[11] != 0.0 and not held, r)
+    for i in range(3):
+        out[10 + i] = r[i]
+
+
+@_jit
+def leashed(px, py, pz, qx, qy, qz, leash, out):
+    """The point q [m] moved to within ``leash`` [m] of p, into ``out[0:3]``.
+
+    q itself if it is within the leash, else the point at that distance from
+    p towards q; p if q is not finite.
+    """
+    dx, dy, dz = qx - px, qy - py, qz - pz
+    n = math.sqrt(dx * dx + dy * dy + dz * dz)
+    if not math.isfinite(n):
+        out[0], out[1], out[2] = px, py, pz
+        return
+    s = 1.0 if n <= leash else leash / n
+    out[0], out[1], out[2] = px + s * dx, py + s * dy, pz + s * dz
+
+
+@_jit
+def _reference_now(reference, anchor, p_d, separate, out):
+    """The reference now: its anchor moved on by what the desired position moved on from
+    its own (the desired position itself where the reference is not kept apart)."""
+    if separate:
+        out[0] = reference[0] + p_d[0] - anchor[0]
+        out[1] = reference[1] + p_d[1] - anchor[1]
+        out[2] = reference[2] + p_d[2] - anchor[2]
+    else:
+        out[0], out[1], out[2] = p_d[0], p_d[1], p_d[2]
+
+
+@_jit
+def leash_step(p, p_d, v_d, reference, anchor, memory, shrink, active, faulty, params, out):
+    """The leashes at an anchor time: ``out`` = [reference (3), anchor (3), reference leash,
+    leash factor] for the measured tip p (finite) and the desired position and velocity
+    ``p_d``, ``v_d`` presented now.
+
+    While the last update was a fault (``faulty``) both points are the tip
+    and the leashes are kept. Under a speed bound m the leash's factor
+    follows ``1 - (|v_d| / m - knee) / (1 - knee)`` (clipped to [0, 1]) at a
+    rate of at most ``h / knee_time``. The reference leash shrinks towards
+    the leash at ``(reference_leash - leash) h / reference_memory`` per step
+    while the tip is more than a leash off a reference that is not fully
+    active (``active`` False), or the presented speed is above the knee, and
+    grows back at that rate otherwise.
+    """
+    h, m, leash, memory_max = params[1], params[2], params[3], params[4]
+    if faulty:
+        for i in range(3):
+            out[i] = p[i]
+            out[3 + i] = p[i]
+        out[6], out[7] = memory, shrink
+        return
+    target = 1.0
+    if m > 0.0:
+        knee = params[6]
+        speed = norm3(v_d[0], v_d[1], v_d[2])
+        excess = speed / m - knee
+        target = min(1.0, max(0.0, 1.0 - excess / (1.0 - knee)))
+        step = h / params[7]
+        shrink = min(shrink + step, max(shrink - step, target))
+    tmp = np.empty(3)
+    if params[11] == 0.0:
+        leashed(p[0], p[1], p[2], p_d[0], p_d[1], p_d[2], leash * shrink, tmp)
+        for i in range(3):
+            out[i] = tmp[i]
+            out[3 + i] = tmp[i]
+        out[6], out[7] = memory, shrink
+        return
+    _reference_now(reference, anchor, p_d, True, tmp)
+    off = (norm3(tmp[0] - p[0], tmp[1] - p[1], tmp[2] - p[2]) > leash and not active) or \
+        target < 1.0
+    rate = (memory_max - leash) * h / params[5]
+    memory = max(leash, memory - rate) if off else min(memory_max, memory + rate)
+    r = np.empty(3)
+    leashed(p[0], p[1], p[2], tmp[0], tmp[1], tmp[2], memory, r)
+    leashed(p[0], p[1], p[2], r[0], r[1], r[2], leash * shrink, tmp)
+    for i in range(3):
+        out[i] = r[i]
+        out[3 + i] = tmp[i]
+    out[6], out[7] = memory, shrink
+
+
+@_jit
+def drag(p, reference, reference_leash, v, onset, speed, out):
+    """How hard the tip drags the reference: ``s u`` into ``out[0:3]`` [-], ``|s u| = s``.
+
+    ``u`` is the unit vector from the reference to the tip p [m] and ``s =
+    S((d / r - onset) / (1 - onset)) S(v . u / speed)``, S the C2
+    smoothstep, for the tip at distance d from the reference on its leash r
+    [m], moving at v [m/s]: 0 while the tip is within ``onset`` of the
+    reference leash or does not move away from the reference, 1 where it
+    moves away at ``speed`` or faster on the full leash. Zero for ``r <=
+    0``, the tip on the reference, or a velocity that is not finite.
+    """
+    dx, dy, dz = p[0] - reference[0], p[1] - reference[1], p[2] - reference[2]
+    d = math.sqrt(dx * dx + dy * dy + dz * dz)
+    out[0], out[1], out[2] = 0.0, 0.0, 0.0
+    if not reference_leash > 0.0 or not d > 0.0:
+        return
+    away = (v[0] * dx + v[1] * dy + v[2] * dz) / d
+    if not math.isfinite(away):
+        return
+    k = _smoothstep((d / reference_leash - onset) / (1.0 - onset)) * \
+        _smoothstep(away / speed) / d
+    out[0], out[1], out[2] = k * dx, k * dy, k * dz
+
+
+@_jit
+def _drag_step(p, reference, reference_leash, v, previous, params, out):
+    """:func:`drag`, moved from ``previous`` (3,) by at most ``h / drag time``."""
+    drag(p, reference, reference_leash, v, params[8], params[9], out)
+    dx, dy, dz = out[0] - previous[0], out[1] - previous[1], out[2] - previous[2]
+    n = math.sqrt(dx * dx + dy * dy + dz * dz)
+    step = params[1] / params[10]
+    if n > step:
+        s = step / n
+        out[0] = previous[0] + dx * s
+        out[1] = previous[1] + dy * s
+        out[2] = previous[2] + dz * s
+
+
+@_jit
+def governor_step(p, p_ok, v, v_connected, t, initializing, tick, motion, before, activation,
+                  clock, fault, reference, anchor, leashes, drag_, params):
+    """One anchor time of the reference governor, written in place.
+
+    Reads the sampler's arrays as they were before this instant and the
+    measured tip ``p``, ``v`` [m], [m/s]; updates ``reference``, ``anchor``
+    ([p_a (3), t_a]), ``leashes`` and ``drag_`` (their old values on entry).
+    ``tick``: the field is sampled at this instant too. The leashes put the
+    reference within the reference leash of the tip and the anchor within
+    the leash towards it (:func:`leash_step`); where this instant's field
+    update is the first one both are the tip; without a finite tip the
+    desired position runs on along its own motion (at a field update: where
+    the field was last evaluated).
+    """
+    h, leash = params[1], params[3]
+    first = tick and (clock[1] == 0.0 or not clock[0] < t)
+    faulty = fault[0] != 0.0
+    p_d = np.empty(3)
+    desired_at(anchor, motion, before, clock, t, params, p_d)
+    if p_ok:
+        memory, shrink = leashes[0], leashes[1]
+        out = np.empty(8)
+        if leash > 0.0:
+            va = np.empty(6)
+            presented(motion, before, clock, t, params[0], params[2], va)
+            leash_step(p, p_d, va, reference, anchor, memory, shrink, activation[1] >= 1.0,
+                       faulty, params, out)
+        else:
+            for i in range(3):
+                out[i] = p[i]
+                out[3 + i] = p[i]
+            out[6], out[7] = memory, shrink
+        if first:                             # the field anchored on the tip
+            for i in range(3):
+                out[i] = p[i]
+                out[3 + i] = p[i]
+            out[6] = memory
+            if initializing or h == params[0]:          # (no re-anchoring between updates)
+                out[7] = shrink
+        for i in range(3):
+            reference[i] = out[i]
+            anchor[i] = out[3 + i]
+        leashes[0], leashes[1] = out[6], out[7]
+        if faulty or not v_connected or not (params[4] > leash):
+            drag_[0], drag_[1], drag_[2] = 0.0, 0.0, 0.0
+        else:
+            previous = drag_.copy()
+            _drag_step(p, reference, leashes[0], v, previous, params, drag_)
+    else:
+        if tick:           # a blind update: where the field was last evaluated
+            for i in range(3):
+                reference[i] = motion[i]
+                anchor[i] = motion[i]
+        else:              # a blind step: where the desired position would have been
+            r = np.empty(3)
+            _reference_now(reference, anchor, p_d, params[11] != 0.0, r)
+            for i in range(3):
+                reference[i] = r[i]
+                anchor[i] = p_d[i]
+        drag_[0], drag_[1], drag_[2] = 0.0, 0.0, 0.0
+    anchor[3] = t
+
+
+# ------------------------------------------------------------ dispatch
+def _pure_python_twins() -> dict:
+    """The module's compiled functions as plain Python, calling one another's plain versions."""
+    namespace = dict(globals())
+    for name, value in globals().items():
+        fn = getattr(value, "py_func", None)
+        if fn is not None:
+            namespace[name] = types.FunctionType(fn.__code__, namespace, fn.__name__,
+                                                 fn.__defaults__, fn.__closure__)
+    return namespace
+
+
+#: name -> the pure-Python version of this module's function of that name.
+PURE_PYTHON = {name: fn for name, fn in _pure_python_twins().items()
+               if name in __all__ and callable(fn) and name != "call"}
+
+
+def call(name: str, *args):
+    """Run this module's function ``name`` compiled, or as plain Python where numba cannot
+    (as :func:`drake_flowfield.robot._law_kernel.call`)."""
+    if _numba.ENABLED and _numba.ready():
+        try:
+            return globals()[name](*args)
+        except _numba.NUMBA_ERRORS as err:
+            _numba.disable(err)
+    return PURE_PYTHON[name](*args)
+
+
+@register_warmup
+def _warmup():
+    """Call the kernels once with the argument types their callers pass."""
+    z = np.zeros
+    params = CommandParams(0.01, 0.001, 0.25).vector()
+    governor_step(z(3), True, z(3), True, 0.0, False, True, z(9), z(6), np.ones(2), z(5),
+                  z(1), z(3), z(4), np.array([0.015, 1.0]), z(3), params)
+    out = z(8)
+    leash_step(z(3), z(3), z(6), z(3), z(4), 0.015, 1.0, True, False, params, out)
+    presented(z(9), z(6), z(5), 0.0, 0.01, 0.0, z(6))
+    desired_at(z(4), z(9), z(6), z(5), 0.0, params, z(3))
+    command_at(z(4), z(3), z(9), z(6), np.ones(2), z(5), z(1), 0.0, params, z(13))

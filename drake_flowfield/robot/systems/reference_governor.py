@@ -1,0 +1,169 @@
+"""ReferenceGovernor: the desired motion between field updates, on its leashes (eq. 7)."""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
+
+from drake_flowfield import _validate
+from drake_flowfield.robot import _command_kernel as kernel
+from drake_flowfield.robot.systems._checks import all_finite
+
+__all__ = ["ReferenceGovernor", "SAMPLE_SIZES"]
+
+#: The sampler's groups the governor reads, in the order of its ``sample`` input.
+SAMPLE_SIZES = (("motion", 9), ("before", 6), ("activation_pair", 2), ("clock", 5),
+                ("fault", 1))
+
+
+class ReferenceGovernor(LeafSystem):
+    """The desired tip motion presented between field updates, anchored within a leash.
+
+    .. pydrake_system::
+
+        name: ReferenceGovernor
+        input_ports:
+        - p_WT
+        - v_WT
+        - sample
+        output_ports:
+        - desired_WT
+        - activation
+        - drag
+        - governor_state
+        - p_WT_desired
+        - v_WT_desired
+        - a_WT_desired
+        - p_WT_reference
+
+    At every anchor time ``t_j`` (a multiple of the anchor period h, which
+    divides the field period dt) it re-anchors eq. (7) on the measured tip
+    (:func:`~drake_flowfield.robot._command_kernel.governor_step`): the
+    reference (where the field is evaluated) runs on along the sampled
+    motion until the tip is its reference leash away; the position anchor
+    ``p_a`` is within the leash of the tip towards the reference; from it
+    the desired position advances with the motion presented at the anchor
+    time::
+
+        p_d(t) = p_a + (t - t_j) w,   w = v_d(t_j) + (t - t_j) a_d(t_j) / 2
+        v_d(t) = v_k + (t - t_k) a_k + b(t) dv,   a_d(t) = a_k + b(t) da
+
+    with ``b`` the C2 fade of the blend ``[dv, da]`` from what was presented
+    before the last field update, the velocity and ``w`` clipped to the speed
+    bound (:func:`~drake_flowfield.robot._command_kernel.command_at`). The
+    drag ``s u`` (``|s u| <= 1``) says how hard a hand moving the tip away
+    from the reference drags it, eased over at least the drag time. Under
+    the speed bound the leash shrinks above its knee.
+
+    Its state, in named groups: ``reference`` (3) [m], ``anchor`` (4)
+    ``[p_a (3) [m], t_j [s]]``, ``leashes`` (2) ``[reference leash [m],
+    leash factor [-]]``, ``drag`` (3) [-].
+
+    Input ports
+    -----------
+    p_WT : (3,) measured tip position, world frame [m].
+    v_WT : (3,) measured tip velocity, world frame [m/s] (for the drag; not
+        connected: no drag).
+    sample : (23,) the :class:`FieldSampler`'s ``motion``, ``before``,
+        ``activation_pair``, ``clock`` and ``fault``, stacked (:data:`SAMPLE_SIZES`).
+
+    Output ports
+    ------------
+    desired_WT : (9,) ``[p; v; a]`` desired at the context's time [m, m/s, m/s^2].
+    activation : (1,) the activation in [0, 1] at the context's time,
+        interpolated over the field period from the previous update's to the last's.
+    drag : (3,) ``s u`` [-], zero after a faulty update, while blind and
+        without a reference apart from the desired position.
+    governor_state : (9,) ``[reference, anchor, leashes]`` for the sampler.
+    p_WT_desired, v_WT_desired, a_WT_desired : (3,) each, the parts of ``desired_WT``.
+    p_WT_reference : (3,) the reference at the context's time [m].
+
+    Parameters
+    ----------
+    params : CommandParams
+    p_WT_initial : array, shape (3,), optional
+        Where the anchors start before the initialisation (default the origin).
+    """
+
+    def __init__(self, params, *, p_WT_initial=None):
+        super().__init__()
+        self._params = params
+        self._vector = params.vector()
+        self._per_update = int(round(params.period / params.anchor_period))
+        p0 = np.zeros(3) if p_WT_initial is None else \
+            _validate.vector(p_WT_initial, "p_WT_initial", 3)
+        self._p_port = self.DeclareVectorInputPort("p_WT", 3)
+        self._v_port = self.DeclareVectorInputPort("v_WT", 3)
+        self._sample_port = self.DeclareVectorInputPort(
+            "sample", sum(n for _, n in SAMPLE_SIZES))
+        bounds = np.cumsum([0] + [n for _, n in SAMPLE_SIZES])
+        self._sample_slices = [slice(a, b) for a, b in zip(bounds[:-1], bounds[1:])]
+        groups = (("reference", p0), ("anchor", np.concatenate([p0, [0.0]])),
+                  ("leashes", [params.leash.effective_reference_leash, 1.0]),
+                  ("drag", np.zeros(3)))
+        self._groups = [self.DeclareDiscreteState(np.asarray(x0, dtype=float))
+                        for _, x0 in groups]
+        self._index = dict(zip((name for name, _ in groups), self._groups))
+        self.DeclareInitializationDiscreteUpdateEvent(self._Initialize)
+        self.DeclarePeriodicDiscreteUpdateEvent(params.anchor_period, 0.0, self._Step)
+        self.DeclareStateOutputPort("drag", self._index["drag"])
+        self.DeclareVectorOutputPort(
+            "governor_state", 9, self.CalcGovernorState,
+            prerequisites_of_calc={self.discrete_state_ticket(self._index[name])
+                                   for name in ("reference", "anchor", "leashes")})
+        now = {self.discrete_state_ticket(self._index["anchor"]),
+               self.discrete_state_ticket(self._index["reference"]), self.time_ticket(),
+               self.input_port_ticket(self._sample_port.get_index())}
+        self._command = self.DeclareCacheEntry(
+            "command", ValueProducer(allocate=AbstractValue.Make(np.zeros(13)).Clone,
+                                     calc=self._CalcCommand), now)
+        for name, size, part in (("desired_WT", 9, slice(0, 9)), ("activation", 1, slice(9, 10)),
+                                 ("p_WT_desired", 3, slice(0, 3)),
+                                 ("v_WT_desired", 3, slice(3, 6)),
+                                 ("a_WT_desired", 3, slice(6, 9)),
+                                 ("p_WT_reference", 3, slice(10, 13))):
+            self.DeclareVectorOutputPort(
+                name, size, lambda context, output, part=part:
+                output.SetFromVector(self._command.Eval(context)[part]),
+                prerequisites_of_calc={self._command.ticket()})
+
+    @property
+    def params(self):
+        """The CommandParams."""
+        return self._params
+
+    # ---------------------------------------------------------------- update
+    def _Update(self, context, discrete_state, initializing):
+        p = self._p_port.Eval(context)
+        v_connected = self._v_port.HasValue(context)
+        v = self._v_port.Eval(context) if v_connected else np.zeros(3)
+        s = self._sample_port.Eval(context)
+        t = context.get_time()
+        tick = initializing or \
+            int(round(t / self._params.anchor_period)) % self._per_update == 0
+        x = [discrete_state.get_mutable_vector(i).get_mutable_value() for i in self._groups]
+        kernel.call("governor_step", p, all_finite(p), v, v_connected, t, initializing, tick,
+                    *(s[i] for i in self._sample_slices), *x, self._vector)
+
+    def _Initialize(self, context, discrete_state):
+        self._Update(context, discrete_state, True)
+
+    def _Step(self, context, discrete_state):
+        self._Update(context, discrete_state, False)
+
+    # --------------------------------------------------------------- outputs
+    def _CalcCommand(self, context, value):
+        """The cache entry: [p_d, v_d, a_d, activation, p_r] (13,) at the context's time."""
+        s = self._sample_port.Eval(context)
+        motion, before, activation, clock, fault = (s[i] for i in self._sample_slices)
+        out = value.get_mutable_value()
+        kernel.call("command_at", context.get_discrete_state(self._index["anchor"]).get_value(),
+                    context.get_discrete_state(self._index["reference"]).get_value(),
+                    motion, before, activation, clock, fault, context.get_time(), self._vector,
+                    out)
+
+    def CalcGovernorState(self, context, output: BasicVector):
+        output.SetFromVector(np.concatenate(
+            [context.get_discrete_state(self._index[name]).get_value()
+             for name in ("reference", "anchor", "leashes")]))
