@@ -96,12 +96,13 @@ def _drawing_setup(field, p_start_W, q0):
 
 def bench_control_step(n_steps: int = 10_000, field=None, p_start_W=None, q0=None, *,
                        repeats: int = 3, seed: int = 0) -> dict:
-    """Benchmark 1: one FlowFieldSource update plus one ImpedanceController update.
+    """Benchmark 1: one field update, one governor step and one ImpedanceController update.
 
     Each step sets a new arm state (the drawing posture plus a small random
     offset, so that the tip stays in the field's region), evaluates the
-    source's periodic update (which pulls the tip state through Drake's
-    caches), stores it in the source's state, then evaluates the controller's
+    FieldSampler's and then the ReferenceGovernor's periodic update (which
+    pull the tip state through Drake's caches), stores each in its system's
+    state, then evaluates the controller's
     periodic update (torque from M, J, bias and gravity at that state). The
     two evaluations are timed together with ``time.perf_counter_ns``.
 
@@ -121,10 +122,17 @@ def bench_control_step(n_steps: int = 10_000, field=None, p_start_W=None, q0=Non
     built = MakeArmDiagram(field, q0=q0, controller=dict(period=1e-3), log_period=0.01)
     plant, instance = built.plant, built.instance
     source, controller = built.systems["source"], built.systems["controller"]
+    sampler, governor = source.sampler, source.governor
     root = built.diagram.CreateDefaultContext()
     plant_ctx = plant.GetMyMutableContextFromRoot(root)
-    source_ctx = source.GetMyMutableContextFromRoot(root)
+    sampler_ctx = sampler.GetMyMutableContextFromRoot(root)
+    governor_ctx = governor.GetMyMutableContextFromRoot(root)
     ctrl_ctx = controller.GetMyMutableContextFromRoot(root)
+
+    def source_update():
+        """One field update and one governor step, each stored in its system's state."""
+        sampler_ctx.SetDiscreteState(sampler.EvalUniquePeriodicDiscreteUpdate(sampler_ctx))
+        governor_ctx.SetDiscreteState(governor.EvalUniquePeriodicDiscreteUpdate(governor_ctx))
     rng = np.random.default_rng(seed)
     nq = plant.num_positions(instance)
     dq = 0.01 * rng.standard_normal((repeats * n_steps, nq))
@@ -132,7 +140,7 @@ def bench_control_step(n_steps: int = 10_000, field=None, p_start_W=None, q0=Non
     # Warm up (first calls allocate caches).
     for i in range(min(50, n_steps)):
         plant.SetPositionsAndVelocities(plant_ctx, instance, np.concatenate([q0 + dq[i], dv[i]]))
-        source_ctx.SetDiscreteState(source.EvalUniquePeriodicDiscreteUpdate(source_ctx))
+        source_update()
         controller.EvalUniquePeriodicDiscreteUpdate(ctrl_ctx)
     times = np.empty(repeats * n_steps)
     checksum = 0.0
@@ -144,7 +152,7 @@ def bench_control_step(n_steps: int = 10_000, field=None, p_start_W=None, q0=Non
             x = np.concatenate([q0 + dq[i], dv[i]])
             plant.SetPositionsAndVelocities(plant_ctx, instance, x)
             t0 = clock()
-            source_ctx.SetDiscreteState(source.EvalUniquePeriodicDiscreteUpdate(source_ctx))
+            source_update()
             u = controller.EvalUniquePeriodicDiscreteUpdate(ctrl_ctx).get_vector(0).get_value()
             times[i] = (clock() - t0) * 1e-3
             checksum += float(np.abs(u).sum())

@@ -241,8 +241,14 @@ def plot_tip_paths(runs: dict, demos_by_skill: dict, path, *, release_points=Non
 
 
 def plot_tracking(t, v_desired, v_actual, a_desired, a_actual, path, *, phases=None,
-                  title: str = ""):
+                  title: str = "", p_actual=None, p_desired=None, p_reference=None):
     """Fig. 5: desired against actual tip velocity and acceleration (per axis).
+
+    With ``p_actual`` and ``p_reference`` (N, 3) [m] (a run file's ``p_WT`` and
+    ``p_WT_reference``; ``p_desired`` its ``p_WT_desired``, optional) a last
+    row shows how far the reference and the desired position are from the tip
+    [mm]: while a push holds the tip the reference runs on along the field,
+    up to its leash, and the desired position stays within its leash.
 
     Parameters
     ----------
@@ -257,7 +263,12 @@ def plot_tracking(t, v_desired, v_actual, a_desired, a_actual, path, *, phases=N
     title : str
         What the figure shows (e.g. the scheme and the skills), above it.
     """
-    fig, axes = plt.subplots(3, 2, figsize=(12, 7.5), sharex=True)
+    with_reference = p_actual is not None and p_reference is not None
+    fig = plt.figure(figsize=(12, 9.5 if with_reference else 7.5))
+    grid = fig.add_gridspec(4 if with_reference else 3, 2)
+    first = fig.add_subplot(grid[0, 0])
+    axes = np.array([[first if (i, j) == (0, 0) else fig.add_subplot(grid[i, j], sharex=first)
+                      for j in range(2)] for i in range(3)])
     names = ("x", "y", "z")
     for i in range(3):
         for j, (des, act, unit) in enumerate(((v_desired, v_actual, "m/s"),
@@ -271,8 +282,26 @@ def plot_tracking(t, v_desired, v_actual, a_desired, a_actual, path, *, phases=N
             if i == 0:
                 ax.set_title("tip velocity" if j == 0 else "tip acceleration")
                 ax.legend(loc="upper right", fontsize=8)
-    for ax in axes[-1]:
+    if with_reference:
+        for ax in axes.ravel():
+            ax.tick_params(labelbottom=False)
+        ax = fig.add_subplot(grid[3, :], sharex=first)
+        p_actual = np.asarray(p_actual)
+        ax.plot(t, 1e3 * np.linalg.norm(np.asarray(p_reference) - p_actual, axis=1),
+                color="tab:green", lw=1.0, label="reference")
+        if p_desired is not None:
+            ax.plot(t, 1e3 * np.linalg.norm(np.asarray(p_desired) - p_actual, axis=1),
+                    color="tab:red", lw=1.0, ls="--", label="desired position")
+        for t0, t1, _ in phases or ():
+            ax.axvspan(t0, t1, color="tab:blue", alpha=0.12)
+        ax.set_ylabel("from the tip [mm]")
+        ax.legend(loc="upper right", fontsize=8)
         ax.set_xlabel("time [s] (shaded: the human holds the tip)")
+    else:
+        for ax in axes[:2].ravel():
+            ax.tick_params(labelbottom=False)
+        for ax in axes[-1]:
+            ax.set_xlabel("time [s] (shaded: the human holds the tip)")
     if title:
         fig.suptitle(title, fontsize=11)
     return _save(fig, path)

@@ -81,6 +81,8 @@ def write_run_figures(out, cfg, logs, field, demos_by_skill) -> list:
                             title=title),
         figures.plot_tracking(t, logs["v_WT_desired"], logs["v_WT"], logs["a_WT_desired"],
                               actual_acceleration(t, logs["v_WT"]),
-                              out / f"{stem}_tracking.png", phases=phases(cfg), title=title),
+                              out / f"{stem}_tracking.png", phases=phases(cfg), title=title,
+                              p_actual=logs["p_WT"], p_desired=logs.get("p_WT_desired"),
+                              p_reference=logs.get("p_WT_reference")),
     ]
     return paths

@@ -28,7 +28,8 @@ __all__ = ["RUN_KEYS", "away_point", "path_point", "human_segments", "controller
 
 #: The arrays of a run file (see the README's file formats).
 RUN_KEYS = ("t", "q", "p_WT", "v_WT", "p_WT_desired", "v_WT_desired", "a_WT_desired",
-            "weights", "activation", "tau", "power", "energy", "f_human")
+            "p_WT_reference", "drag", "weights", "activation", "tau", "power", "energy",
+            "f_human")
 
 
 def _start_point(demos):

@@ -51,13 +51,17 @@ def AddFlowFieldSource(builder, field, tip_state, *, period=0.01, factory=FlowFi
                        **kwargs):
     """Add a :class:`FlowFieldSource` fed by ``tip_state``'s ``p_WT`` and ``v_WT``.
 
+    ``tip_state`` None leaves the inputs to be connected (e.g. to the
+    controller's ``p_WT`` and ``v_WT``, computed from its own plant context).
+
     ``factory(field, period, **kwargs)`` builds it (default the class itself;
     e.g. a subclass that models faults of the update).
     """
     source = builder.AddSystem(factory(field, period, **kwargs))
     source.set_name("flow_field_source")
-    builder.Connect(tip_state.GetOutputPort("p_WT"), source.GetInputPort("p_WT"))
-    builder.Connect(tip_state.GetOutputPort("v_WT"), source.GetInputPort("v_WT"))
+    if tip_state is not None:
+        builder.Connect(tip_state.GetOutputPort("p_WT"), source.GetInputPort("p_WT"))
+        builder.Connect(tip_state.GetOutputPort("v_WT"), source.GetInputPort("v_WT"))
     return source
 
 

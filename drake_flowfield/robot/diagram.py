@@ -324,7 +324,9 @@ def _AddControl(builder, parts, control: ControlConfig, field, measured, source_
             plant.time_step() if plant.time_step() > 0 else 1e-3)
         source_options.setdefault("anchor_period", _anchor_period(control.field_period,
                                                                   torque_period))
-        desired = AddFlowFieldSource(builder, field, systems["tip"], period=control.field_period,
+        # The source reads the measured tip from the controller (its plant context at the
+        # measured state): one kinematics update per control step.
+        desired = AddFlowFieldSource(builder, field, None, period=control.field_period,
                                      factory=source_factory or FlowFieldSource,
                                      **source_options)
         systems["source"] = desired
@@ -333,6 +335,9 @@ def _AddControl(builder, parts, control: ControlConfig, field, measured, source_
     systems["controller"] = AddImpedanceController(
         builder, plant, instance, frame, desired=desired, estimated_state=measured,
         **controller_options)
+    if field is not None:
+        for name in ("p_WT", "v_WT"):
+            builder.Connect(systems["controller"].GetOutputPort(name), desired.GetInputPort(name))
     return systems
 
 
@@ -352,6 +357,9 @@ def _AddLogsAndExports(builder, built: ArmDiagram, log_period):
         ports["source_fault"] = ("source.fault", source.GetOutputPort("fault"))
         if source.HasOutputPort("activation"):
             ports["activation"] = ("source.activation", source.GetOutputPort("activation"))
+        for name in ("p_WT_reference", "drag"):
+            if source.HasOutputPort(name):
+                ports[name] = (f"source.{name}", source.GetOutputPort(name))
     ports["tau"] = ("controller.actuation", ctrl.GetOutputPort("actuation"))
     ports["fault"] = ("controller.fault", ctrl.GetOutputPort("fault"))
     ports["power"] = ("controller.power", ctrl.GetOutputPort("power"))

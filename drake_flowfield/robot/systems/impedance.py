@@ -22,6 +22,7 @@ __all__ = ["EnergyTank", "FreeSpace", "ImpedanceController", "ImpedanceGains", "
 TASKS = ("pose", "position")
 #: How the desired motion comes in: three ports, or one stacked (9,) port.
 DESIRED_INPUTS = ("separate", "stacked")
+_NAN3 = np.full(3, np.nan)
 
 
 def rotation_error(R_WT, R_WD) -> np.ndarray:
@@ -145,6 +146,8 @@ class ImpedanceController(LeafSystem):
         - fault
         - power
         - energy
+        - p_WT
+        - v_WT
 
     Every ``period`` (sample-and-hold) it computes, from the plant's
     ``CalcMassMatrix``, ``CalcJacobianSpatialVelocity`` (kV),
@@ -252,6 +255,10 @@ class ImpedanceController(LeafSystem):
         actuation as joint torques).
     energy : (3,) ``[injected, level, returned]`` [J]: the integral of
         ``power``, the energy tank's level, the dissipation returned to it.
+    p_WT, v_WT : (3,) each: the tip's position [m] and translational velocity
+        [m/s] in the world frame at the estimated state, from the plant context
+        the law uses (NaN where that state is not finite): a source that reads
+        them costs no second kinematics update.
 
     Parameters
     ----------
@@ -420,6 +427,11 @@ class ImpedanceController(LeafSystem):
         self.DeclareStateOutputPort("fault", self._fault_index)
         self.DeclareStateOutputPort("power", self._power_index)
         self.DeclareStateOutputPort("energy", self._energy_index)
+        at_state = {self._plant_context_entry.ticket()}
+        self.DeclareVectorOutputPort("p_WT", 3, self.CalcTipPosition,
+                                     prerequisites_of_calc=at_state)
+        self.DeclareVectorOutputPort("v_WT", 3, self.CalcTipVelocity,
+                                     prerequisites_of_calc=at_state)
 
     # ------------------------------------------------------------------ info
     @property
@@ -474,6 +486,18 @@ class ImpedanceController(LeafSystem):
         if not all_finite(x):
             return x, None
         return x, self._plant_context_entry.Eval(context)
+
+    def CalcTipPosition(self, context, output):
+        """p_WT (3,) [m] at the estimated state (NaN if it is not finite)."""
+        _, plant_context = self._PlantContext(context)
+        output.SetFromVector(_NAN3 if plant_context is None else self._plant.CalcPointsPositions(
+            plant_context, self._frame, self._p_TT, self._world).reshape(3))
+
+    def CalcTipVelocity(self, context, output):
+        """v_WT (3,) [m/s] at the estimated state (NaN if it is not finite)."""
+        _, plant_context = self._PlantContext(context)
+        output.SetFromVector(_NAN3 if plant_context is None else
+                             self._frame.CalcSpatialVelocityInWorld(plant_context).translational())
 
     def _Initialize(self, context, discrete_state):
         _, plant_context = self._PlantContext(context)
