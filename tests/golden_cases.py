@@ -64,10 +64,12 @@ def _kept(logs, t_grasp=np.inf):
             "tau": np.asarray(logs["tau"])[keep], "t_grasp": np.array(float(t_grasp))}
 
 
-def _run(field, q0, duration, segments=(), **kwargs):
+def _run(field, q0, duration, segments=(), max_speed=MAX_SPEED, **kwargs):
+    """The closed loop of ``field`` (bounded at ``max_speed``, given explicitly)."""
     from drake_flowfield.robot.diagram import MakeArmDiagram, simulate
 
-    built = MakeArmDiagram(field, q0=q0, segments=list(segments), log_period=1e-3, **kwargs)
+    built = MakeArmDiagram(_bounded(field, max_speed), q0=q0, segments=list(segments),
+                           log_period=1e-3, max_speed=max_speed, **kwargs)
     return simulate(built, duration)
 
 
@@ -78,7 +80,7 @@ def push_inside_a_region():
 
     field = _skill("A_gated")
     push = PushSegment(1.5, 1.7, [0.0, 6.0, 8.0])
-    return _kept(_run(_bounded(field), _q0(_start(field)), 3.0, [push]))
+    return _kept(_run(field, _q0(_start(field)), 3.0, [push]))
 
 
 def drag_through_a_region():
@@ -89,12 +91,12 @@ def drag_through_a_region():
     field = _skill("B_gated")
     start = _start(field)
     t0, t_pull, ramp = 2.0, 0.3, 0.05
-    p0 = np.asarray(_run(_bounded(field), _q0(start), t0)["p_WT"])[-1]
+    p0 = np.asarray(_run(field, _q0(start), t0)["p_WT"])[-1]
     times = t0 + np.concatenate([[ramp], np.linspace(2 * ramp, t_pull, 12)])
     waypoints = p0 + 0.1 * (times - t0 - 0.5 * ramp)[:, None] * np.array([-1.0, 0.0, 0.0])
     pull = GraspSegment(t0, t0 + t_pull, waypoints, times=times, K_h=5000.0, D_h=150.0,
                         interpolation="spline", from_tip=True)
-    return _kept(_run(_bounded(field), _q0(start), t0 + t_pull + 0.7, [pull]))
+    return _kept(_run(field, _q0(start), t0 + t_pull + 0.7, [pull]))
 
 
 def pull_out_and_hold():
@@ -107,7 +109,7 @@ def pull_out_and_hold():
     away = start + np.array([-0.15, 0.0, 0.2])
     grasp = GraspSegment(1.0, 2.2, away[None, :], times=[2.0], K_h=500.0, D_h=30.0,
                          from_tip=True)
-    return _kept(_run(_bounded(field), _q0(start), 3.2, [grasp]), t_grasp=1.0)
+    return _kept(_run(field, _q0(start), 3.2, [grasp]), t_grasp=1.0)
 
 
 def _faulty(measurement=None, skip_times=(), duration=2.0):
@@ -124,8 +126,8 @@ def _faulty(measurement=None, skip_times=(), duration=2.0):
     )
 
     field = _skill("A_gated")
-    config = ArmDiagramConfig(arm=ArmConfig(q0=_q0(_start(field))),
-                              control=ControlConfig(controller=dict(R_WT_desired=R_WT_PEN_FORWARD)),
+    control = ControlConfig(controller=dict(R_WT_desired=R_WT_PEN_FORWARD), max_speed=MAX_SPEED)
+    config = ArmDiagramConfig(arm=ArmConfig(q0=_q0(_start(field))), control=control,
                               log_period=1e-3)
     built = BuildArmDiagram(config, _bounded(field), measurement=measurement,
                             source_factory=skipping_source_factory(skip_times))
@@ -158,7 +160,7 @@ def unbounded_gmm_pull():
     away = away_point({"A": letters[0], "B": letters[1]}, 0.25)
     grasp = GraspSegment(0.2, 2.5, np.array([away]), times=[2.2], K_h=500.0, D_h=30.0,
                          from_tip=True)
-    return _kept(_run(field, _q0(p_mid), 2.5, [grasp]), t_grasp=0.2)
+    return _kept(_run(field, _q0(p_mid), 2.5, [grasp], max_speed=0.0), t_grasp=0.2)
 
 
 CASES = {f.__name__: f for f in (push_inside_a_region, drag_through_a_region,

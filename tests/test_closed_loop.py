@@ -102,7 +102,7 @@ def test_tracking_the_circle_on_the_board():
     ctx = probe.plant.CreateDefaultContext()
     q0 = SolveTipIK(probe.plant, ctx, probe.tip_frame, center + [0.0, radius, 0.0],
                     R_WT_PEN_FORWARD, q_guess=WAM_DRAWING_POSTURE)
-    built = MakeArmDiagram(field, q0=q0, field_period=0.01)
+    built = MakeArmDiagram(field, q0=q0, field_period=0.01, max_speed=0.0)
     duration, settle = 6.0, 1.0  # starts on the circle at rest; judged after 1 s
     r = simulate(built, duration)
     m = r["t"] >= settle

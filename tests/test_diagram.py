@@ -51,7 +51,7 @@ def test_keywords_and_config_build_the_same_loop(both_forms):
         np.testing.assert_array_equal(a[key], b[key], err_msg=key)
     assert {"t", "q", "v", "p_WT", "v_WT", "p_WT_desired", "v_WT_desired", "a_WT_desired",
             "weights", "source_fault", "tau", "fault", "f_human", "grasping", "p_WH",
-            "activation", "power", "energy"} <= a.keys()
+            "activation", "power", "energy", "p_WT_reference", "drag"} <= a.keys()
     assert np.abs(a["f_human"]).max() == pytest.approx(5.0)
 
 
@@ -61,7 +61,8 @@ def test_exported_outputs_are_named_system_dot_port(both_forms):
                                    "tip_true.v_WT", "controller.actuation",
                                    "controller.fault", "controller.power",
                                    "controller.energy", "source.weights", "source.fault",
-                                   "source.activation", "source.desired_WT", "human.f_human_W",
+                                   "source.activation", "source.desired_WT",
+                                   "source.p_WT_reference", "source.drag", "human.f_human_W",
                                    "human.grasping", "human.p_WH", "scene_graph.query"}
     context = initial_context(built)
     p_WT = built.diagram.GetOutputPort("tip.p_WT").Eval(context)
@@ -81,7 +82,7 @@ def test_ports_use_drakes_names_and_one_name_per_signal(both_forms):
     inputs = {ctrl.get_input_port(i).get_name() for i in range(ctrl.num_input_ports())}
     outputs = {ctrl.get_output_port(i).get_name() for i in range(ctrl.num_output_ports())}
     assert inputs == {"estimated_state", "desired_WT", "activation", "drag"}
-    assert outputs == {"actuation", "fault", "power", "energy"}
+    assert outputs == {"actuation", "fault", "power", "energy", "p_WT", "v_WT"}
     point = built.diagram.GetSubsystemByName("human_point")
     assert point.HasOutputPort("p_WH") and point.HasOutputPort("v_WH")
     assert built.systems["human"].HasInputPort("p_WH")
@@ -99,3 +100,17 @@ def test_config_errors_name_the_setting():
         BuildArmDiagram(ArmDiagramConfig(arm=ArmConfig(tip_frame="nowhere")))
     with pytest.raises(ValueError, match="context"):
         simulate(None, 1.0, q0=np.zeros(7), context=object())
+
+
+def test_a_diagram_composed_in_python_is_bounded_as_a_scenario_is():
+    """MakeArmDiagram and BuildArmDiagram command a field under the scenarios' 0.25 m/s bound
+    unless asked for none; a field with a bound of its own keeps it."""
+    from drake_flowfield.learning.safety import DEFAULT_MAX_SPEED, BoundedField
+
+    field = _field()
+    made = MakeArmDiagram(field)
+    assert made.systems["source"].max_speed == DEFAULT_MAX_SPEED == 0.25
+    assert BuildArmDiagram(ArmDiagramConfig(), field).systems["source"].max_speed == 0.25
+    assert MakeArmDiagram(field, max_speed=0.0).systems["source"].max_speed is None
+    own = MakeArmDiagram(BoundedField(field, max_speed=0.1))
+    assert own.systems["source"].max_speed == 0.1

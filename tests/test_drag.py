@@ -225,7 +225,8 @@ def _pull(skill_file, drag_release, t0=3.0, t_pull=0.3, speed=0.1, max_speed=0.0
     if max_speed > 0:
         field = BoundedField(field, max_speed=max_speed)
     options = dict(drag_input=drag_release)
-    p0 = np.asarray(simulate(MakeArmDiagram(field, q0=WamPenIK(start), controller=options),
+    p0 = np.asarray(simulate(MakeArmDiagram(field, q0=WamPenIK(start), controller=options,
+                                            max_speed=max_speed),
                              t0)["p_WT"])[-1]
     ramp = 0.05
     times = t0 + np.concatenate([[ramp], np.linspace(2 * ramp, t_pull, 12)])
@@ -234,7 +235,7 @@ def _pull(skill_file, drag_release, t0=3.0, t_pull=0.3, speed=0.1, max_speed=0.0
     pull = GraspSegment(t0, t0 + t_pull, waypoints, times=times, K_h=5000.0, D_h=150.0,
                         interpolation="spline", from_tip=True)
     built = MakeArmDiagram(field, q0=WamPenIK(start), segments=[pull], log_period=1e-3,
-                           controller=options)
+                           controller=options, max_speed=max_speed)
     r = simulate(built, t0 + t_pull)
     t = np.asarray(r["t"]).reshape(-1)
     late = slice(np.searchsorted(t, t0 + 2 * t_pull / 3),

@@ -220,7 +220,8 @@ def test_release_at_half_a_metre_per_second_outside_every_region():
     q0, J, limits = posture(p0)
     V = np.array([0.0, 0.0, 0.0, 0.0, 0.5, 0.0])            # tip at 0.5 m/s along +y
     v0 = np.linalg.pinv(J) @ V
-    built = MakeArmDiagram(f, q0=q0, controller=CONTROLLER, log_period=LOG_PERIOD)
+    built = MakeArmDiagram(f, q0=q0, controller=CONTROLLER, log_period=LOG_PERIOD,
+                           max_speed=0.0)
     r = simulate(built, RECOVERY_TIME + 0.5, v0=v0)
     speed0 = np.linalg.norm(r["v_WT"][0])
     assert abs(speed0 - 0.5) < 1e-6

@@ -89,7 +89,8 @@ def test_free_space_push_is_light_and_the_tip_comes_to_rest(letters):
     p0 = away_point({"A": letters[0], "B": letters[1]}, 0.25)
     t0, t1 = 0.2, 0.7
     push = PushSegment(t0, t1, [-10.0, 0.0, 0.0])           # away from the board
-    built = MakeArmDiagram(field, q0=WamPenIK(p0), segments=[push], log_period=1e-3)
+    built = MakeArmDiagram(field, q0=WamPenIK(p0), segments=[push], log_period=1e-3,
+                           max_speed=0.0)
     r = simulate(built, t1 + 1.3)
     t = np.asarray(r["t"]).reshape(-1)
     speed = np.linalg.norm(r["v_WT"], axis=1)
@@ -117,7 +118,8 @@ def _hand_pull(letters, field):
     away = away_point({"A": letters[0], "B": letters[1]}, 0.25)
     grasp = GraspSegment(0.2, 2.5, np.array([away]), times=[2.2], K_h=HAND[0], D_h=HAND[1],
                          from_tip=True)
-    built = MakeArmDiagram(field, q0=WamPenIK(p_mid), segments=[grasp], log_period=1e-3)
+    built = MakeArmDiagram(field, q0=WamPenIK(p_mid), segments=[grasp], log_period=1e-3,
+                           max_speed=0.0)       # (the field's own bound, if any)
     r = simulate(built, 2.5)
     t = np.asarray(r["t"]).reshape(-1)
     return built, r, slice(np.searchsorted(t, 0.25), np.searchsorted(t, 2.45))

@@ -307,7 +307,7 @@ def test_closed_loop_is_the_same_with_and_without_kernels(kernels):
     paths = {}
     for on in (True, False):
         kernels(on)
-        built = MakeArmDiagram(field, q0=q0, field_period=0.01, log_period=0.01)
+        built = MakeArmDiagram(field, q0=q0, field_period=0.01, log_period=0.01, max_speed=0.0)
         paths[on] = simulate(built, 1.0)["p_WT"]
     travelled = float(np.sum(np.linalg.norm(np.diff(paths[False], axis=0), axis=1)))
     assert travelled > 0.01                                  # it drew something [m]

@@ -237,6 +237,7 @@ def _push_recovery(skill_file, leash, t0=4.5, force=None, reference_leash=REFERE
 
     def run(segments, duration):
         logs = simulate(MakeArmDiagram(field, q0=q0, segments=segments, log_period=0.01,
+                                       max_speed=0.0,
                                        source=dict(leash=leash,
                                                    reference_leash=reference_leash)),
                         duration)

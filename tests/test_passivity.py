@@ -70,7 +70,8 @@ def _circle_run(speed, duration, tank):
     probe = MakeArmDiagram(None, with_board=False)
     q0 = SolveTipIK(probe.plant, probe.plant.CreateDefaultContext(), probe.tip_frame,
                     center + [0.0, 0.10, 0.0], R_WT_PEN_FORWARD, q_guess=WAM_DRAWING_POSTURE)
-    built = MakeArmDiagram(field, q0=q0, log_period=H, controller={"energy_tank": tank})
+    built = MakeArmDiagram(field, q0=q0, log_period=H, controller={"energy_tank": tank},
+                           max_speed=0.0)
     return built, simulate(built, duration)
 
 

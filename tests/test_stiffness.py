@@ -195,7 +195,7 @@ def test_wam_draws_with_covariance_gains_stiffer_normal_to_the_board():
             segments = [PushSegment(1.0, 1.3, np.array([-20.0, 0.0, 0.0]), ramp=0.02)] \
                 if push else []
             built = MakeArmDiagram(f, q0=q0, covariance_gains=gains, log_period=0.01,
-                                   segments=segments)
+                                   segments=segments, max_speed=0.0)
             log = simulate(built, 2.0)
             assert np.all(np.isfinite(log["tau"])) and not np.any(log["fault"])
             assert np.all(np.abs(log["tau"]) <= built.systems["controller"].effort_limits + 1e-9)

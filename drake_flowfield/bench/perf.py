@@ -119,7 +119,9 @@ def bench_control_step(n_steps: int = 10_000, field=None, p_start_W=None, q0=Non
     n_steps = integer(n_steps, "n_steps", 1)
     repeats = integer(repeats, "repeats", 1)
     field, p_start_W, q0 = _drawing_setup(field, p_start_W, q0)
-    built = MakeArmDiagram(field, q0=q0, controller=dict(period=1e-3), log_period=0.01)
+    # The field as given, unbounded (max_speed=0), as the benchmark has always timed it.
+    built = MakeArmDiagram(field, q0=q0, controller=dict(period=1e-3), log_period=0.01,
+                           max_speed=0.0)
     plant, instance = built.plant, built.instance
     source, controller = built.systems["source"], built.systems["controller"]
     sampler, governor = source.sampler, source.governor
@@ -255,7 +257,7 @@ def bench_closed_loop(duration: float = 3.0, repeats: int = 3, field=None, p_sta
     for period in torque_periods:
         built = MakeArmDiagram(field, q0=q0, segments=_grasp_segments(p_start_W, duration),
                                time_step=time_step, controller=dict(period=period),
-                               field_period=0.01, log_period=0.01)
+                               field_period=0.01, log_period=0.01, max_speed=0.0)
         ours[period] = (built.diagram, built.plant, built.instance)
     walls = {"cpp": []}
     walls.update({p: [] for p in torque_periods})

@@ -423,7 +423,8 @@ def run_case(case: Case, model_data: dict) -> CaseResult:
     q0 = WamPenIK(np.array(case.p0))
 
     def run(segs):
-        logs = simulate(MakeArmDiagram(commanded, q0=q0, segments=segs, log_period=LOG_PERIOD),
+        logs = simulate(MakeArmDiagram(commanded, q0=q0, segments=segs, log_period=LOG_PERIOD,
+                                       max_speed=case.max_speed or 0.0),
                         case.duration)
         return np.asarray(logs["t"]).reshape(-1), np.asarray(logs["p_WT"]), logs
 

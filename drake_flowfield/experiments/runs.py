@@ -199,7 +199,7 @@ def scenario_diagram(cfg: ScenarioConfig, skills: dict, demos_by_skill: dict, *,
                            segments=segments, time_step=cfg.time_step,
                            field_period=cfg.field_period, controller=controller,
                            log_period=LOG_PERIOD, covariance_gains=gains, live_hand=live_hand,
-                           source=source_options(cfg))
+                           source=source_options(cfg), max_speed=cfg.max_speed or 0.0)
     return built, field, q0
 
 
@@ -284,7 +284,7 @@ def free_space_push(cfg: ScenarioConfig, skills: dict, demos_by_skill: dict,
                            field_period=cfg.field_period, controller=controller_options(cfg),
                            source=source_options(cfg),
                            segments=[PushSegment(t0, t1, magnitude * push_direction(direction))],
-                           log_period=log_period)
+                           log_period=log_period, max_speed=0.0)
     logs = simulate(built, t1 + 2.0)
     t = np.asarray(logs["t"]).reshape(-1)
     speed = np.linalg.norm(logs["v_WT"], axis=1)

@@ -35,6 +35,8 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput
 
 from drake_flowfield import _validate
+from drake_flowfield.learning.safety import (DEFAULT_MAX_ACCELERATION, DEFAULT_MAX_SPEED,
+                                             BoundedField)
 from drake_flowfield.learning.stiffness import CovarianceGains
 from drake_flowfield.robot.arm import (
     ARM7_DRAWING_POSTURE,
@@ -68,7 +70,6 @@ __all__ = [
     "ArmDiagram",
     "ArmDiagramConfig",
     "BuildArmDiagram",
-    "BuiltArmDiagram",
     "ControlConfig",
     "HumanConfig",
     "MakeArmDiagram",
@@ -129,6 +130,12 @@ class ControlConfig:
         a dict holds its keyword arguments ``k_min``, ``k_max``; ``K_default``
         and ``D_default`` default to the controller's gains). None: the
         controller's constant gains, as in the paper's experiments.
+    max_speed, max_acceleration : float
+        The field is commanded through a
+        :class:`~drake_flowfield.learning.safety.BoundedField` of these
+        bounds [m/s], [m/s^2] (the scenarios' defaults, 0.25 and 2) unless it
+        carries a bound of its own (a BoundedField); ``max_speed`` 0 or None
+        commands it unbounded, as printed in the paper.
     """
 
     field_period: float = 0.01
@@ -136,6 +143,16 @@ class ControlConfig:
     controller: dict = dataclasses.field(default_factory=dict)
     p_WT_hold: typing.Any = None
     covariance_gains: typing.Any = None
+    max_speed: typing.Optional[float] = DEFAULT_MAX_SPEED
+    max_acceleration: float = DEFAULT_MAX_ACCELERATION
+
+
+def bounded(field, max_speed=DEFAULT_MAX_SPEED, max_acceleration=DEFAULT_MAX_ACCELERATION):
+    """``field`` under the speed bound: a BoundedField of it, unless ``max_speed`` is 0 or
+    None or the field has a bound of its own (its ``max_speed``)."""
+    if field is None or not max_speed or getattr(field, "max_speed", None) is not None:
+        return field
+    return BoundedField(field, max_speed=max_speed, max_acceleration=max_acceleration)
 
 
 @dataclasses.dataclass
@@ -239,7 +256,6 @@ class ArmDiagram:
 
 
 #: The former name of :class:`ArmDiagram`.
-BuiltArmDiagram = ArmDiagram
 
 #: ``measurement(builder, state_port) -> OutputPort``: a model of the sensors.
 MeasurementModel = typing.Callable[[DiagramBuilder, object], object]
@@ -315,6 +331,7 @@ def _AddControl(builder, parts, control: ControlConfig, field, measured, source_
     """The tip state, the FlowFieldSource (or a held point) and the controller."""
     plant, instance, frame = parts["plant"], parts["instance"], parts["frame"]
     source_options, controller_options = _source_and_controller_options(control, field)
+    field = bounded(field, control.max_speed, control.max_acceleration)
     systems = {"tip": AddTipStateSource(builder, plant, frame, name="tip_state", state=measured)}
     if measured is not None:
         systems["tip_true"] = AddTipStateSource(builder, plant, frame, name="tip_state_true")
@@ -403,7 +420,8 @@ def BuildArmDiagram(config: ArmDiagramConfig = None, field=None, *,
         What to build; default ``ArmDiagramConfig()`` (the WAM on its board,
         gravity compensation only).
     field : field protocol object, optional
-        Drives the desired motion through a :class:`FlowFieldSource`.
+        Drives the desired motion through a :class:`FlowFieldSource`, under
+        the speed bound of ``config.control`` (:func:`bounded`).
     measurement : callable, optional
         ``measurement(builder, state) -> OutputPort``: adds a model of the
         sensors (noise, dropped or NaN samples, ...) to ``builder`` between
@@ -466,13 +484,16 @@ def MakeArmDiagram(field=None, model=WAM_MODEL_URL, tip_frame=WAM_TIP_FRAME, *,
                    p_FH=(0.0, 0.0, 0.0), p_WT_hold=None, controller=None,
                    field_period=0.01, source=None, log_period=None, with_board=True,
                    board=WAM_BOARD, estimator_cutoff_hz=None, covariance_gains=None,
-                   live_hand=None):
+                   live_hand=None, max_speed=DEFAULT_MAX_SPEED,
+                   max_acceleration=DEFAULT_MAX_ACCELERATION):
     """:func:`BuildArmDiagram` with the configuration given as keywords.
 
     Each keyword is the attribute of the same name of :class:`ArmConfig`
     (``model``, ``tip_frame``, ``time_step``, ``q0``, ``with_board``,
     ``board``), :class:`ControlConfig` (``field_period``, ``source``,
-    ``controller``, ``p_WT_hold``, ``covariance_gains``), :class:`HumanConfig`
+    ``controller``, ``p_WT_hold``, ``covariance_gains``, ``max_speed``,
+    ``max_acceleration``: the field is bounded at 0.25 m/s unless
+    ``max_speed=0``), :class:`HumanConfig`
     (``segments``, ``human_frame`` for its ``frame``, ``p_FH``, ``live_hand`` for
     its ``live``) or
     :class:`ArmDiagramConfig` (``log_period``, ``estimator_cutoff_hz``).
@@ -486,7 +507,8 @@ def MakeArmDiagram(field=None, model=WAM_MODEL_URL, tip_frame=WAM_TIP_FRAME, *,
                       with_board=with_board, board=board),
         control=ControlConfig(field_period=field_period, source=dict(source or {}),
                               controller=dict(controller or {}), p_WT_hold=p_WT_hold,
-                              covariance_gains=covariance_gains),
+                              covariance_gains=covariance_gains, max_speed=max_speed,
+                              max_acceleration=max_acceleration),
         human=HumanConfig(segments=tuple(segments), frame=human_frame, p_FH=p_FH,
                           live=live_hand),
         log_period=log_period, estimator_cutoff_hz=estimator_cutoff_hz)

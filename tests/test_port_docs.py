@@ -1,0 +1,80 @@
+"""Every public System lists in its ``pydrake_system`` block exactly the ports it declares."""
+
+from __future__ import annotations
+
+import re
+
+import numpy as np
+import pytest
+
+from drake_flowfield.learning.fields import CircleField
+from drake_flowfield.learning.stiffness import CovarianceGains
+from drake_flowfield.robot._command_kernel import CommandParams
+from drake_flowfield.robot.diagram import MakeArmDiagram
+from drake_flowfield.robot.systems import (FieldSampler, FlowFieldCommand, ImpedanceController,
+                                           ReferenceGovernor, TipStateSource)
+
+
+def documented(cls):
+    """(inputs, outputs) named in the class's ``pydrake_system`` block, each with its
+    condition in parentheses, if any (e.g. "gains given")."""
+    block = cls.__doc__.split(".. pydrake_system::")[1]
+    ports = {"input_ports": {}, "output_ports": {}}
+    current = None
+    for line in block.splitlines()[1:]:
+        stripped = line.strip()
+        if stripped in ("input_ports:", "output_ports:"):
+            current = ports[stripped[:-1]]
+        elif stripped.startswith("- ") and current is not None:
+            m = re.match(r"- (\w+)\s*(?:\((.*)\))?$", stripped)
+            current[m.group(1)] = m.group(2)
+        elif stripped and not stripped.startswith("name:") and current is not None:
+            break
+    return ports["input_ports"], ports["output_ports"]
+
+
+def declared(system):
+    return ({system.get_input_port(i).get_name() for i in range(system.num_input_ports())},
+            {system.get_output_port(i).get_name() for i in range(system.num_output_ports())})
+
+
+def _field():
+    return CircleField([0.8, 0.0, 0.4], [1.0, 0.0, 0.0], 0.1, 0.1)
+
+
+def test_the_source_and_its_parts_declare_what_they_document():
+    from drake_flowfield import FlowField
+
+    t = np.linspace(0.0, 2.0 * np.pi, 200)
+    X = np.column_stack([0.8 + 0.0 * t, 0.1 * np.cos(t), 0.4 + 0.1 * np.sin(t)])
+    V = np.column_stack([0.0 * t, -0.1 * np.sin(t), 0.1 * np.cos(t)])
+    field = FlowField(4, "gated").fit(X, V)
+    params = CommandParams(0.01, 0.001)
+    for system, cls, with_gains in (
+            (FlowFieldCommand(field), FlowFieldCommand, False),
+            (FlowFieldCommand(field, gains=CovarianceGains(field)), FlowFieldCommand, True),
+            (FieldSampler(field, params), FieldSampler, False),
+            (FieldSampler(field, params, gains=CovarianceGains(field)), FieldSampler, True),
+            (ReferenceGovernor(params), ReferenceGovernor, False)):
+        inputs, outputs = documented(cls)
+        wanted = {name for name, cond in outputs.items() if cond is None or with_gains}
+        assert declared(system) == (set(inputs), wanted), cls.__name__
+
+
+def test_the_controller_and_the_tip_declare_what_they_document():
+    built = MakeArmDiagram(_field())
+    inputs, outputs = documented(ImpedanceController)
+    got_in, got_out = declared(built.systems["controller"])
+    assert got_out == set(outputs)
+    # The optional inputs are named with the option that adds them.
+    assert got_in <= set(inputs) and {"estimated_state"} <= got_in
+    assert {n for n, c in inputs.items() if c is None} - {"p_WT_desired", "v_WT_desired",
+                                                          "a_WT_desired"} <= got_in
+    inputs, outputs = documented(TipStateSource)
+    assert declared(built.systems["tip"]) == (set(inputs), set(outputs))
+
+
+@pytest.mark.parametrize("cls", [FlowFieldCommand, FieldSampler, ReferenceGovernor,
+                                 ImpedanceController, TipStateSource])
+def test_every_block_names_its_system(cls):
+    assert f"name: {cls.__name__}" in cls.__doc__
