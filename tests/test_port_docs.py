@@ -9,7 +9,7 @@ import pytest
 
 from drake_flowfield.learning.fields import CircleField
 from drake_flowfield.learning.stiffness import CovarianceGains
-from drake_flowfield.robot._command_kernel import CommandParams
+from drake_flowfield.robot.command_params import CommandParams
 from drake_flowfield.robot.diagram import MakeArmDiagram
 from drake_flowfield.robot.systems import (FieldSampler, FlowFieldCommand, ImpedanceController,
                                            ReferenceGovernor, TipStateSource)

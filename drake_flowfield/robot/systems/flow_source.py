@@ -31,7 +31,7 @@ from pydrake.systems.primitives import Multiplexer
 
 from drake_flowfield import _validate
 from drake_flowfield.robot import _command_kernel as kernel
-from drake_flowfield.robot._command_kernel import CommandParams, DragParams, LeashParams
+from drake_flowfield.robot.command_params import CommandParams, DragParams, LeashParams
 from drake_flowfield.robot.systems.field_sampler import FieldSampler, check_field
 from drake_flowfield.robot.systems.reference_governor import SAMPLE_SIZES, ReferenceGovernor
 
