@@ -30,7 +30,7 @@ except Exception as err:  # pragma: no cover - a broken install must not break t
                   RuntimeWarning, stacklevel=2)
     numba = None
 
-__all__ = ["AVAILABLE", "ENABLED", "NUMBA_ERRORS", "call", "disable", "jit",
+__all__ = ["AVAILABLE", "ENABLED", "NUMBA_ERRORS", "call", "disable", "jit", "jitable",
            "python_version", "ready", "register_warmup"]
 
 #: numba is importable.
@@ -55,6 +55,23 @@ def jit(fn):
         return numba.njit(cache=True, nogil=True)(fn)
     except Exception:  # pragma: no cover - e.g. no writable cache folder: compile per process
         return numba.njit(nogil=True)(fn)
+
+
+def jitable(fn):
+    """``fn`` itself, made callable from the compiled kernels where numba is available.
+
+    ``numba.extending.register_jitable``: a Python call runs ``fn`` as written
+    (no dispatch, no compiling); a kernel that calls it compiles it inline for
+    its argument types. For small scalar helpers that plain Python and the
+    kernels share (:mod:`drake_flowfield._smoothstep`). A kernel's disk cache
+    is keyed on its own source file only: after changing ``fn``, touch the
+    kernels' modules (or delete their ``*.nbi``/``*.nbc`` cache files).
+    """
+    if not AVAILABLE:
+        return fn
+    from numba.extending import register_jitable
+
+    return register_jitable(fn)
 
 
 def register_warmup(fn):

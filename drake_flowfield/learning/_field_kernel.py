@@ -16,6 +16,7 @@ import numpy as np
 
 from drake_flowfield._numba import jit as _jit
 from drake_flowfield._numba import register_warmup
+from drake_flowfield._smoothstep import smoothstep, smoothstep_slope
 
 __all__ = ["SCHEMES", "field_point"]
 
@@ -90,9 +91,9 @@ def field_point(x, xd_in, along_own, means, precisions_stacked, precision_means,
         if scheme == 2:
             prod = 1.0
             for k in range(K):
-                u = min(max((r2[k] - a2) / span, 0.0), 1.0)
-                one_minus[k] = u * u * u * (u * (6.0 * u - 15.0) + 10.0)
-                ds_dr2[k] = -30.0 * u * u * (u - 1.0) * (u - 1.0) / span
+                u = (r2[k] - a2) / span
+                one_minus[k] = smoothstep(u)
+                ds_dr2[k] = -smoothstep_slope(u) / span
                 prod *= one_minus[k]
             g = 1.0 - prod
         for k in range(K):

@@ -6,7 +6,8 @@ outside. It is a function of the weights ``h_k(x)`` the field computes
 anyway (eq. 2-4), through their sum ``s = sum_k h_k``:
 
 ``"smoothstep"`` (default)
-    ``a = S(min(s / full, 1))`` with the C2 step ``S(u) = u^3 (10 - 15 u + 6 u^2)``:
+    ``a = S(s / full)`` with the C2 step ``S(u) = u^3 (10 - 15 u + 6 u^2)`` clipped to
+    [0, 1] (:func:`drake_flowfield._smoothstep.smoothstep`):
     0 where no weight is active, 1 where the weights sum to ``full`` or
     more, with zero first and second derivatives at both ends, so the gains
     have no kink where a region begins or where it is full.
@@ -22,13 +23,14 @@ default (:func:`full_sum`: their sum dips well below 1 inside the region,
 where the skill still needs its gains); under gmm weights it is 1
 everywhere, so the gmm scheme keeps the full gains everywhere. A field
 without weights (``n_components_ = 0``, the analytic fields) is active
-everywhere (``a = 1``). numpy only.
+everywhere (``a = 1``). numpy only (no Drake import).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from drake_flowfield._smoothstep import smoothstep
 from drake_flowfield._validate import choice, positive_finite
 
 __all__ = ["ACTIVATIONS", "FULL_SUM", "activation", "check_activation", "full_sum"]
@@ -74,7 +76,7 @@ def activation(weights, kind: str = "smoothstep", full: float = 1.0) -> float:
     """
     if kind == "constant" or len(weights) == 0:
         return 1.0
-    u = min(max(float(np.sum(weights)) / full, 0.0), 1.0)
+    u = float(np.sum(weights)) / full
     if kind == "linear":
-        return u
-    return min(u * u * u * (10.0 + u * (-15.0 + 6.0 * u)), 1.0)   # (rounding just below 1)
+        return min(max(u, 0.0), 1.0)
+    return smoothstep(u)

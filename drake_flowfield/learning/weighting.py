@@ -21,13 +21,15 @@ The time derivative along a velocity ``xdot`` needs only
 ``dr2_k/dt = 2 (S_k^-1 (x - mu_k)) . xdot`` (docs/method.md, section 4).
 
 The single-point form of the same formulas, in loops that numba compiles, is
-:func:`drake_flowfield.learning._field_kernel.field_point`. numpy only.
+:func:`drake_flowfield.learning._field_kernel.field_point`; both take the
+smoothstep from :mod:`drake_flowfield._smoothstep`. numpy only (no Drake import).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from drake_flowfield._smoothstep import smoothstep_array
 from drake_flowfield._validate import InputError
 
 __all__ = ["WEIGHTINGS", "gate", "gate_constants", "precisions_and_half_log_det",
@@ -71,12 +73,10 @@ def gate_constants(gate_radii) -> tuple[float, float]:
     return r_in ** 2, r_out ** 2 - r_in ** 2
 
 
-def smoothstep5(u):
-    """Quintic smoothstep ``6u^5 - 15u^4 + 10u^3`` of u clipped to [0, 1], and its derivative."""
-    u = np.clip(u, 0.0, 1.0)
-    s = u * u * u * (u * (6.0 * u - 15.0) + 10.0)
-    ds = 30.0 * u * u * (u - 1.0) * (u - 1.0)
-    return s, ds
+#: ``smoothstep5(u) -> (s, ds)``: the quintic (C2) smoothstep ``6u^5 - 15u^4 + 10u^3`` of
+#: u clipped to [0, 1], and its derivative, elementwise
+#: (:func:`drake_flowfield._smoothstep.smoothstep_array`).
+smoothstep5 = smoothstep_array
 
 
 def gate(r2, gate_r2):

@@ -22,6 +22,8 @@ import numpy as np
 from drake_flowfield import _numba
 from drake_flowfield._numba import jit as _jit
 from drake_flowfield._numba import register_warmup
+# The C2 step (the tank's gate here; flow_source's drag imports it from here too).
+from drake_flowfield._smoothstep import smoothstep as _smoothstep
 
 __all__ = ["call", "critical_damping", "damped_task_inertia", "impedance_law",
            "impedance_terms", "rotation_vector", "sampled_damping", "tank_gate"]
@@ -207,16 +209,6 @@ def critical_damping(Lam, K, zeta):
         wk[k] = math.sqrt(max(wk[k], 0.0))
     D = 2.0 * zeta * (L_half @ _eigen_function(V, wk) @ L_half)
     return 0.5 * (D + D.T)
-
-
-@_jit
-def _smoothstep(u):
-    """The C2 step of u: 0 for u <= 0, 1 for u >= 1, ``u^3 (10 - 15 u + 6 u^2)`` between."""
-    if u <= 0.0:
-        return 0.0
-    if u >= 1.0:
-        return 1.0
-    return min(u * u * u * (10.0 + u * (-15.0 + 6.0 * u)), 1.0)   # (rounding just below 1)
 
 
 @_jit
