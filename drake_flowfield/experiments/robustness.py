@@ -58,6 +58,7 @@ import math
 import numpy as np
 
 from drake_flowfield._validate import InputError, nonnegative_finite
+from drake_flowfield.experiments.teaching import LOG_PERIOD  # the log period of a run [s]
 from drake_flowfield.learning.flowfield import FlowField
 from drake_flowfield.learning.safety import DEFAULT_MAX_SPEED, BoundedField
 
@@ -84,8 +85,6 @@ HOLD_TIME = 3.0
 RECOVERY_TOLERANCE = 0.003
 #: Outside every region: the weights sum to less than this.
 ACTIVE_WEIGHT = 1e-3
-#: The log period of a run [s].
-LOG_PERIOD = 0.01
 #: The hand of the pulls and guides (stiffness [N/m], damping [N s/m]), as in the demo.
 HAND = (500.0, 30.0)
 #: How far the pulls take the tip from every skill [m].
