@@ -165,16 +165,31 @@ def test_benchmark_command_writes_every_key(tmp_path):
     r = json.loads(path.read_text())
     step, loop = r["control_step_us"], r["closed_loop"]
     numbers = [step["median"], step["p99"], loop["rtf_1ms"], loop["rtf_10ms"],
+               loop["plant_rtf"], loop["plant_ratio_1ms"], loop["cpp_rtf"],
                loop["cpp_ratio_1ms"], r["field_points_per_s"], r["field_speedup_vs_loop"],
                r["fit_s"]]
     assert all(np.isfinite(numbers)) and all(x > 0 for x in numbers)
     assert step["min"] <= step["median"] <= step["p99"] <= step["max"]
     assert step["tau_checksum"] > 0                # torques were computed, not a no-op
+    for name in ("plant", "plant_ratio_1ms", "ratio_1ms"):
+        runs = loop["runs"][name]
+        assert runs["min"] <= runs["median"] <= runs["max"] and runs["n"] == 1
+    # The plant alone replays what the closed loop applied to it: the hand's pull and the
+    # torques (both act), every 1 ms step (0.2 s), and it ends where the closed loop does.
+    # Measured: the replayed tip within 2e-16 m of the logged one (1.5e-11 m over the 3 s
+    # of the full run); 0 between the timed runs and the recorded one (deterministic).
+    replay = loop["replay"]
+    assert replay["samples"] == loop["plant_steps"] + 1 == 201 and replay["compared"] == 21
+    assert replay["max_hand_force_N"] > 10.0 and replay["max_torque_Nm"] > 1.0
+    assert replay["max_tip_error_m"] < 1e-9
+    assert replay["timed_final_q_error_rad"] == 0.0
     assert r["field"]["K"] == 18 and r["field"]["d"] == 3
     assert r["field"]["max_abs_diff"] < 1e-9       # the loop and the field agree
-    assert set(r["targets_met"]) == {"control_step_median_us", "cpp_ratio_1ms",
+    assert set(r["targets_met"]) == {"control_step_median_us", "plant_ratio_1ms",
                                      "field_speedup_vs_loop", "fit_s"}
+    assert r["targets"]["plant_ratio_1ms"] == 2.0 and "cpp_ratio_1ms" not in r["targets"]
     assert "control step" in proc.stdout and "target" in proc.stdout
+    assert "the plant alone" in proc.stdout
 
 
 @pytest.mark.parametrize("where", ["missing/perf.json", "."])
