@@ -16,9 +16,12 @@ raises in every layer.
 __version__ = "0.2.0"
 
 from drake_flowfield._validate import InputError  # noqa: E402
-from drake_flowfield.data.demos import demonstrations_to_xy, differentiate  # noqa: E402
+from drake_flowfield.data.demos import (demonstrations_to_xy, differentiate,  # noqa: E402
+                                        load_demonstrations, save_demonstrations)
 from drake_flowfield.data.letters import load_letter  # noqa: E402
 from drake_flowfield.learning.flowfield import WEIGHTINGS, FlowField  # noqa: E402
+from drake_flowfield.learning.learn import learn_from_demonstrations  # noqa: E402
 
 __all__ = ["FlowField", "InputError", "WEIGHTINGS", "demonstrations_to_xy", "differentiate",
-           "load_letter", "__version__"]
+           "learn_from_demonstrations", "load_demonstrations", "load_letter",
+           "save_demonstrations", "__version__"]

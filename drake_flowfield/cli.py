@@ -8,7 +8,8 @@ Subcommands:
 - ``live [SCENARIO.yaml]``: the closed loop in real time in the browser (Meshcat);
   you are the hand.
 - ``learn DEMOS --out SKILL``: fit a skill from a demonstration file (by default
-  the chained fit, K automatic, velocities smoothed over 0.3 s; ``learn --help``).
+  the chained fit, K automatic, the velocities' smoothing chosen from the data;
+  ``learn --help``).
 - ``bench lasa --out DIR``: the LASA handwriting benchmark.
 
 Exit status: 0 on success; 2 for a user error, which prints one line
@@ -27,8 +28,7 @@ from pathlib import Path
 
 from drake_flowfield import __version__
 from drake_flowfield._validate import InputError, OneLineArgumentParser, jobs_argument
-from drake_flowfield.learning.defaults import (POLYORDER, SKILL_DEFAULTS, SMOOTHING_TIME,
-                                               WEIGHTING, skill_params, smoothing_window)
+from drake_flowfield.learning.defaults import POLYORDER, SKILL_DEFAULTS, WEIGHTING
 
 __all__ = ["main", "UserError", "USER_ERRORS"]
 
@@ -83,7 +83,6 @@ def _out_dir(path: str) -> Path:
 LEARN_DYNAMICS = SKILL_DEFAULTS["dynamics"]
 LEARN_COMPONENTS = SKILL_DEFAULTS["n_components"]
 LEARN_WEIGHTING = WEIGHTING
-LEARN_SMOOTHING = SMOOTHING_TIME        # [s]
 LEARN_POLYORDER = POLYORDER             # Savitzky-Golay polynomial order
 LEARN_LOOKAHEAD_TIME = SKILL_DEFAULTS["lookahead_time"]     # [s]
 LEARN_MIN_WIDTH = SKILL_DEFAULTS["min_width"]               # or a number [units of the data]
@@ -114,6 +113,12 @@ def _seconds(text: str) -> float:
     if not (value >= 0 and value < float("inf")):
         raise argparse.ArgumentTypeError(f"expected a finite number of seconds >= 0, got {text!r}")
     return value
+
+
+def _smoothing_seconds(text: str):
+    if text.strip().lower() == "auto":
+        return "auto"
+    return _seconds(text)
 
 
 def _positive_seconds(text: str) -> float:
@@ -159,52 +164,19 @@ def _min_width(text: str):
     return value
 
 
-def _sample_period(times):
-    """The demonstrations' common sample period [s], or None if the times are not uniform."""
-    import numpy as np
-
-    periods = np.concatenate([np.diff(t) for t in times])
-    mean = float(np.mean(periods))
-    return mean if np.ptp(periods) <= 1e-6 * max(mean, 1e-12) else None
-
-
-def _smoothing(args, times):
-    """The window [samples] to use (0: none) and a line to print, from ``--smoothing`` and
-    ``--smoothing-window``; UserError where smoothing asked for explicitly cannot be done."""
-    explicit = args.smoothing_window is not None or args.smoothing is not None
+def _smoothing_option(args):
+    """What ``--smoothing`` and ``--smoothing-window`` ask for, as
+    :func:`~drake_flowfield.learning.velocity.estimate_velocities` takes it."""
     if args.smoothing_window is not None:
-        option, wanted = "--smoothing-window", args.smoothing_window > 0
-    else:
-        seconds = LEARN_SMOOTHING if args.smoothing is None else args.smoothing
-        option, wanted = "--smoothing", seconds > 0
-    if not wanted:
-        return 0, "smoothing: off"
-    dt = _sample_period(times)
-    if dt is None:
-        if explicit:
-            raise UserError(f"{option}: smoothing needs a constant sample period; the "
-                            "demonstrations' sample times are not uniform (use --smoothing 0)")
-        return 0, ("note: the demonstrations' sample times are not uniform; smoothing needs a "
-                   "constant period, so none is applied (velocities from second-order "
-                   "differences on the given times)")
-    window = args.smoothing_window if args.smoothing_window is not None else \
-        smoothing_window(seconds, dt)
-    shortest = min(len(t) for t in times)
-    if window > shortest:
-        if explicit:
-            raise UserError(f"{option}: a window of {window} samples is longer than the "
-                            f"shortest demonstration ({shortest} samples)")
-        window = shortest - (1 - shortest % 2)          # the largest odd window that fits
-        if window < LEARN_POLYORDER + 2:
-            return 0, (f"note: the shortest demonstration has {shortest} samples, too few to "
-                       "smooth; no smoothing")
-    return window, (f"smoothing: Savitzky-Golay, order {LEARN_POLYORDER}, window {window} "
-                    f"samples ({window * dt:.3g} s at dt = {dt:.4g} s)")
+        return ("samples", args.smoothing_window)
+    return "auto" if args.smoothing is None else args.smoothing
 
 
 def cmd_learn(args) -> int:
-    from drake_flowfield.data.demos import demonstrations_to_xy, load_demonstrations
-    from drake_flowfield.learning.flowfield import FlowField
+    import warnings
+
+    from drake_flowfield.data.demos import load_demonstrations
+    from drake_flowfield.learning.learn import DemonstrationWarning
 
     out = Path(args.out)
     if out.suffix != ".json":
@@ -215,62 +187,32 @@ def cmd_learn(args) -> int:
                                                         not os.access(out, os.W_OK)):
         raise UserError(f"--out: cannot write {out} (permission denied)")
     demos, times = load_demonstrations(args.demos)
-    window, smoothing_note = _smoothing(args, times)
-    if window:
-        X, Xdot, groups = demonstrations_to_xy(demos, dt=_sample_period(times),
-                                               smoothing_window=window,
-                                               polyorder=LEARN_POLYORDER, return_groups=True)
-    else:
-        X, Xdot, groups = demonstrations_to_xy(demos, times=times, return_groups=True)
-    chained = args.dynamics == "chained"
-    components = args.components
-    if components == "auto" and not chained:
-        components = FREE_AUTO_COMPONENTS
-    field = FlowField(**skill_params(args.weighting, n_components=components,
-                                     dynamics=args.dynamics, lookahead_time=args.lookahead_time,
-                                     min_width=args.min_width,
-                                     across_contraction=args.across_contraction if chained
-                                     else 0.0),
-                      random_state=args.seed).fit(X, Xdot, groups)
-    field.skill_names_ = [args.name or out.stem]
-    field.save(out)
-    _print_learn_report(args, field, demos, X, Xdot, components, smoothing_note)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DemonstrationWarning)      # in the report instead
+        try:
+            learned = _learn(args, out, demos, times)
+        except InputError as err:       # named after the option that asked for it
+            option = "--smoothing-window" if args.smoothing_window is not None else "--smoothing"
+            text = str(err)
+            if text.startswith("smoothing: "):
+                raise UserError(f"{option}: {text[len('smoothing: '):]}") from None
+            raise
+    learned.field.save(out)
+    print("\n".join(learned.report()))
     print(f"wrote {out}")
     return 0
 
 
-def _print_learn_report(args, field, demos, X, Xdot, components, smoothing_note):
-    """What ``learn`` fitted, with units (the demonstration files are in metres)."""
-    import numpy as np
+def _learn(args, out, demos, times):
+    """``learn``'s one call: :func:`~drake_flowfield.learning.learn.learn_from_demonstrations`."""
+    from drake_flowfield.learning.learn import learn_from_demonstrations
 
-    from drake_flowfield.learning import chain
-
-    unit = "m"
-    speed = float(np.mean(np.linalg.norm(Xdot, axis=1)))
-    rmse = float(np.sqrt(np.mean(np.sum((field.velocity(X) - Xdot) ** 2, axis=1))))
-    if components == "auto":
-        how = f"auto: one per {chain.AUTO_SPACING_FRACTION:g} lookahead distances of arc"
-        if field.n_components_ == chain.AUTO_MAX_COMPONENTS:
-            how += f", at most {chain.AUTO_MAX_COMPONENTS}"
-    elif components == "bic":
-        how = "by BIC" if args.components == "bic" else \
-            f"auto: by BIC for {args.dynamics} dynamics"
-    else:
-        how = "as given"
-    print(f"learned {len(demos)} demonstrations ({len(X)} samples, d={X.shape[1]}), "
-          f"{args.dynamics} dynamics, {field.weighting_} weights")
-    print(f"  {smoothing_note}")
-    print(f"  K = {field.n_components_} components ({how})")
-    print(f"  c = {field.c_:.4g} (scale factor of the independent weights)")
-    if args.dynamics == "chained":
-        print(f"  lookahead: {field.lookahead_:.4g} {unit} ({args.lookahead_time:g} s at the mean "
-              f"demonstration speed {speed:.4g} {unit}/s)")
-        source = (f"auto: {chain.AUTO_WIDTH_FRACTION:.0%} of the data's extent"
-                  if args.min_width == "auto" else "as given")
-        print(f"  region's minimum width: {field.min_width_:.4g} {unit} ({source})")
-    print(f"  velocity RMSE at the demonstrations: {rmse:.4g} {unit}/s "
-          f"({rmse / speed:.1%} of the mean speed {speed:.4g} {unit}/s)" if speed > 0 else
-          f"  velocity RMSE at the demonstrations: {rmse:.4g} {unit}/s")
+    return learn_from_demonstrations(
+        demos, times, weighting=args.weighting, dynamics=args.dynamics,
+        n_components=args.components, smoothing=_smoothing_option(args),
+        lookahead_time=args.lookahead_time, min_width=args.min_width,
+        across_contraction=args.across_contraction, dim=args.dim, random_state=args.seed,
+        name=args.name or out.stem)
 
 
 BENCH_HELP = """usage: drake-flowfield bench SUITE [options]
@@ -442,12 +384,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--weighting", default=LEARN_WEIGHTING, type=str.lower,
                    choices=["independent", "gmm", "gated"],
                    help=f"weighting scheme (default: {LEARN_WEIGHTING})")
-    p.add_argument("--smoothing", type=_seconds, default=None, metavar="SECONDS",
-                   help="Savitzky-Golay smoothing window [s] for the velocities: the odd "
+    p.add_argument("--smoothing", type=_smoothing_seconds, default=None, metavar="{auto,SECONDS}",
+                   help="Savitzky-Golay smoothing window for the velocities: 'auto' chooses it "
+                        "from the data (the window of least estimated velocity error, from the "
+                        "positions' noise; the report says which and why); SECONDS: the odd "
                         f"number of samples nearest SECONDS / dt, at least {LEARN_POLYORDER + 2} "
                         f"(polynomial order {LEARN_POLYORDER}); 0 turns it off; needs a "
-                        "constant sample period (with non-uniform sample times the default "
-                        f"falls back to no smoothing) (default: {LEARN_SMOOTHING} s)")
+                        "constant sample period in each demonstration (with non-uniform sample "
+                        "times 'auto' falls back to no smoothing) (default: auto)")
     p.add_argument("--smoothing-window", type=_window, default=None, metavar="N",
                    help="the smoothing window in samples instead (odd; 0: no smoothing); "
                         "overrides --smoothing (default: from --smoothing)")
@@ -466,6 +410,9 @@ def build_parser() -> argparse.ArgumentParser:
                         "times the rate at which the demonstrations approach its attractor "
                         "(docs/method.md, section 10: it helps pushes, and can make a corner "
                         f"be cut) (default: {LEARN_ACROSS:g})")
+    p.add_argument("--dim", type=int, default=3, choices=[2, 3],
+                   help="coordinates of the skill: 3 (x, y, z [m] of the arm's tip in the world "
+                        "frame) or 2 for a planar skill, e.g. a benchmark's (default: 3)")
     p.add_argument("--seed", type=int, default=0, help="seed of the EM initialisation (default: 0)")
     p.add_argument("--name", default="", help="skill name stored in the file (default: file stem)")
 

@@ -126,38 +126,40 @@ def _learn_help():
 
 
 def _record_fit(monkeypatch):
-    """Patch the fit to record the estimator's parameters and the differentiation's
-    arguments, then refuse (a user error), so nothing is fitted."""
-    import drake_flowfield.data.demos as demos_module
+    """Patch the fit to record the estimator's parameters and what the velocity estimate
+    was asked for and chose, then refuse (a user error), so nothing is fitted."""
+    import drake_flowfield.learning.learn as learn_module
     from drake_flowfield.learning.flowfield import FlowField
 
     seen = {}
-    to_xy = demos_module.demonstrations_to_xy
+    estimate = learn_module.estimate_velocities
 
-    def recording_to_xy(*args, **kwargs):
-        seen["to_xy"] = kwargs
-        return to_xy(*args, **kwargs)
+    def recording_estimate(demos, times, smoothing="auto"):
+        out = estimate(demos, times, smoothing)
+        seen["smoothing"], seen["choice"] = smoothing, out[3]
+        return out
 
     def recording_fit(self, X, Xdot, groups=None):
         seen["params"] = self.get_params()
         raise InputError("X: stopped by the test")
 
-    monkeypatch.setattr(demos_module, "demonstrations_to_xy", recording_to_xy)
+    monkeypatch.setattr(learn_module, "estimate_velocities", recording_estimate)
     monkeypatch.setattr(FlowField, "fit", recording_fit)
     return seen
 
 
-def test_learn_defaults_are_the_chained_fit_with_smoothing(demos_file, tmp_path, monkeypatch):
+def test_learn_defaults_are_the_chained_fit_with_smoothing_from_the_data(demos_file, tmp_path,
+                                                                         monkeypatch):
     seen = _record_fit(monkeypatch)
     assert main(["learn", str(demos_file), "--out", str(tmp_path / "a.json")]) == 2
     params = seen["params"]
     assert params["dynamics"] == "chained" and params["n_components"] == "auto"
     assert params["weighting"] == "gated" and params["min_width"] == "auto"
     assert params["lookahead_time"] == 0.3
-    # 0.3 s at the letters' period: the odd number of samples nearest 0.3 s / dt.
-    dt = drake_flowfield.load_letter("A").dt
-    assert seen["to_xy"]["smoothing_window"] == 2 * int(round(0.3 / dt, 6) // 2) + 1
-    assert seen["to_xy"]["dt"] == pytest.approx(dt)
+    # The window is chosen from the data: here the letters, noise-free, get the least one.
+    assert seen["smoothing"] == "auto" and seen["choice"].how == "auto"
+    assert seen["choice"].window == seen["choice"].windows[0] == 5
+    assert seen["choice"].period == pytest.approx(drake_flowfield.load_letter("A").dt)
 
 
 def test_learn_options_reach_the_estimator(demos_file, tmp_path, monkeypatch):
@@ -168,12 +170,16 @@ def test_learn_options_reach_the_estimator(demos_file, tmp_path, monkeypatch):
     # The free fit has no 'auto' K: BIC chooses it; --smoothing 0 differentiates the times.
     assert seen["params"]["n_components"] == "bic" and seen["params"]["dynamics"] == "free"
     assert seen["params"]["weighting"] == "independent"
-    assert "smoothing_window" not in seen["to_xy"] and "times" in seen["to_xy"]
+    assert seen["smoothing"] == 0.0 and seen["choice"].window == 0
+    assert main(["learn", str(demos_file), "--out", str(tmp_path / "a.json"), "--smoothing",
+                 "0.3"]) == 2
+    dt = drake_flowfield.load_letter("A").dt
+    assert seen["choice"].window == 2 * int(round(0.3 / dt, 6) // 2) + 1
     assert main(["learn", str(demos_file), "--out", str(tmp_path / "a.json"), "--min-width",
                  "0.004", "--lookahead-time", "0.5", "--smoothing", "0.3",
                  "--smoothing-window", "9"]) == 2
     assert seen["params"]["min_width"] == 0.004 and seen["params"]["lookahead_time"] == 0.5
-    assert seen["to_xy"]["smoothing_window"] == 9          # the window in samples wins
+    assert seen["choice"].window == 9          # the window in samples wins
     # --across-contraction: 'auto' by the weighting, a number as given.
     assert seen["params"]["across_contraction"] == 0.0                 # the default
     for argv, expected in (([], 0.0), (["--across-contraction", "1.5"], 1.5)):
@@ -221,11 +227,12 @@ def test_learn_help_shows_every_default(capsys):
         else:
             current = None
     expected = {"--dynamics": "(default: chained)", "--components": "(default: auto)",
-                "--weighting": "(default: gated)", "--smoothing": "(default: 0.3 s)",
+                "--weighting": "(default: gated)", "--smoothing": "(default: auto)",
                 "--smoothing-window": "(default: from --smoothing)",
                 "--lookahead-time": "(default: 0.3 s)", "--min-width": "(default: auto)",
                 "--across-contraction": "(default: 0)",
-                "--seed": "(default: 0)", "--name": "(default: file stem)"}
+                "--seed": "(default: 0)", "--name": "(default: file stem)",
+                "--dim": "(default: 3)"}
     for flag, default in expected.items():
         assert default in blocks[flag], (flag, blocks[flag])
     assert set(blocks) - {"--out"} == set(expected)          # --out is required
@@ -236,7 +243,7 @@ def test_learn_help_shows_every_default(capsys):
                                                  (0.3, 0.1, 5), (0.05, 0.01, 5),
                                                  (0.3, 0.002, 151), (0.0, 0.01, 0)])
 def test_smoothing_seconds_become_an_odd_window(seconds, dt, window):
-    from drake_flowfield.cli import smoothing_window
+    from drake_flowfield.learning.defaults import smoothing_window
 
     assert smoothing_window(seconds, dt) == window
 
@@ -251,7 +258,8 @@ def test_learn_reports_the_fit_with_units(demos_file, tmp_path, capsys):
     assert field.dynamics == "chained" and field.weighting_ == "gated"
     assert np.all(np.isfinite(field.attractors_))
     lines = {line.strip().split(" ")[0].rstrip(":"): line.strip() for line in text.splitlines()}
-    assert lines["smoothing"].startswith("smoothing: Savitzky-Golay") and "s at dt" in text
+    assert lines["velocities"].startswith("velocities: Savitzky-Golay") and "s at dt" in text
+    assert "chosen from the data: position noise" in lines["velocities"]
     assert f"K = {field.n_components_} components (auto" in text
     assert f"c = {field.c_:.4g}" in text
     assert f"lookahead: {field.lookahead_:.4g} m (0.3 s at the mean demonstration speed" in text
@@ -289,17 +297,17 @@ def uneven_demos_file(tmp_path_factory):
 def test_uneven_sample_times_fall_back_to_no_smoothing_with_a_note(uneven_demos_file, tmp_path,
                                                                    capsys):
     assert main(["learn", str(uneven_demos_file), "--out", str(tmp_path / "arc.json"),
-                 "--components", "6"]) == 0
+                 "--components", "6", "--dim", "2"]) == 0
     out = capsys.readouterr().out
     note = [ln for ln in out.splitlines() if "not uniform" in ln]
-    assert len(note) == 1 and "smoothing needs a constant period, so none is applied" in note[0]
+    assert len(note) == 1 and "differences on the sample times" in note[0]
 
 
 @pytest.mark.parametrize("option", [["--smoothing", "0.3"], ["--smoothing-window", "9"]])
 def test_uneven_sample_times_refuse_smoothing_asked_for(uneven_demos_file, tmp_path, capsys,
                                                         option):
     assert main(["learn", str(uneven_demos_file), "--out", str(tmp_path / "arc.json"),
-                 *option]) == 2
+                 "--dim", "2", *option]) == 2
     err = capsys.readouterr().err
     assert len(err.strip().splitlines()) == 1 and option[0] in err
     assert "constant sample period" in err

@@ -135,7 +135,7 @@ def test_quick_benchmark_writes_csv_md_png_with_finite_numbers(tmp_path):
     assert len(rows) == 3 * (4 * 2 + 2 * 2) * 2
     assert {r["motion"] for r in rows} == set(protocol.QUICK_MOTIONS)
     numeric = [c for c in CSV_COLUMNS if c not in ("motion", "single_shape", "method", "k_mode",
-                                                         "split", "seed")]
+                                                         "split", "seed", "learned_from")]
     for r in rows:
         for c in numeric:
             if r[c] == "":  # test metrics of the 7/0 split, c of GMR, BIC time at fixed K,
@@ -282,3 +282,29 @@ def test_chained_methods_reach_and_new_columns_are_written(tmp_path):
     assert seds.count("| - ") >= 3 + 3  # K mode, K and the three reaching columns at least
     assert f"| chained-gated | auto | 3/3 (100.0 %) | 3/3 (100.0 %) | {n_perturbed}/{n_perturbed} " \
         "(100.0 %)" in summary
+
+
+@needs_lasa
+def test_from_positions_learns_through_learn_and_matches_the_recorded_velocities(tmp_path,
+                                                                                  capsys):
+    """``bench lasa --from-positions``: learn's own path (metres, --dim 2, the smoothing chosen
+    from the data) on the kept positions; scored against the recorded velocities it is
+    within 1 % of the same fit on the recorded velocities, and reaches the target."""
+    from drake_flowfield.bench.lasa import main as lasa_main
+
+    assert lasa_main(["--from-positions", "--out", str(tmp_path / "p"), "--motions", "Angle",
+                      "--seeds", "1", "--jobs", "1"]) == 0
+    assert lasa_main(["--methods", "chained-gated", "--k-modes", "auto", "--out",
+                      str(tmp_path / "r"), "--motions", "Angle", "--seeds", "1",
+                      "--jobs", "1"]) == 0
+    capsys.readouterr()
+    rows = {}
+    for key in ("p", "r"):
+        with (tmp_path / key / "results.csv").open() as f:
+            rows[key] = [r for r in csv.DictReader(f) if r["split"] == "4/3"]
+    assert len(rows["p"]) == 1 and rows["p"][0]["learned_from"] == "positions (window 5)"
+    assert rows["r"][0]["learned_from"] == "recorded velocities"
+    p, r = rows["p"][0], rows["r"][0]
+    assert float(p["rmse_test"]) == pytest.approx(float(r["rmse_test"]), rel=0.01)
+    assert float(p["reach_test"]) == float(p["reach_perturbed"]) == 1.0
+    assert "learned from the kept positions alone" in (tmp_path / "p" / "summary.md").read_text()

@@ -90,6 +90,7 @@ from drake_flowfield.bench.lasa_protocol import (
     QUICK_MOTIONS,
     SPLITS,
     Protocol,
+    fit_from_positions,
     fit_method,
     kept_demonstrations,
     method_k_modes,
@@ -274,6 +275,7 @@ def evaluate_motion(name: str, seeds=(0, 1, 2), fixed_k: int = 8, methods=METHOD
     """
     motion = load_lasa_motion(name)
     demos = kept_demonstrations(motion, protocol.sample_step)
+    kept_times = [t[::protocol.sample_step] for t in motion.times]
     s0 = protocol.start_index
     x0_all = np.array([p[s0] for p, _ in demos])
     refs = [p[s0:] for p, _ in demos]
@@ -304,8 +306,15 @@ def evaluate_motion(name: str, seeds=(0, 1, 2), fixed_k: int = 8, methods=METHOD
                     fam = "gmr" if method == "gmr" else "ff"
                     k = {"bic": chosen.get(fam), "auto": "auto", "fixed": fixed_k}[k_mode]
                     t = time.perf_counter()
-                    model = fit_method(method, X, Xdot, k, seed, protocol.max_components,
-                                       groups=groups)
+                    learned_from = "recorded velocities"
+                    if protocol.from_positions and method in CHAINED_METHODS:
+                        model, smoothing = fit_from_positions(
+                            method, [demos[i][0] for i in train], [kept_times[i] for i in train],
+                            k, seed)
+                        learned_from = f"positions (window {smoothing.window})"
+                    else:
+                        model = fit_method(method, X, Xdot, k, seed, protocol.max_components,
+                                           groups=groups)
                     fit_time = time.perf_counter() - t
                     paths = rollout_batch(model, starts, protocol.dt, protocol.max_steps,
                                           stop_speed)
@@ -321,6 +330,7 @@ def evaluate_motion(name: str, seeds=(0, 1, 2), fixed_k: int = 8, methods=METHOD
                         "fit_time_s": fit_time,
                         "bic_search_time_s": search_time.get(fam, "") if k_mode == "bic" else "",
                         "mean_demo_speed": mean_speed,
+                        "learned_from": learned_from,
                     }
                     row.update(_evaluate_model(model, X, Xdot, test_data, paths, refs, train,
                                                test, protocol, mean_speed, starts, reach))
@@ -479,6 +489,11 @@ def _parse(argv):
                    help=f"methods (comma- or space-separated); default all: {', '.join(METHODS)}")
     p.add_argument("--k-modes", nargs="+", metavar="MODE", dest="k_modes",
                    help=f"K modes (comma- or space-separated); default all: {', '.join(K_MODES)}")
+    p.add_argument("--from-positions", action="store_true",
+                   help="the chained methods learn from the kept positions alone, in metres, "
+                        "through drake-flowfield learn's own code path (--dim 2, the velocities' "
+                        "smoothing chosen from the data), scored against the recorded "
+                        "velocities; default methods chained-gated, K auto, split 4/3")
     return p.parse_args(argv)
 
 
@@ -500,13 +515,21 @@ def main(argv: list[str] | None = None) -> int:
     motions, methods, k_modes = _listed(args.motions), _listed(args.methods), _listed(args.k_modes)
     methods = [m.lower() for m in methods] if methods else methods      # case-insensitive
     k_modes = [m.lower() for m in k_modes] if k_modes else k_modes
+    extra = {}
+    if args.from_positions:
+        methods = methods or ["chained-gated"]
+        k_modes = k_modes or ["auto"]
+        extra = {"splits": ("4/3",), "protocol": Protocol(from_positions=True)}
     try:
         if args.seeds < 1:
             raise InputError("--seeds: need at least 1")
+        if args.from_positions and not set(methods) <= set(CHAINED_METHODS):
+            raise InputError(f"--methods: with --from-positions only the chained methods "
+                             f"({', '.join(CHAINED_METHODS)}) learn from positions")
         res = run_lasa_benchmark(args.out, motions=motions, seeds=tuple(range(args.seeds)),
                                  quick=args.quick, jobs=args.jobs, fixed_k=args.fixed_k,
                                  methods=methods or METHODS, k_modes=k_modes or K_MODES,
-                                 verbose=True)
+                                 verbose=True, **extra)
     except ImportError as err:
         if lasa_available():
             raise                         # not the missing extra: a bug

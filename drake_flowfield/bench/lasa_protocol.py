@@ -22,8 +22,11 @@ from drake_flowfield.learning.flowfield import FlowField
 from drake_flowfield.learning.gmr import GMRField
 
 __all__ = ["METHODS", "CHAINED_METHODS", "K_MODES", "SPLITS", "QUICK_MOTIONS", "SEDS_REFERENCE",
-           "Protocol", "method_k_modes", "kept_demonstrations", "fit_method",
-           "perturbed_starts", "rollout_batch"]
+           "Protocol", "ScaledField", "method_k_modes", "kept_demonstrations", "fit_method",
+           "fit_from_positions", "perturbed_starts", "rollout_batch"]
+
+#: Millimetres per metre: ``--from-positions`` learns in metres, as ``learn`` does.
+MM_PER_M = 1000.0
 
 #: The methods compared: the three weighting schemes with the paper's free
 #: local systems (``dynamics="free"``), the GMR baseline, and the chained fit
@@ -109,6 +112,10 @@ class Protocol:
     #: (:func:`~drake_flowfield.bench.metrics.in_region`): 5, the gate's outer
     #: radius and the far-field metric's threshold.
     region_radius: float = 5.0
+    #: The chained methods learn from the kept positions alone, through ``learn``'s
+    #: own code path (:func:`fit_from_positions`), instead of from the recorded
+    #: velocities; they are still scored against the recorded velocities.
+    from_positions: bool = False
 
 
 # --------------------------------------------------------------- building
@@ -165,6 +172,64 @@ def fit_method(method: str, X, Xdot, n_components, seed: int, max_components: in
         return FlowField(n_components=n_components, weighting=method, random_state=seed,
                          max_components=max_components).fit(X, Xdot)
     raise InputError(f"method: unknown {method!r}; choose one of {', '.join(METHODS)}")
+
+
+class ScaledField:
+    """A field fitted in metres, evaluated in the benchmark's millimetres.
+
+    ``velocity(X) = scale * field.velocity(X / scale)``, ``weights`` and
+    ``mahalanobis`` of ``X / scale``; any other attribute is the field's.
+    """
+
+    def __init__(self, field, scale: float = MM_PER_M):
+        self.field = field
+        self.scale = float(scale)
+
+    def velocity(self, X):
+        return self.scale * self.field.velocity(np.asarray(X, dtype=float) / self.scale)
+
+    def weights(self, X):
+        return self.field.weights(np.asarray(X, dtype=float) / self.scale)
+
+    def mahalanobis(self, X):
+        return self.field.mahalanobis(np.asarray(X, dtype=float) / self.scale)
+
+    def __getattr__(self, name):
+        if name == "field":                 # not yet set (e.g. while unpickling)
+            raise AttributeError(name)
+        return getattr(self.field, name)
+
+
+def fit_from_positions(method: str, positions, times, n_components, seed: int):
+    """Fit a chained method as ``drake-flowfield learn --dim 2`` does, from positions alone.
+
+    Parameters
+    ----------
+    method : str
+        One of :data:`CHAINED_METHODS`.
+    positions : sequence of array, shape (T_i, 2)
+        The training demonstrations' kept positions [mm].
+    times : sequence of array, shape (T_i,)
+        Their sample times [s].
+    n_components : int or "auto"
+    seed : int
+
+    Returns
+    -------
+    model : ScaledField
+        The field learned in metres, evaluated in millimetres.
+    smoothing : SmoothingChoice
+        How ``learn`` estimated the velocities.
+    """
+    from drake_flowfield.learning.learn import learn_from_demonstrations
+
+    if method not in CHAINED_METHODS:
+        raise InputError(f"method: {method!r} has no learn path; from positions only "
+                         f"{', '.join(CHAINED_METHODS)}")
+    learned = learn_from_demonstrations([np.asarray(p) / MM_PER_M for p in positions], times,
+                                        weighting=CHAINED_METHODS[method],
+                                        n_components=n_components, dim=2, random_state=seed)
+    return ScaledField(learned.field), learned.smoothing
 
 
 def perturbed_starts(paths, n: int, radius: float, seed: int = 0, arc_range=(0.05, 0.95)):

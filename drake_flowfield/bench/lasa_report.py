@@ -27,7 +27,7 @@ __all__ = ["CSV_COLUMNS", "REACH_COLUMNS", "SUMMARY_METRICS", "write_csv", "summ
 
 CSV_COLUMNS = (
     "motion", "single_shape", "method", "k_mode", "split", "seed", "K", "c",
-    "fit_time_s", "bic_search_time_s", "mean_demo_speed",
+    "fit_time_s", "bic_search_time_s", "mean_demo_speed", "learned_from",
     "rmse_train", "rmse_test", "edot_train", "edot_test",
     "dtw_train", "dtw_test", "sea_train", "sea_test", "endpoint_train", "endpoint_test",
     "rollout_steps_train", "rollout_steps_test",
@@ -296,6 +296,16 @@ def summary_markdown(rows, meta) -> str:
         f"Mahalanobis units of a component (gmm, GMR).",
         "",
     ]
+    if p.get("from_positions"):
+        windows = sorted({r["learned_from"] for r in rows if r.get("learned_from", "")
+                          .startswith("positions")})
+        lines += [
+            "Velocities: the chained methods learned from the kept positions alone, in metres, "
+            "through drake-flowfield learn's own code path (--dim 2, the velocities' smoothing "
+            "chosen from the data: " + ", ".join(windows) + "); every error is against the "
+            "recorded velocities [mm/s].",
+            "",
+        ]
     groups = [("26 single shapes (comparable to SEDS)", True)]
     if meta["n_motions"] > meta["n_single"]:
         groups.append(("all motions (26 single shapes + 4 Multi_Models)", None))
