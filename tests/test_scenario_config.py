@@ -188,3 +188,59 @@ def test_the_resume_switch_and_push_examples_script_what_they_say():
     assert p.t_end - p.t_start == pytest.approx(0.2)
     for cfg in (resume, switch, push):
         assert cfg.duration >= max(s.t_end for s in [*cfg.grasps, *cfg.pushes]) + 6.0
+
+
+# ------------------------------------------------------------------ one default weighting
+
+@pytest.fixture(scope="module")
+def skill_files(tmp_path_factory):
+    """Small skills on the board [m] learned under gated and independent weights, and a
+    planar one."""
+    from drake_flowfield.learning.learn import learn_from_demonstrations
+
+    tmp = tmp_path_factory.mktemp("skills")
+    t = 0.01 * np.arange(100)
+    a = np.pi * t / t[-1]
+    demos = [np.column_stack([np.full(100, 0.6), 0.1 * np.cos(a), 0.5 + 0.1 * np.sin(a) + 0.002 * i])
+             for i in range(3)]
+    files = {}
+    for scheme in ("gated", "independent"):
+        learned = learn_from_demonstrations(demos, [t] * 3, weighting=scheme, n_components=4)
+        files[scheme] = learned.field.save(tmp / f"{scheme}.json")
+    flat = learn_from_demonstrations([d[:, 1:] for d in demos], [t] * 3, n_components=4, dim=2)
+    files["planar"] = flat.field.save(tmp / "planar.json")
+    return files
+
+
+def _skills_yaml(files, weighting=""):
+    lines = ["skills:"] + [f"  - {{name: S{i}, file: {f}}}" for i, f in enumerate(files)]
+    lines += ["start_skill: S0"] + ([f"weighting: {weighting}"] if weighting else [])
+    return "\n".join(lines) + "\n"
+
+
+def test_a_scenario_without_weighting_runs_its_files_under_their_own_scheme(tmp_path,
+                                                                            skill_files):
+    assert _load(tmp_path, _skills_yaml([skill_files["gated"]])).weighting == "gated"
+    assert _load(tmp_path, _skills_yaml([skill_files["independent"]])).weighting == "independent"
+    # The built-in letters alone keep independent; with a file, the file's scheme.
+    assert _load(tmp_path, "skills:\n  - {name: A}\n").weighting == "independent"
+    text = f"skills:\n  - {{name: A}}\n  - {{name: S, file: {skill_files['gated']}}}\n"
+    assert _load(tmp_path, text).weighting == "gated"
+    assert _load(tmp_path, _skills_yaml([skill_files["gated"]], "gated")).weighting == "gated"
+
+
+def test_mixed_or_mismatched_schemes_are_refused_naming_weighting(tmp_path, skill_files):
+    with pytest.raises(InputError, match=r"weighting: not set, and the skill files were learned "
+                                         r"under different schemes \(gated.json: gated, "
+                                         r"independent.json: independent\)"):
+        _load(tmp_path, _skills_yaml([skill_files["gated"], skill_files["independent"]]))
+    with pytest.raises(InputError, match=r"weighting: 'independent' is set, but skill file "
+                                         r"'gated.json' was learned under 'gated' weights; "
+                                         r"remove weighting:"):
+        _load(tmp_path, _skills_yaml([skill_files["gated"]], "independent"))
+
+
+def test_a_planar_skill_file_is_refused_before_the_run(tmp_path, skill_files):
+    with pytest.raises(InputError, match=r"skill file 'planar.json' has 2 coordinates; a skill "
+                                         r"of the arm needs 3"):
+        _load(tmp_path, _skills_yaml([skill_files["planar"]]))

@@ -285,7 +285,9 @@ class ScenarioConfig:
     name: str = "scenario"
     arm: ArmSpec = dc.field(default_factory=ArmSpec)
     skills: typing.List[SkillConfig] = dc.field(default_factory=lambda: [SkillConfig("A")])
-    weighting: str = "independent"
+    # "" (not set): each skill file runs under the scheme it was learned with, the
+    # built-in letters alone under "independent" (resolved by validate()).
+    weighting: str = ""
     duration: float = 10.0
     start_skill: str = "A"
     q0: np.ndarray = dc.field(default_factory=lambda: np.zeros(0))
@@ -312,7 +314,7 @@ class ScenarioConfig:
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
                 raise InputError(f"{source}: {name} must be a number > 0, got {value!r}")
 
-        if self.weighting not in WEIGHTINGS:
+        if self.weighting and self.weighting not in WEIGHTINGS:
             raise InputError(f"{source}: weighting: unknown scheme {self.weighting!r}; "
                              f"choose one of {', '.join(WEIGHTINGS)}")
         for name in ("duration", "field_period", "time_step", "torque_period", "away_distance"):
@@ -334,6 +336,7 @@ class ScenarioConfig:
             elif s.name not in BUILTIN_SKILLS:
                 raise InputError(f"{source}: skills: unknown skill {s.name!r} (built-in: "
                                  f"{', '.join(BUILTIN_SKILLS)}; otherwise give file:)")
+        self._resolve_weighting(source)
         if self.start_skill and self.start_skill not in names:
             raise InputError(f"{source}: start_skill {self.start_skill!r} is not among the skills")
         if np.asarray(self.q0).size and np.asarray(self.arm.q0).size:
@@ -392,6 +395,42 @@ class ScenarioConfig:
         positive("teaching.letter_height", t.letter_height)
         positive("teaching.time_scale", t.time_scale)
         return self
+
+    def _resolve_weighting(self, source):
+        """Check the skill files (3 coordinates) and set ``weighting`` where it is not given:
+        the scheme the files were learned with, ``"independent"`` for the built-in letters
+        alone; files of different schemes, or a scheme asked for that a file was not learned
+        with, are refused naming ``weighting:``."""
+        from drake_flowfield.learning.flowfield import FlowField
+
+        schemes = {}
+        for s in self.skills:
+            if not s.file:
+                continue
+            field = FlowField.load(s.file)
+            d = field.means_.shape[1]
+            if d != 3:
+                raise InputError(f"{source}: skills: skill file {Path(s.file).name!r} has {d} "
+                                 "coordinates; a skill of the arm needs 3 (learn it from x, y, z "
+                                 "demonstrations [m])")
+            schemes[Path(s.file).name] = field.weighting_
+        if not self.weighting:
+            distinct = sorted(set(schemes.values()))
+            if len(distinct) > 1:
+                learned = ", ".join(f"{n}: {w}" for n, w in schemes.items())
+                raise InputError(f"{source}: weighting: not set, and the skill files were "
+                                 f"learned under different schemes ({learned}); set "
+                                 "weighting: to one and learn the others under it "
+                                 "(drake-flowfield learn --weighting ...)")
+            self.weighting = distinct[0] if distinct else "independent"
+            return
+        for name, scheme in schemes.items():
+            if scheme != self.weighting:
+                raise InputError(f"{source}: weighting: {self.weighting!r} is set, but skill "
+                                 f"file {name!r} was learned under {scheme!r} weights; remove "
+                                 f"weighting: (each file then runs under its own scheme), set "
+                                 f"it to {scheme!r}, or learn the file again with "
+                                 f"--weighting {self.weighting}")
 
     def _validate_pushes(self, source):
         """Check ``pushes``: times, force or direction and magnitude, ramp, no overlaps."""
