@@ -199,8 +199,26 @@ def cmd_learn(args) -> int:
             raise
     learned.field.save(out)
     print("\n".join(learned.report()))
+    if args.dim == 3:
+        print(f"  {_reach_line(learned.field)}")
     print(f"wrote {out}")
     return 0
+
+
+def _reach_line(field) -> str:
+    """Where the WAM reaches pen-forward, and whether the skill lies there (one line)."""
+    from drake_flowfield.robot.arm import WAM_MODEL_URL, WAM_TIP_FRAME
+    from drake_flowfield.robot.reach import check_reach, reach_box, skill_points
+
+    lo, hi, _ = reach_box(WAM_MODEL_URL, WAM_TIP_FRAME)
+    box = ", ".join(f"{c} {a:.2f}..{b:.2f}" for c, a, b in zip("xyz", lo, hi))
+    points, labels = skill_points(field)
+    try:
+        check_reach(points, labels, WAM_MODEL_URL, WAM_TIP_FRAME, what="skill")
+        verdict = f"its start, {len(points) - 2} component means and end are reached"
+    except InputError as err:
+        verdict = "NOT reached: " + str(err).split(": ", 1)[1].split(" with the pen")[0]
+    return f"the WAM (pen along +x) reaches {box} m; {verdict}"
 
 
 def _learn(args, out, demos, times):

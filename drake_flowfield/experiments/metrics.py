@@ -56,8 +56,8 @@ from scipy.spatial import cKDTree
 
 from drake_flowfield.experiments.config import parse_target
 
-__all__ = ["scenario_metrics", "format_table", "ratios", "index_at", "actual_acceleration",
-           "UNITS", "with_units"]
+__all__ = ["scenario_metrics", "skill_results", "skill_runs", "format_table", "ratios",
+           "index_at", "actual_acceleration", "UNITS", "with_units"]
 
 SPEED_EPS = 1e-3
 
@@ -81,10 +81,72 @@ def _arc(p):
     return float(np.sum(np.linalg.norm(np.diff(p, axis=0), axis=1))) if len(p) > 1 else 0.0
 
 
-def scenario_metrics(cfg, logs, demos_by_skill, hold_window: float = 3.0) -> dict:
+def skill_runs(cfg, t):
+    """When each skill runs: ``{skill: (t_from, t_to)}`` [s], its last stretch of the run.
+
+    The start skill (``start_skill``, else the first) runs from 0; a grasp ``to:`` a skill
+    releases that skill at its end; every stretch ends where the next grasp starts, or at
+    the end of the run.
+    """
+    names = [s.name for s in cfg.skills]
+    starts = [(0.0, cfg.start_skill or names[0])]
+    for g in cfg.grasps:
+        if g.to:
+            kind, skill, _ = parse_target(g.to, names)
+            if kind == "skill":
+                starts.append((float(g.t_end), skill))
+    end = float(np.asarray(t).reshape(-1)[-1])
+    out = {}
+    for t_from, skill in sorted(starts):
+        t_to = min([g.t_start for g in cfg.grasps if g.t_start > t_from] + [end])
+        out[skill] = (t_from, float(t_to))
+    return out
+
+
+def skill_results(cfg, logs, field) -> dict:
+    """Per skill run (:func:`skill_runs`), what the robustness campaign measures, by its own
+    code (:func:`~drake_flowfield.experiments.robustness.skill_progress`), with units:
+    ``end_distance_mm`` (the tip's last position of the stretch to the skill's end),
+    ``arc_passed_percent`` (of the reference arc from where it was released),
+    ``time_to_rest_s`` (from the release; None if still moving when the stretch ends) and
+    ``max_deviation_mm`` (the largest distance to the demonstrations, from the release, or
+    1 s after it for a release inside the skill), with ``from_s`` and ``to_s``. A skill
+    without stored demonstration paths is left out."""
+    from drake_flowfield.experiments.robustness import release_phase, skill_progress
+
+    t = np.asarray(logs["t"]).reshape(-1)
+    p = np.asarray(logs["p_WT"])
+    out = {}
+    order = [s.name for s in cfg.skills]
+    for skill, (t_from, t_to) in skill_runs(cfg, t).items():
+        # A single skill file keeps its own name in the pooled field; else the scenario's.
+        i = field.skill_names_.index(skill) if skill in field.skill_names_ else \
+            order.index(skill) if len(order) == len(field.skill_names_) else None
+        if i is None:
+            continue
+        name = field.skill_names_[i]
+        if field.reference_paths_[i] is None or not len(field.demonstration_paths_[i]) \
+                or not np.all(np.isfinite(field.reference_paths_[i])):
+            continue
+        upto = t <= t_to + 1e-9
+        tt, pp = t[upto], p[upto]
+        k0 = index_at(tt, t_from)
+        phase = release_phase(field, name, pp[k0]) if t_from > 0 else 0.0
+        settle = tt >= t_from + (1.0 if phase > 0 else 0.0) - 1e-9
+        r = skill_progress(field, name, tt, pp, t_from, phase, settle=settle)
+        out[skill] = {"from_s": t_from, "to_s": t_to,
+                      "end_distance_mm": 1e3 * r["end_error"],
+                      "arc_passed_percent": 100.0 * r["arc_passed"],
+                      "time_to_rest_s": r["time_to_rest"] if r["at_rest"] else None,
+                      "max_deviation_mm": 1e3 * r["max_deviation"]}
+    return out
+
+
+def scenario_metrics(cfg, logs, demos_by_skill, hold_window: float = 3.0, field=None) -> dict:
     """The run's metrics (see the module docstring) as a JSON-ready dict, each key
     carrying its unit (:func:`with_units`: ``release_displacement_mm``, ``pull_work_J``),
-    with the scenario's name, scheme, skills and arm."""
+    with the scenario's name, scheme, skills and arm; with the pooled ``field``, also
+    ``skill_results`` (:func:`skill_results`)."""
     t = np.asarray(logs["t"]).reshape(-1)
     p, v = logs["p_WT"], logs["v_WT"]
     f = logs["f_human"]
@@ -178,7 +240,10 @@ def scenario_metrics(cfg, logs, demos_by_skill, hold_window: float = 3.0) -> dic
     tau = np.asarray(logs["tau"])
     out["peak_torque_abs"] = np.abs(tau).max(axis=0).tolist()
     out["peak_tip_speed"] = float(np.linalg.norm(v, axis=1).max())
-    return with_units(out)
+    out = with_units(out)
+    if field is not None:
+        out["skill_results"] = skill_results(cfg, logs, field)
+    return out
 
 
 #: How close the tip must come to a demonstration's point to pass it [m] (the robustness
@@ -315,4 +380,25 @@ def format_table(summary: dict) -> str:
                          fmt.format(v))
         if any(c != "-" for c in cells):
             lines.append(f"{label:{width}s} " + " ".join(f"{c:>12s}" for c in cells))
+    skills = list(dict.fromkeys(k for sch in schemes
+                                for k in summary[sch].get("skill_results", {})))
+    for skill in skills:
+        for key, label, fmt in _SKILL_ROWS:
+            cells = []
+            for sch in schemes:
+                r = summary[sch].get("skill_results", {}).get(skill)
+                v = None if r is None else r[key]
+                cells.append("-" if r is None else "never" if v is None else fmt.format(v))
+            lines.append(f"{label.format(skill=skill):{width}s} "
+                         + " ".join(f"{c:>12s}" for c in cells))
     return "\n".join(lines)
+
+
+#: The rows of each skill run in :func:`format_table` (key of ``skill_results``, label,
+#: format).
+_SKILL_ROWS = (
+    ("end_distance_mm", "{skill}: end to the skill's end [mm]", "{:.1f}"),
+    ("arc_passed_percent", "{skill}: arc passed [%]", "{:.0f}"),
+    ("time_to_rest_s", "{skill}: time to rest [s]", "{:.2f}"),
+    ("max_deviation_mm", "{skill}: largest deviation from demos [mm]", "{:.1f}"),
+)

@@ -62,7 +62,7 @@ from drake_flowfield.learning.flowfield import FlowField
 from drake_flowfield.learning.safety import DEFAULT_MAX_SPEED, BoundedField
 
 __all__ = ["ARC_FRACTION", "END_TOLERANCE", "KINDS", "PATH_TOLERANCE", "Case", "CaseResult",
-           "check_skills", "make_cases", "run_case"]
+           "check_skills", "make_cases", "release_phase", "run_case", "skill_progress"]
 
 #: The kinds of case, in the order of the campaign's table.
 KINDS = ("start", "release", "resume", "switch", "push", "stop")
@@ -433,6 +433,74 @@ def run_case(case: Case, model_data: dict) -> CaseResult:
     return evaluate(case, field, t, p_WT, np.asarray(logs["weights"]), undisturbed)
 
 
+def release_phase(field: FlowField, skill: str, p) -> float:
+    """The fraction (0-1) of the skill's reference arc at its point nearest ``p`` (3,) [m]."""
+    ref = _dense(field.reference_paths_[field.skill_names_.index(skill)])
+    s = _arc(ref)
+    k = int(np.argmin(np.linalg.norm(ref - np.asarray(p, dtype=float), axis=1)))
+    return float(s[k] / s[-1]) if s[-1] > 0 else 0.0
+
+
+def skill_progress(field: FlowField, skill: str, t, p_WT, t_release: float = 0.0,
+                   phase: float = 0.0, settle=None) -> dict:
+    """What the campaign measures of a skill on a run from ``t_release`` (one implementation:
+    the campaign's cases and ``run``'s summary).
+
+    Parameters
+    ----------
+    field : FlowField
+        The pooled skills of the run, with their reference and demonstration paths.
+    skill : str
+        The skill's name in ``field.skill_names_``.
+    t : ndarray, shape (N,)
+        Log times [s], up to the end of what is measured.
+    p_WT : ndarray, shape (N, 3)
+        Tip positions [m].
+    t_release : float
+        When the skill was released to run [s].
+    phase : float
+        The fraction of the reference arc where it was released (0: its start).
+    settle : ndarray of bool, shape (N,), optional
+        The samples whose distance to the demonstrations counts (default: from
+        ``t_release``).
+
+    Returns
+    -------
+    dict
+        ``end_error`` [m]: the last tip position's distance to the skill's end;
+        ``arc_passed`` [-]: the share of the reference arc from ``phase`` up to
+        the furthest point the tip passed within :data:`PATH_TOLERANCE` after
+        ``t_release``; ``coverage`` [-]: the share of that arc whose both ends
+        it passed so; ``deviations`` (M,) [m]: the settled samples' distances
+        to the nearest demonstration; ``max_deviation``, ``mean_deviation``
+        [m]; ``time_to_rest`` [s]: from ``t_release`` to after the last step
+        at :data:`REST_SPEED` or faster (0 if none); ``at_rest``: the last
+        step slower; ``speed`` (N - 1,) [m/s]: the tip's speed per step.
+    """
+    i = field.skill_names_.index(skill)
+    ref = _dense(field.reference_paths_[i])
+    demos = np.vstack([_dense(path, 400) for path in field.demonstration_paths_[i]])
+    s = _arc(ref)
+    after = t >= t_release - 1e-9
+    p = p_WT[after]
+    remaining = s >= phase * s[-1] - 1e-12
+    near = _distances(ref[remaining], p) <= PATH_TOLERANCE     # reference points passed
+    seg = np.diff(s[remaining])
+    covered = float(np.sum(seg * (near[1:] & near[:-1])) / max(float(seg.sum()), 1e-300))
+    s_rem = s[remaining]
+    reached = s_rem[near].max() if near.any() else s_rem[0]
+    passed = float((reached - s_rem[0]) / max(s_rem[-1] - s_rem[0], 1e-300))
+    settle = after if settle is None else settle
+    dev = _distances(p_WT[settle], demos) if np.any(settle) else np.zeros(1)
+    speed = np.linalg.norm(np.diff(p_WT, axis=0), axis=1) / np.diff(t)
+    moving = np.flatnonzero(speed >= REST_SPEED)
+    t_rest = float(t[moving[-1] + 1] - t_release) if len(moving) else 0.0
+    return {"end_error": float(np.linalg.norm(p_WT[-1] - field.end_points_[i])),
+            "arc_passed": passed, "coverage": covered, "deviations": dev,
+            "max_deviation": float(dev.max()), "mean_deviation": float(dev.mean()),
+            "time_to_rest": t_rest, "at_rest": bool(speed[-1] < REST_SPEED), "speed": speed}
+
+
 def evaluate(case: Case, field: FlowField, t, p_WT, weights, undisturbed=None) -> CaseResult:
     """Measure a run against its case.
 
@@ -461,17 +529,6 @@ def evaluate(case: Case, field: FlowField, t, p_WT, weights, undisturbed=None) -
     """
     i = field.skill_names_.index(case.skill)
     ref = _dense(field.reference_paths_[i])
-    demos = np.vstack([_dense(path, 400) for path in field.demonstration_paths_[i]])
-    s = _arc(ref)
-    after = t >= case.t_release - 1e-9
-    p = p_WT[after]
-    remaining = s >= case.phase * s[-1] - 1e-12
-    near = _distances(ref[remaining], p) <= PATH_TOLERANCE     # reference points passed
-    seg = np.diff(s[remaining])
-    covered = float(np.sum(seg * (near[1:] & near[:-1])) / max(float(seg.sum()), 1e-300))
-    s_rem = s[remaining]
-    reached = s_rem[near].max() if near.any() else s_rem[0]
-    passed = float((reached - s_rem[0]) / max(s_rem[-1] - s_rem[0], 1e-300))
     expect, label = case.expect, case.label
     if case.pushes:
         t_after = case.pushes[-1][1] + 0.5
@@ -486,11 +543,10 @@ def evaluate(case: Case, field: FlowField, t, p_WT, weights, undisturbed=None) -
                        else case.pushes[-1][1] + 2.0)
     else:
         settle = t >= case.t_release + (0.0 if case.kind == "start" else 1.0)
-    dev = _distances(p_WT[settle], demos) if np.any(settle) else np.zeros(1)
-    speed = np.linalg.norm(np.diff(p_WT, axis=0), axis=1) / np.diff(t)
-    moving = np.flatnonzero(speed >= REST_SPEED)
-    t_rest = float(t[moving[-1] + 1] - case.t_release) if len(moving) else 0.0
-    end_error = float(np.linalg.norm(p_WT[-1] - field.end_points_[i]))
+    progress = skill_progress(field, case.skill, t, p_WT, case.t_release, case.phase,
+                              settle=settle)
+    end_error, passed, covered = (progress[k] for k in ("end_error", "arc_passed", "coverage"))
+    dev, t_rest, speed = progress["deviations"], progress["time_to_rest"], progress["speed"]
     hold = math.nan
     if case.hold:
         w = (t >= case.hold[0]) & (t <= case.hold[1])

@@ -24,6 +24,7 @@ from drake_flowfield.learning.flowfield import FlowField
 
 __all__ = ["RUN_KEYS", "away_point", "path_point", "human_segments", "controller_options",
            "source_options", "scenario_diagram", "run_scenario", "free_space_push", "write_run",
+           "check_scenario_reach",
            "write_replay", "main_run"]
 
 #: The arrays of a run file (see the README's file formats).
@@ -321,8 +322,29 @@ def write_replay(out: Path, name: str, logs, demos_by_skill, weighting: str) -> 
     return write_html_replay(out / f"replay_{name}.html", logs["t"], logs["q"], lines=lines)
 
 
+def check_scenario_reach(cfg: ScenarioConfig, skills: dict) -> None:
+    """Refuse (InputError, one line) a scenario whose arm cannot hold its tip pen-forward at
+    ``p0`` or at a skill file's start, component means or end
+    (:func:`~drake_flowfield.robot.reach.check_reach`); the built-in letters are taught
+    on the arm itself."""
+    from drake_flowfield.robot.reach import check_reach, skill_points
+
+    model, tip_frame = cfg.arm.resolved()
+    if np.asarray(cfg.p0).size:
+        check_reach(np.asarray(cfg.p0, dtype=float)[None], ["start point p0"], model,
+                    tip_frame, what=f"{cfg.name}: p0")
+    for s in cfg.skills:
+        if s.file:
+            points, labels = skill_points(skills[s.name])
+            check_reach(points, labels, model, tip_frame,
+                        what=f"{cfg.name}: skill {s.name!r} ({Path(s.file).name})")
+
+
 def main_run(cfg: ScenarioConfig, out: Path, html: bool = False) -> int:
     """``drake-flowfield run SCENARIO.yaml --out DIR [--html]``."""
+    if not np.asarray(cfg.arm.q0).size and not np.asarray(cfg.q0).size:
+        check_scenario_reach(cfg, {s.name: FlowField.load(s.file) for s in cfg.skills
+                                   if s.file})
     progress = Progress()
     demos_by_skill, per_scheme = teach_and_learn(cfg, out, progress, jobs=2)
     for name, f in per_scheme[cfg.weighting].items():
@@ -332,7 +354,7 @@ def main_run(cfg: ScenarioConfig, out: Path, html: bool = False) -> int:
     logs, field, _ = run_scenario(cfg, per_scheme[cfg.weighting], demos_by_skill,
                                   show_progress=True)
     path = write_run(out, cfg, logs)
-    summary = M.scenario_metrics(cfg, logs, demos_by_skill)
+    summary = M.scenario_metrics(cfg, logs, demos_by_skill, field=field)
     atomic_write_text(out / f"summary_{cfg.name}_{cfg.weighting}.json",
                       json.dumps(summary, indent=1))
     progress(f"wrote {path}")
