@@ -1,11 +1,14 @@
 """Your own skill on your own arm, in a diagram you compose (headless).
 
 1. Demonstrations: a file in the documented format (``.npz`` or ``.csv``, see
-   ``drake_flowfield.data.demos.load_demonstrations``), or, without one, five
-   noisy circles of 6 cm radius in a vertical plane in front of the arm's
-   initial tip position, written to ``OUT/demos_circle.npz`` as a user would
-   record them.
-2. Learning: ``FlowField(n_components="bic", weighting=...)``, saved as JSON.
+   ``drake_flowfield.load_demonstrations``), or, without one, five noisy
+   three-quarter circles of 6 cm radius in a vertical plane in front of the
+   arm's drawing tip position, written to ``OUT/demos_circle.npz`` as a user
+   would record them.
+2. Learning: ``drake_flowfield.learn_from_demonstrations``, the function
+   ``drake-flowfield learn`` runs (its checks, the smoothing chosen from the
+   data, its defaults), saved as JSON; the arm starts at the skill's own
+   start, pen level (``PenLevelIK``).
 3. The diagram, composed by hand from the package's building blocks: a
    discrete MultibodyPlant of any arm model with a named tip frame, the tip
    state, ``FlowFieldSource``, ``ImpedanceController``, a scripted hand
@@ -35,7 +38,8 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput
 
-from drake_flowfield import FlowField, InputError, demonstrations_to_xy
+from drake_flowfield import (InputError, learn_from_demonstrations, load_demonstrations,
+                             save_demonstrations)
 from drake_flowfield._validate import writable_folder
 from drake_flowfield.robot.arm import (
     ARM7_DRAWING_POSTURE,
@@ -46,23 +50,25 @@ from drake_flowfield.robot.arm import (
     WAM_TIP_FRAME,
     AddArm,
 )
-from drake_flowfield.data.demos import load_demonstrations, save_demonstrations
 from drake_flowfield.robot.builders import (
     AddFlowFieldSource,
     AddHumanForceScript,
     AddImpedanceController,
     AddTipStateSource,
 )
+from drake_flowfield.robot.ik import PenLevelIK
 from drake_flowfield.robot.systems import GraspSegment
 
 ARMS = {"wam": (WAM_MODEL_URL, WAM_TIP_FRAME, WAM_DRAWING_POSTURE),
         "arm7": (ARM7_MODEL_URL, ARM7_TIP_FRAME, ARM7_DRAWING_POSTURE)}
 
 
-def circle_demonstrations(center_W, n=5, radius=0.06, period=4.0, dt=0.01, seed=0):
-    """Five noisy circles (T, 3) [m] in the world's y-z plane around ``center_W``."""
+def circle_demonstrations(center_W, n=5, radius=0.06, period=4.0, dt=0.01, seed=0,
+                          sweep=0.75):
+    """Five noisy arcs (T, 3) [m] of ``sweep`` of a circle (a skill with an end) in the
+    world's y-z plane around ``center_W``, one circle per ``period`` [s]."""
     rng = np.random.default_rng(seed)
-    t = np.arange(0.0, period, dt)
+    t = np.arange(0.0, sweep * period, dt)
     demos = []
     for _ in range(n):
         r = radius * (1.0 + 0.05 * rng.normal())
@@ -171,10 +177,20 @@ def main(argv=None) -> dict:
         demos, dt = circle_demonstrations(p0 - np.array([0.0, 0.06, 0.0]))
         save_demonstrations(args.out / "demos_circle.npz", demos, dt=dt)
         demos, times = load_demonstrations(args.out / "demos_circle.npz")
-    X, Xdot, groups = demonstrations_to_xy(demos, times=times, return_groups=True)
-    field = FlowField("bic", args.weighting, max_components=12, min_std=0.005).fit(X, Xdot, groups)
+    try:
+        learned = learn_from_demonstrations(demos, times, weighting=args.weighting,
+                                            name="own")
+    except InputError as err:
+        p.error(f"--demos: {err}")
+    field, X = learned.field, learned.X
     field.save(args.out / f"skill_{args.weighting}.json")
-    print(f"learned: {field.describe()}")
+    print("\n".join(learned.report()))
+    try:                # the arm starts at the skill's own start, pen level
+        q0 = PenLevelIK(field.start_points_[0], model, tip_frame, q_guess=q0)
+    except InputError as err:
+        raise SystemExit(f"the arm does not reach the skill's start "
+                         f"{np.round(field.start_points_[0], 3).tolist()} m with the pen "
+                         f"level ({err})") from None
 
     half = 0.5 * args.duration
     away = X.mean(axis=0) + np.array([-0.25, 0.0, 0.1])          # towards the robot and up
@@ -197,7 +213,9 @@ def main(argv=None) -> dict:
     moved = float(np.linalg.norm(p[after] - p[after][0], axis=1).max())
     far = float(np.min(np.linalg.norm(X - p[after][0], axis=1)))
     drawn = float(np.sum(np.linalg.norm(np.diff(p[running], axis=0), axis=1)))
-    result = {"tracking_rms_m": tracking, "drawn_m": drawn, "released_distance_m": far,
+    start = float(np.linalg.norm(p[0] - field.start_points_[0]))
+    result = {"start_error_m": start, "tracking_rms_m": tracking, "drawn_m": drawn,
+              "released_distance_m": far,
               "moved_after_release_m": moved, "K": int(field.n_components_)}
     print(f"while the skill ran: drawn {drawn * 100:.1f} cm, RMS |p - p_d| = "
           f"{tracking * 1000:.2f} mm")

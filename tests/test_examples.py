@@ -20,6 +20,7 @@ def test_own_skill_example_draws_then_stays_where_released(tmp_path, arm):
     r = _load("own_skill").main(["--out", str(tmp_path), "--arm", arm, "--duration", "10"])
     print(f"\n{arm}: {r}")
     assert (tmp_path / "demos_circle.npz").is_file() and (tmp_path / "skill_gated.json").is_file()
+    assert r["start_error_m"] < 1e-3                # the arm starts at the skill's start
     assert r["drawn_m"] > 0.15                      # more than 40 % of a 6 cm circle
     assert r["tracking_rms_m"] < 0.002
     assert r["released_distance_m"] > 0.2
@@ -38,10 +39,10 @@ def test_own_skill_example_reads_a_users_csv(tmp_path):
     assert (tmp_path / "o" / "skill_independent.json").is_file()
     assert r["drawn_m"] > 0.1 and r["tracking_rms_m"] < 0.002
     assert r["moved_after_release_m"] < 0.002
-    # Demonstrations far from where the arm starts: a clear message, not a NaN.
-    far = [d + np.array([0.0, 2.0, 0.0]) for d in demos]
+    # Demonstrations the arm cannot reach: a clear message, not a NaN.
+    far = [d + np.array([0.0, 1.2, 0.0]) for d in demos]
     np.savez(tmp_path / "far.npz", **{f"demo_{i}": d for i, d in enumerate(far)}, dt=dt)
-    with pytest.raises(SystemExit, match="never became active"):
+    with pytest.raises(SystemExit, match="the arm does not reach the skill's start"):
         own.main(["--out", str(tmp_path / "f"), "--demos", str(tmp_path / "far.npz")])
 
 
