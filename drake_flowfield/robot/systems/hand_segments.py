@@ -14,7 +14,6 @@ import numpy as np
 from scipy.interpolate import CubicSpline
 
 from drake_flowfield import _validate
-from drake_flowfield._smoothstep import smoothstep, smoothstep_slope
 from drake_flowfield.robot.systems.hand_law import hand_force
 
 __all__ = ["INTERPOLATIONS", "GraspSegment", "PushSegment", "min_jerk"]
@@ -30,11 +29,11 @@ def min_jerk(s):
     -------
     (phi, dphi) : floats
         ``phi = 10 s^3 - 15 s^4 + 6 s^5`` (0 -> 1, zero velocity and
-        acceleration at both ends) and ``dphi/ds``, of s clipped to [0, 1]:
-        the C2 smoothstep and its slope (:mod:`drake_flowfield._smoothstep`).
+        acceleration at both ends) and ``dphi/ds``.
     """
-    s = float(s)
-    return smoothstep(s), smoothstep_slope(s)
+    s = min(max(float(s), 0.0), 1.0)
+    return (s**3 * (10.0 - 15.0 * s + 6.0 * s * s),
+            30.0 * s * s * (1.0 - 2.0 * s + s * s))
 
 
 def _read_only(arr: np.ndarray) -> np.ndarray:
