@@ -185,8 +185,8 @@ def test_benchmark_command_writes_every_key(tmp_path):
     assert replay["timed_final_q_error_rad"] == 0.0
     assert r["field"]["K"] == 18 and r["field"]["d"] == 3
     assert r["field"]["max_abs_diff"] < 1e-9       # the loop and the field agree
-    assert set(r["targets_met"]) == {"control_step_median_us", "plant_ratio_1ms",
-                                     "field_speedup_vs_loop", "fit_s"}
+    assert set(r["targets_met"]) == {"control_step_median_us", "control_step_p99_us",
+                                     "plant_ratio_1ms", "field_speedup_vs_loop", "fit_s"}
     assert r["targets"]["plant_ratio_1ms"] == 2.0 and "cpp_ratio_1ms" not in r["targets"]
     assert "control step" in proc.stdout and "target" in proc.stdout
     assert "the plant alone" in proc.stdout

@@ -90,7 +90,8 @@ _LOG_PERIOD = 0.01
 #: The performance targets (checked in the report, never asserted by tests).
 #: ``cpp_ratio_1ms`` is reported without one (see benchmark 4).
 TARGETS = {
-    "control_step_median_us": 100.0,
+    "control_step_median_us": 80.0,
+    "control_step_p99_us": 200.0,
     "plant_ratio_1ms": 2.0,
     "field_speedup_vs_loop": 50.0,
     "fit_s": 1.0,
@@ -495,7 +496,8 @@ def run_perf_benchmarks(*, tiny: bool = False, progress=None) -> dict:
         "targets": dict(TARGETS),
     }
     result["targets_met"] = {
-        "control_step_median_us": step["median"] < TARGETS["control_step_median_us"],
+        "control_step_median_us": step["median"] <= TARGETS["control_step_median_us"],
+        "control_step_p99_us": step["p99"] <= TARGETS["control_step_p99_us"],
         "plant_ratio_1ms": loop["plant_ratio_1ms"] <= TARGETS["plant_ratio_1ms"],
         "field_speedup_vs_loop": fld["field_speedup_vs_loop"] >= TARGETS["field_speedup_vs_loop"],
         "fit_s": fit["fit_s"] < TARGETS["fit_s"],
@@ -549,11 +551,12 @@ def format_report(result: dict) -> str:
 
     kernels = "compiled kernels (numba)" if result.get("compiled_kernels") else "numpy only"
     lines = [
-        f"control step (source + controller, K = {result['field']['K']}, {kernels}): median "
+        f"control step (a field update, a governor step and a controller update, K = "
+        f"{result['field']['K']}, {kernels}): median "
         f"{step['median']:.1f} us (runs {step['runs']['median']['min']:.1f}-"
         f"{step['runs']['median']['max']:.1f}), p99 {step['p99']:.1f} us (step min "
-        f"{step['min']:.1f}, max {step['max']:.1f}); target < 100 us: "
-        f"{ok('control_step_median_us')}",
+        f"{step['min']:.1f}, max {step['max']:.1f}); targets median <= 80 us: "
+        f"{ok('control_step_median_us')}, p99 <= 200 us: {ok('control_step_p99_us')}",
         f"closed loop, plant step 1 ms: wall/sim {loop['rtf_1ms']:.3f} (torque loop 1 ms), "
         f"{loop['rtf_10ms']:.3f} (10 ms); the plant alone {loop['plant_rtf']:.3f}; C++ "
         f"InverseDynamicsController {loop['cpp_rtf']:.3f}",
