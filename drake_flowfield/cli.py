@@ -200,9 +200,25 @@ def cmd_learn(args) -> int:
     learned.field.save(out)
     print("\n".join(learned.report()))
     if args.dim == 3:
-        print(f"  {_reach_line(learned.field)}")
+        line, figure = _reach_report(learned.field, demos, out.with_name(out.stem + "_reach.png"))
+        print(f"  {line}")
+        print(f"  drew the skill beside where the WAM reaches: {figure}")
     print(f"wrote {out}")
     return 0
+
+
+def _reach_report(field, demos, figure):
+    """Where the WAM reaches pen-forward and whether the skill lies there (one line), and
+    ``figure`` (a PNG) drawing the skill beside that box."""
+    from drake_flowfield.experiments.figures import plot_reach
+    from drake_flowfield.robot.arm import WAM_MODEL_URL, WAM_TIP_FRAME
+    from drake_flowfield.robot.reach import reach_box, skill_points
+
+    lo, hi, _ = reach_box(WAM_MODEL_URL, WAM_TIP_FRAME)
+    points, _ = skill_points(field)
+    path = plot_reach(demos, points, lo, hi, figure, title=f"{figure.stem}: the skill and "
+                      "where the WAM reaches with the pen along +x")
+    return _reach_line(field), path
 
 
 def _reach_line(field) -> str:

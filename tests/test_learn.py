@@ -80,10 +80,13 @@ def test_the_cli_and_the_python_function_learn_one_skill(tmp_path, capsys):
     cli = json.loads((tmp_path / "cli.json").read_text())
     py = json.loads((tmp_path / "py.json").read_text())
     assert cli == py
-    assert printed[:-2] == learned.report()          # then where the WAM reaches, the file
-    assert printed[-2].startswith("  the WAM (pen along +x) reaches x 0.64..1.03")
-    assert printed[-2].endswith(f"its start, {learned.field.n_components_} component means "
+    assert printed[:-3] == learned.report()      # then where the WAM reaches, its figure, the file
+    assert printed[-3].startswith("  the WAM (pen along +x) reaches x 0.64..1.03")
+    assert printed[-3].endswith(f"its start, {learned.field.n_components_} component means "
                                 "and end are reached")
+    figure = tmp_path / "cli_reach.png"
+    assert printed[-2] == f"  drew the skill beside where the WAM reaches: {figure}"
+    assert figure.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and figure.stat().st_size > 10_000
     field = FlowField.load(tmp_path / "cli.json")
     np.testing.assert_allclose(field.end_points_[0], np.mean([d[-1] for d in demos], axis=0),
                                atol=1e-9)

@@ -305,3 +305,43 @@ def plot_tracking(t, v_desired, v_actual, a_desired, a_actual, path, *, phases=N
     if title:
         fig.suptitle(title, fontsize=11)
     return _save(fig, path)
+
+
+def plot_reach(demos, points, lo, hi, path, *, title: str = ""):
+    """Where the arm reaches beside a skill: front (y-z) and top (y-x) views [cm].
+
+    Parameters
+    ----------
+    demos : list of ndarray (T_i, 3)
+        The skill's demonstrations [m], world frame.
+    points : ndarray, shape (n, 3)
+        The points a run checks: the start, the component means, the end [m].
+    lo, hi : array, shape (3,)
+        The reachable box's corners [m] (:func:`~drake_flowfield.robot.reach.reach_box`).
+    """
+    lo, hi = np.asarray(lo, float), np.asarray(hi, float)
+    fig, axes = plt.subplots(1, 2, figsize=(11, 5))
+    for ax, view, (i, j), label in ((axes[0], _front, (1, 2), "z [cm]"),
+                                    (axes[1], _top, (1, 0), "x [cm]")):
+        corner = view(lo)
+        other = view(hi)
+        x0, x1 = sorted([corner[0], other[0]])
+        y0, y1 = sorted([corner[1], other[1]])
+        ax.add_patch(plt.Rectangle((x0, y0), x1 - x0, y1 - y0, fill=True, color="tab:green",
+                                   alpha=0.12, label="reach box (pen along +x; scanned along the axes)"))
+        for demo in demos:
+            d = view(np.asarray(demo))
+            ax.plot(d[:, 0], d[:, 1], color="0.3", lw=0.8)
+        p = view(np.asarray(points))
+        ax.plot(p[1:-1, 0], p[1:-1, 1], "o", ms=3, color="tab:blue", label="component means")
+        ax.plot(*p[0], "^", color="tab:green", ms=8, label="start")
+        ax.plot(*p[-1], "s", color="tab:red", ms=7, label="end")
+        ax.set_xlabel("-y [cm]")
+        ax.set_ylabel(label)
+        ax.set_aspect("equal")
+    axes[0].set_title("front")
+    axes[1].set_title("top")
+    axes[0].legend(loc="best", fontsize=8)
+    if title:
+        fig.suptitle(title, fontsize=11)
+    return _save(fig, path)
