@@ -68,11 +68,14 @@ def test_a_compiled_kernel_computes_the_same_bits():
 
 def test_every_user_takes_it_from_here():
     from drake_flowfield.learning import activation, weighting
-    from drake_flowfield.robot import _law_kernel
-    from drake_flowfield.robot.systems import flow_source, min_jerk
+    from drake_flowfield.robot import _command_kernel, _law_kernel
+    from drake_flowfield.robot.systems import min_jerk
 
-    assert _law_kernel._smoothstep is smoothstep and flow_source._smoothstep is smoothstep
+    assert _law_kernel._smoothstep is smoothstep and _command_kernel._smoothstep is smoothstep
     assert weighting.smoothstep5 is smoothstep_array
     for u in (-0.25, 0.0, 0.3, 0.75, 1.0, 2.0):
-        assert min_jerk(u) == (smoothstep(u), smoothstep_slope(u))
+        # The minimum-jerk profile keeps its own arithmetic form (the golden logs: a change
+        # in its last bits moves the demo's gated run), equal to the smoothstep to rounding.
+        phi, dphi = min_jerk(u)
+        assert abs(phi - smoothstep(u)) <= 4e-15 and abs(dphi - smoothstep_slope(u)) <= 4e-14
         assert activation.activation([0.5 * u, 0.5 * u]) == smoothstep(u)

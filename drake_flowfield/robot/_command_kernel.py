@@ -114,7 +114,10 @@ def presented(motion, before, clock, t, period, max_speed, out):
     """
     tau = min(max(t - clock[0], 0.0), period)
     u = tau / period
-    b = 1.0 - u * u * u * (10.0 + u * (-15.0 + 6.0 * u))       # 1 - smoothstep(u)
+    # 1 - S(u), the smoothstep's polynomial unbounded: just below u = 1 it rounds above 1
+    # by a unit in the last place, and the golden logs were recorded so (bounding it moves
+    # a gated drag run by 0.04 mm: tests/test_golden.py).
+    b = 1.0 - u * u * u * (10.0 + u * (-15.0 + 6.0 * u))
     d = np.zeros(6)
     if clock[4] != 0.0:
         for i in range(6):
