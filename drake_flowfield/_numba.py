@@ -19,6 +19,7 @@ kernel) is the caller's and propagates; numba stays on. No Drake import.
 from __future__ import annotations
 
 import os
+import types
 import warnings
 
 try:
@@ -30,7 +31,8 @@ except Exception as err:  # pragma: no cover - a broken install must not break t
                   RuntimeWarning, stacklevel=2)
     numba = None
 
-__all__ = ["AVAILABLE", "ENABLED", "NUMBA_ERRORS", "call", "disable", "jit", "jitable",
+__all__ = ["AVAILABLE", "ENABLED", "NUMBA_ERRORS", "call", "disable", "jit", "module_caller",
+           "pure_python_twins", "jitable",
            "python_version", "ready", "register_warmup"]
 
 #: numba is importable.
@@ -140,3 +142,33 @@ def ready() -> bool:
             warnings.warn(f"numba kernels failed to compile ({type(err).__name__}: {err}); "
                           "the kernels run uncompiled", RuntimeWarning, stacklevel=2)
     return _READY
+
+
+def pure_python_twins(namespace: dict, names) -> dict:
+    """name -> the plain-Python version of each compiled function ``names`` of a kernel
+    module (its ``globals()``), calling one another's plain versions.
+
+    A compiled function's ``py_func`` still calls the compiled helpers (they
+    are the module's globals); these copies share a namespace in which every
+    helper is its ``py_func`` too, so nothing in them needs numba.
+    """
+    twins = dict(namespace)
+    for name, value in namespace.items():
+        fn = getattr(value, "py_func", None)
+        if fn is not None:
+            twins[name] = types.FunctionType(fn.__code__, twins, fn.__name__,
+                                             fn.__defaults__, fn.__closure__)
+    return {name: twins[name] for name in names if callable(twins.get(name))}
+
+
+def module_caller(namespace: dict, pure: dict):
+    """A kernel module's ``call(name, *args)``: its function ``name`` compiled, or its
+    plain-Python twin (``pure``) where numba is off or fails (as :func:`call`)."""
+    def call_(name: str, *args):
+        if ENABLED and (_READY or ready()):
+            try:
+                return namespace[name](*args)
+            except NUMBA_ERRORS as err:
+                disable(err)
+        return pure[name](*args)
+    return call_

@@ -35,7 +35,6 @@ sampler's ports, in this order):
 from __future__ import annotations
 
 import math
-import types
 
 import numpy as np
 
@@ -372,31 +371,12 @@ def governor_step(p, p_ok, v, v_connected, t, initializing, tick, motion, before
 
 
 # ------------------------------------------------------------ dispatch
-def _pure_python_twins() -> dict:
-    """The module's compiled functions as plain Python, calling one another's plain versions."""
-    namespace = dict(globals())
-    for name, value in globals().items():
-        fn = getattr(value, "py_func", None)
-        if fn is not None:
-            namespace[name] = types.FunctionType(fn.__code__, namespace, fn.__name__,
-                                                 fn.__defaults__, fn.__closure__)
-    return namespace
-
-
 #: name -> the pure-Python version of this module's function of that name.
-PURE_PYTHON = {name: fn for name, fn in _pure_python_twins().items()
-               if name in __all__ and callable(fn) and name != "call"}
+PURE_PYTHON = _numba.pure_python_twins(globals(), [n for n in __all__ if n != "call"])
 
-
-def call(name: str, *args):
-    """Run this module's function ``name`` compiled, or as plain Python where numba cannot
-    (as :func:`drake_flowfield.robot._law_kernel.call`)."""
-    if _numba.ENABLED and _numba.ready():
-        try:
-            return globals()[name](*args)
-        except _numba.NUMBA_ERRORS as err:
-            _numba.disable(err)
-    return PURE_PYTHON[name](*args)
+#: Run this module's function ``name`` compiled, or as plain Python where numba cannot
+#: (as :func:`drake_flowfield.robot._law_kernel.call`).
+call = _numba.module_caller(globals(), PURE_PYTHON)
 
 
 @register_warmup

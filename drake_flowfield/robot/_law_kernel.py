@@ -15,7 +15,6 @@ failure of numba itself). No Drake import.
 from __future__ import annotations
 
 import math
-import types
 
 import numpy as np
 
@@ -411,43 +410,16 @@ def tank_gate(level, power_drive, power_dissipated, period, level_band):
     return _tank_share(lo, level_band)
 
 
-def _pure_python_twins() -> dict:
-    """The module's compiled functions as plain Python, calling one another's plain versions.
-
-    A compiled function's ``py_func`` still calls the compiled helpers (they
-    are the module's globals); these copies share a namespace in which every
-    helper is its ``py_func`` too, so nothing in them needs numba.
-    """
-    namespace = dict(globals())
-    for name, value in globals().items():
-        fn = getattr(value, "py_func", None)
-        if fn is not None:
-            namespace[name] = types.FunctionType(fn.__code__, namespace, fn.__name__,
-                                                 fn.__defaults__, fn.__closure__)
-    return namespace
-
-
 #: name -> the pure-Python version of this module's function of that name.
-PURE_PYTHON = {name: fn for name, fn in _pure_python_twins().items()
-               if name in __all__ and name != "call"}
+PURE_PYTHON = _numba.pure_python_twins(globals(), [n for n in __all__ if n != "call"])
 
-
-def call(name: str, *args):
-    """Run this module's function ``name`` compiled, or as plain Python where numba cannot.
-
-    A failure of numba (to compile, or one of numba's own errors at run time,
-    :data:`drake_flowfield._numba.NUMBA_ERRORS`) switches the kernels off
-    with one RuntimeWarning (:func:`drake_flowfield._numba.disable`); the call
-    is then answered by the same function's pure-Python version. Any other
-    exception propagates (the kernels stay on): the compiled functions do no
-    bounds checks, so their callers validate the arguments first.
-    """
-    if _numba.ENABLED and _numba.ready():
-        try:
-            return globals()[name](*args)
-        except _numba.NUMBA_ERRORS as err:   # a numba failure: plain Python from now on
-            _numba.disable(err)
-    return PURE_PYTHON[name](*args)
+#: Run this module's function ``name`` compiled, or as plain Python where numba cannot.
+#: A failure of numba (to compile, or one of numba's own errors at run time,
+#: :data:`drake_flowfield._numba.NUMBA_ERRORS`) switches the kernels off with one
+#: RuntimeWarning; the call is then answered by the same function's pure-Python
+#: version. Any other exception propagates (the kernels stay on): the compiled
+#: functions do no bounds checks, so their callers validate the arguments first.
+call = _numba.module_caller(globals(), PURE_PYTHON)
 
 
 @register_warmup

@@ -179,11 +179,9 @@ class FlowFieldCommand(Diagram):
             max_speed = getattr(field, "max_speed", None)
         max_speed = None if max_speed is None else \
             _validate.positive_finite(max_speed, "max_speed")
-        leashes = LeashParams(
-            leash=0.0 if leash is None else _validate.nonnegative_finite(leash, "leash"),
-            reference_leash=0.0 if reference_leash is None else
-            _validate.nonnegative_finite(reference_leash, "reference_leash"),
-            reference_memory=_validate.positive_finite(reference_memory, "reference_memory"))
+        leashes = LeashParams(leash=0.0 if leash is None else leash,       # (checked there)
+                              reference_leash=0.0 if reference_leash is None else reference_leash,
+                              reference_memory=reference_memory)
         self._params = CommandParams(period, h, max_speed, leashes)
         builder = DiagramBuilder()
         factory = sampler_factory or FieldSampler
