@@ -50,15 +50,19 @@ def test_the_source_and_its_parts_declare_what_they_document():
     V = np.column_stack([0.0 * t, -0.1 * np.sin(t), 0.1 * np.cos(t)])
     field = FlowField(4, "gated").fit(X, V)
     params = CommandParams(0.01, 0.001)
-    for system, cls, with_gains in (
-            (FlowFieldCommand(field), FlowFieldCommand, False),
-            (FlowFieldCommand(field, gains=CovarianceGains(field)), FlowFieldCommand, True),
-            (FieldSampler(field, params), FieldSampler, False),
-            (FieldSampler(field, params, gains=CovarianceGains(field)), FieldSampler, True),
-            (ReferenceGovernor(params), ReferenceGovernor, False)):
+    for system, cls, given in (
+            (FlowFieldCommand(field), FlowFieldCommand, ()),
+            (FlowFieldCommand(field, gains=CovarianceGains(field)), FlowFieldCommand,
+             ("gains given",)),
+            (FlowFieldCommand(field, field_input=True), FlowFieldCommand, ("field_input=True",)),
+            (FieldSampler(field, params), FieldSampler, ()),
+            (FieldSampler(field, params, gains=CovarianceGains(field)), FieldSampler,
+             ("gains given",)),
+            (ReferenceGovernor(params), ReferenceGovernor, ())):
         inputs, outputs = documented(cls)
-        wanted = {name for name, cond in outputs.items() if cond is None or with_gains}
-        assert declared(system) == (set(inputs), wanted), cls.__name__
+        want_in = {name for name, cond in inputs.items() if cond is None or cond in given}
+        want_out = {name for name, cond in outputs.items() if cond is None or cond in given}
+        assert declared(system) == (want_in, want_out), cls.__name__
 
 
 def test_the_controller_and_the_tip_declare_what_they_document():

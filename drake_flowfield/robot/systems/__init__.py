@@ -1,7 +1,7 @@
 """Drake systems of drake_flowfield: the flow-field source, the impedance controller,
 the scripted and the live human hand and the tip-state systems. Each keeps its state in its Context."""
 
-from drake_flowfield.robot.systems.field_sampler import FieldSampler
+from drake_flowfield.robot.systems.field_sampler import FieldSampler, HeldField
 from drake_flowfield.robot.systems.flow_source import FlowFieldCommand, FlowFieldSource
 from drake_flowfield.robot.systems.human import (
     GraspSegment,
@@ -25,6 +25,7 @@ from drake_flowfield.robot.systems.tip import TipStateSource, TipVelocityEstimat
 __all__ = [
     "EnergyTank",
     "FieldSampler",
+    "HeldField",
     "FlowFieldCommand",
     "FlowFieldSource",
     "FreeSpace",

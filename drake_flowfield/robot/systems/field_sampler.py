@@ -5,6 +5,7 @@ from __future__ import annotations
 import numbers
 
 import numpy as np
+from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem
 
 from drake_flowfield import _validate
@@ -13,7 +14,7 @@ from drake_flowfield.learning.activation import check_activation, full_sum
 from drake_flowfield.robot import _command_kernel as kernel
 from drake_flowfield.robot.systems._checks import all_finite
 
-__all__ = ["FieldSampler", "check_field"]
+__all__ = ["FieldSampler", "HeldField", "check_field"]
 
 
 def check_field(field) -> int:
@@ -34,6 +35,27 @@ def check_field(field) -> int:
         raise _validate.InputError(
             f"field: the task space of the arm is 3-D, but field.dim_ = {d}")
     return int(K)
+
+
+class HeldField:
+    """A field as the value of a Context's abstract port or state.
+
+    Copies of a Context share the field (``copy.deepcopy`` returns this
+    holder): a field is never changed in place once it drives a diagram; a
+    refined skill is a new field in a new holder, so a cloned or reset
+    Context replays what it held.
+    """
+
+    __slots__ = ("field",)
+
+    def __init__(self, field):
+        self.field = field
+
+    def __deepcopy__(self, memo):
+        return self
+
+    def __copy__(self):
+        return self
 
 
 def _field_at(field, fast, K, p):
@@ -72,6 +94,7 @@ class FieldSampler(LeafSystem):
         input_ports:
         - p_WT
         - governor_state
+        - field
         output_ports:
         - motion
         - before
@@ -116,6 +139,11 @@ class FieldSampler(LeafSystem):
     p_WT : (3,) measured tip position in the world frame [m].
     governor_state : (9,) the governor's ``[reference (3), anchor (4),
         leashes (2)]``.
+    field : (abstract) a :class:`HeldField`: the field evaluated at each
+        update (a :class:`~drake_flowfield.robot.systems.FlowFieldSource`
+        connects a constant one, or exports it for a system that refines the
+        skill). Its field has the K components of ``field`` and the field
+        protocol; a field of another K is a fault of the set-up (InputError).
 
     Parameters
     ----------
@@ -140,20 +168,22 @@ class FieldSampler(LeafSystem):
             raise _validate.InputError(
                 "gains: expected an object with gains(weights) -> (K, D) and n_components "
                 f"equal to the field's ({K}), e.g. a CovarianceGains of this field")
-        self._field, self._gains = field, gains
-        fast = getattr(field, "velocity_acceleration_weights", None)
-        self._fast = fast if callable(fast) else None
-        if isinstance(activation_full, str) and activation_full == "auto":
-            activation_full = full_sum(field)
-        self._activation, self._activation_full = check_activation(activation, activation_full)
+        self._gains = gains
+        self._auto_full = isinstance(activation_full, str) and activation_full == "auto"
+        self._activation, self._activation_full = check_activation(
+            activation, full_sum(field) if self._auto_full else activation_full)
+        self._known = None                      # (field, fast, activation_full) last seen
+        fast = self._Known(field)[1]
         self._params = params
         self._vector = params.vector()
         p0 = np.zeros(3) if p_WT_initial is None else \
             _validate.vector(p_WT_initial, "p_WT_initial", 3)
-        _field_at(field, self._fast, K, p0)    # a field that refuses says so here
+        _field_at(field, fast, K, p0)    # a field that refuses says so here
 
         self._p_port = self.DeclareVectorInputPort("p_WT", 3)
         self._governor_port = self.DeclareVectorInputPort("governor_state", 9)
+        self._field_port = self.DeclareAbstractInputPort(
+            "field", AbstractValue.Make(HeldField(field)))
         groups = [("motion", np.concatenate([p0, np.zeros(6)])), ("before", np.zeros(6)),
                   ("activation_pair", np.ones(2)), ("clock", np.zeros(5)),
                   ("fault", np.zeros(1)), ("weights", np.zeros(K))]
@@ -171,6 +201,21 @@ class FieldSampler(LeafSystem):
     def num_weights(self) -> int:
         """K, the size of the ``weights`` output."""
         return self._K
+
+    def _Known(self, field):
+        """``(field, fast, activation_full)`` of ``field``, recomputed when the field changes."""
+        known = self._known
+        if known is None or known[0] is not field:
+            if known is not None:
+                K = check_field(field)
+                if K != self._K:
+                    raise _validate.InputError(
+                        f"field: the held field has {K} components, the sampler {self._K} "
+                        "(its weights output has a fixed size)")
+            fast = getattr(field, "velocity_acceleration_weights", None)
+            full = full_sum(field) if self._auto_full else self._activation_full
+            self._known = known = (field, fast if callable(fast) else None, full)
+        return known
 
     def Update(self, context, discrete):
         """The field update, written into ``discrete`` (which starts as the context's).
@@ -199,7 +244,8 @@ class FieldSampler(LeafSystem):
                         value["activation_pair"][1] >= 1.0, value["fault"][0] != 0.0,
                         params, out)
             x = out[:3]
-        result = _field_at(self._field, self._fast, self._K, x) if p_ok else None
+        field, fast, full = self._Known(self._field_port.Eval(context).field)
+        result = _field_at(field, fast, self._K, x) if p_ok else None
         def put(name, v):
             discrete.get_mutable_vector(self._groups[name]).SetFromVector(v)
 
@@ -213,7 +259,7 @@ class FieldSampler(LeafSystem):
             v_k, a_k, weights = result
             put("motion", np.concatenate([x, v_k, a_k]))
             put("weights", weights)
-            new_activation = field_activation(weights, self._activation, self._activation_full)
+            new_activation = field_activation(weights, self._activation, full)
         put("activation_pair", [new_activation if first else old_activation, new_activation])
         put("before", before)
         put("clock", [t, 1.0, float(first), value["fault"][0],

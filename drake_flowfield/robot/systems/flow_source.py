@@ -26,13 +26,14 @@ over the frozen :class:`LeashParams`, :class:`DragParams` and
 from __future__ import annotations
 
 import numpy as np
+from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import Diagram, DiagramBuilder
-from pydrake.systems.primitives import Multiplexer
+from pydrake.systems.primitives import ConstantValueSource, Multiplexer
 
 from drake_flowfield import _validate
 from drake_flowfield.robot import _command_kernel as kernel
 from drake_flowfield.robot.command_params import CommandParams, DragParams, LeashParams
-from drake_flowfield.robot.systems.field_sampler import FieldSampler, check_field
+from drake_flowfield.robot.systems.field_sampler import FieldSampler, HeldField, check_field
 from drake_flowfield.robot.systems.reference_governor import SAMPLE_SIZES, ReferenceGovernor
 
 __all__ = ["CommandParams", "DragParams", "FlowFieldCommand", "FlowFieldSource", "LeashParams",
@@ -87,6 +88,7 @@ class FlowFieldCommand(Diagram):
         input_ports:
         - p_WT
         - v_WT
+        - field (field_input=True)
         output_ports:
         - desired_WT
         - p_WT_desired
@@ -120,6 +122,11 @@ class FlowFieldCommand(Diagram):
     p_WT : (3,) measured tip position, world frame [m].
     v_WT : (3,) measured tip velocity, world frame [m/s] (for the drag; not
         connected: no drag).
+    field : (abstract) with ``field_input=True``: the
+        :class:`~drake_flowfield.robot.systems.field_sampler.HeldField` the
+        sampler evaluates (e.g. a skill refined while it runs, held in the
+        state of the system that refines it); otherwise a constant source
+        inside holds ``field``.
 
     Output ports
     ------------
@@ -157,12 +164,16 @@ class FlowFieldCommand(Diagram):
     sampler_factory : callable, optional
         ``sampler_factory(field, params, **kwargs)`` builds the sampler
         (default :class:`FieldSampler`; e.g. one that models skipped updates).
+    field_input : bool, default=False
+        Export the sampler's ``field`` input (the field then comes from the
+        diagram around; ``field`` is the model value and is probed at
+        ``p_WT_initial``).
     """
 
     def __init__(self, field, period=0.01, *, p_WT_initial=None, gains=None, anchor_period=None,
                  activation="smoothstep", activation_full="auto", max_speed=None, leash=LEASH,
                  reference_leash=REFERENCE_LEASH, reference_memory=REFERENCE_MEMORY,
-                 sampler_factory=None):
+                 sampler_factory=None, field_input=False):
         Diagram.__init__(self)
         check_field(field)
         period = _validate.positive_finite(period, "period")
@@ -202,6 +213,12 @@ class FlowFieldCommand(Diagram):
         builder.ExportInput(self._sampler.GetInputPort("p_WT"), "p_WT")
         builder.ConnectInput("p_WT", self._governor.GetInputPort("p_WT"))
         builder.ExportInput(self._governor.GetInputPort("v_WT"), "v_WT")
+        if field_input:
+            builder.ExportInput(self._sampler.GetInputPort("field"), "field")
+        else:
+            held = builder.AddSystem(ConstantValueSource(AbstractValue.Make(HeldField(field))))
+            held.set_name("field")
+            builder.Connect(held.get_output_port(), self._sampler.GetInputPort("field"))
         for name in ("desired_WT", "p_WT_desired", "v_WT_desired", "a_WT_desired",
                      "p_WT_reference"):
             builder.ExportOutput(self._governor.GetOutputPort(name), name)
