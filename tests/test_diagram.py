@@ -81,7 +81,10 @@ def test_ports_use_drakes_names_and_one_name_per_signal(both_forms):
     ctrl, source = built.systems["controller"], built.systems["source"]
     inputs = {ctrl.get_input_port(i).get_name() for i in range(ctrl.num_input_ports())}
     outputs = {ctrl.get_output_port(i).get_name() for i in range(ctrl.num_output_ports())}
-    assert inputs == {"estimated_state", "desired_WT", "activation", "drag"}
+    assert inputs == {"estimated_state", "desired_WT", "K_trans", "D_trans", "activation", "drag"}
+    context = ctrl.GetMyContextFromRoot(built.diagram.CreateDefaultContext())
+    connected = {name for name in inputs if ctrl.GetInputPort(name).HasValue(context)}
+    assert connected == {"estimated_state", "desired_WT", "activation", "drag"}   # K, D constant
     assert outputs == {"actuation", "fault", "power", "energy", "p_WT", "v_WT"}
     point = built.diagram.GetSubsystemByName("human_point")
     assert point.HasOutputPort("p_WH") and point.HasOutputPort("v_WH")

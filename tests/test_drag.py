@@ -1,5 +1,5 @@
 """The damping released along a drag (FlowFieldSource ``drag``, ImpedanceController
-``drag_input``, docs/method.md 11).
+``drag`` input, docs/method.md 11).
 
 - :func:`drag` is 0 while the tip is within 0.8 of the reference leash of the
   reference or does not move away from it, 1 on the full leash with the tip
@@ -153,13 +153,11 @@ def _controller_context(wam, **kwargs):
     from drake_flowfield.robot.arm import WAM_DRAWING_POSTURE
 
     plant, instance, tip = wam
-    ctrl = ImpedanceController(plant, instance, tip, drag_input=True, energy_tank=False,
-                               **kwargs)
+    ctrl = ImpedanceController(plant, instance, tip, energy_tank=False, **kwargs)
     ctx = ctrl.CreateDefaultContext()
     q0 = np.asarray(WAM_DRAWING_POSTURE, float)
     ctrl.GetInputPort("estimated_state").FixValue(ctx, np.concatenate([q0, np.full(7, 0.1)]))
-    for port in ("p_WT_desired", "v_WT_desired", "a_WT_desired"):
-        ctrl.GetInputPort(port).FixValue(ctx, np.full(3, 0.01))
+    ctrl.GetInputPort("desired_WT").FixValue(ctx, np.full(9, 0.01))
     return ctrl, ctx
 
 
@@ -176,20 +174,33 @@ def test_a_bad_drag_gives_the_fail_safe(wam, bad):
 
 def test_bad_drag_settings_are_refused_by_name(wam):
     plant, instance, tip = wam
-    for kwargs, name in [(dict(damping_ratio=0.9), "drag_input"),
-                         (dict(variable_gains=True), "drag_input"),
-                         (dict(D_trans=(100.0, 120.0, 120.0)), "drag_input"),
-                         (dict(drag_damping=0.0), "drag_damping"),
-                         (dict(drag_damping=np.nan), "drag_damping")]:
-        with pytest.raises(InputError, match=name):
-            ImpedanceController(plant, instance, tip, drag_input=True, **kwargs)
-    with pytest.raises(InputError, match="drag_damping"):
-        ImpedanceController(plant, instance, tip, drag_damping=-1.0)
-    ctrl = ImpedanceController(plant, instance, tip, drag_input=True, drag_damping=20.0)
+    for kwargs in (dict(drag_damping=0.0), dict(drag_damping=np.nan), dict(drag_damping=-1.0)):
+        with pytest.raises(InputError, match="drag_damping"):
+            ImpedanceController(plant, instance, tip, **kwargs)
+    ctrl = ImpedanceController(plant, instance, tip, drag_damping=20.0)
     assert ctrl.drag_damping == 20.0
-    assert ImpedanceController(plant, instance, tip, drag_input=True).drag_damping == \
-        ctrl.free_space.damping
-    assert ImpedanceController(plant, instance, tip).drag_damping is None
+    assert ImpedanceController(plant, instance, tip).drag_damping == ctrl.free_space.damping
+    # Gains the drag cannot release: the drag input is not read.
+    for kwargs in (dict(damping_ratio=0.9), dict(D_trans=(100.0, 120.0, 120.0))):
+        assert ImpedanceController(plant, instance, tip, **kwargs).drag_damping is None
+
+
+def test_a_drag_is_not_read_where_the_gains_cannot_release_it(wam):
+    ctrl, ctx = _controller_context(wam, D_trans=(100.0, 120.0, 120.0))
+    tau, fault = ctrl.CalcGeneralizedForces(ctx, np.eye(3))
+    ctrl.GetInputPort("drag").FixValue(ctx, [0.0, 0.6, 0.8])
+    np.testing.assert_array_equal(ctrl.CalcGeneralizedForces(ctx, np.eye(3))[0], tau)
+    ctrl, ctx = _controller_context(wam)
+    tau, fault = ctrl.CalcGeneralizedForces(ctx, np.eye(3))
+    ctrl.GetInputPort("drag").FixValue(ctx, [0.0, 0.6, 0.8])
+    assert np.abs(ctrl.CalcGeneralizedForces(ctx, np.eye(3))[0] - tau).max() > 1e-3
+
+
+def _connected(built, name):
+    """Whether the controller's input ``name`` is connected in ``built``'s diagram."""
+    ctrl = built.systems["controller"]
+    return ctrl.GetInputPort(name).HasValue(ctrl.GetMyContextFromRoot(
+        built.diagram.CreateDefaultContext()))
 
 
 def test_the_builder_wires_the_drag_where_the_gains_allow_it_and_a_scenario_can_refuse_it():
@@ -198,15 +209,12 @@ def test_the_builder_wires_the_drag_where_the_gains_allow_it_and_a_scenario_can_
     from drake_flowfield.robot.diagram import MakeArmDiagram
 
     field = ConstantField(np.zeros(3))
-    built = MakeArmDiagram(field)
-    assert built.systems["controller"].HasInputPort("drag")
-    built = MakeArmDiagram(field, controller=dict(damping_ratio=0.9))
-    assert not built.systems["controller"].HasInputPort("drag")
+    assert _connected(MakeArmDiagram(field), "drag")
+    assert not _connected(MakeArmDiagram(field, controller=dict(damping_ratio=0.9)), "drag")
     off = controller_options(ScenarioConfig(gains=GainsConfig(drag_release=False)))
-    assert off["drag_input"] is False
-    assert "drag_input" not in controller_options(ScenarioConfig())
-    built = MakeArmDiagram(field, controller=off)
-    assert not built.systems["controller"].HasInputPort("drag")
+    assert off["release_drag"] is False
+    assert "release_drag" not in controller_options(ScenarioConfig())
+    assert not _connected(MakeArmDiagram(field, controller=off), "drag")
 
 
 def _pull(skill_file, drag_release, t0=3.0, t_pull=0.3, speed=0.1, max_speed=0.0):
@@ -224,7 +232,7 @@ def _pull(skill_file, drag_release, t0=3.0, t_pull=0.3, speed=0.1, max_speed=0.0
     start = np.mean([np.asarray(p)[0] for p in field.demonstration_paths_[0]], axis=0)
     if max_speed > 0:
         field = BoundedField(field, max_speed=max_speed)
-    options = dict(drag_input=drag_release)
+    options = dict(release_drag=drag_release)
     p0 = np.asarray(simulate(MakeArmDiagram(field, q0=WamPenIK(start), controller=options,
                                             max_speed=max_speed),
                              t0)["p_WT"])[-1]

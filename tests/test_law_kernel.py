@@ -225,14 +225,11 @@ def wam_controllers(wam):
         "pose": ImpedanceController(plant, instance, tip, energy_tank=False),
         "position": ImpedanceController(plant, instance, tip, task="position",
                                         energy_tank=False),
-        "variable gains": ImpedanceController(plant, instance, tip, variable_gains=True,
-                                              energy_tank=False),
+        "variable gains": ImpedanceController(plant, instance, tip, energy_tank=False),
         "critical damping": ImpedanceController(plant, instance, tip, damping_ratio=0.9,
                                                 energy_tank=False),
-        "scheduled": ImpedanceController(plant, instance, tip, activation_input=True,
-                                         energy_tank=False),
-        "dragged": ImpedanceController(plant, instance, tip, activation_input=True,
-                                       drag_input=True, energy_tank=False),
+        "scheduled": ImpedanceController(plant, instance, tip, energy_tank=False),
+        "dragged": ImpedanceController(plant, instance, tip, energy_tank=False),
     }
     return plant, np.asarray(WAM_DRAWING_POSTURE, float), ctrls, instance
 
@@ -262,8 +259,7 @@ def test_controller_law_compiled_and_python_agree_with_the_reference(kernels, wa
         ctrl.GetInputPort("estimated_state").FixValue(ctx, x)
         desired = [RNG.normal(scale=0.5, size=3), RNG.normal(scale=0.2, size=3),
                    RNG.normal(scale=1.0, size=3)]
-        for port, value in zip(("p_WT_desired", "v_WT_desired", "a_WT_desired"), desired):
-            ctrl.GetInputPort(port).FixValue(ctx, value)
+        ctrl.GetInputPort("desired_WT").FixValue(ctx, np.concatenate(desired))
         a = 1.0
         if name in ("scheduled", "dragged"):
             a = float(RNG.uniform(0.0, 1.0))
@@ -322,8 +318,7 @@ def test_law_kernel_that_is_not_finite_gives_the_fail_safe(kernels, wam_controll
     ctx = ctrl.CreateDefaultContext()
     x = np.concatenate([q0, np.full(7, 0.1)])
     ctrl.GetInputPort("estimated_state").FixValue(ctx, x)
-    for port in ("p_WT_desired", "v_WT_desired", "a_WT_desired"):
-        ctrl.GetInputPort(port).FixValue(ctx, np.full(3, 0.01))
+    ctrl.GetInputPort("desired_WT").FixValue(ctx, np.full(9, 0.01))
     kernels(True)
     monkeypatch.setattr(_law_kernel, "impedance_terms", lambda *args: np.full((2, 7), np.nan))
     out, fault = ctrl.CalcGeneralizedForces(ctx, np.eye(3))

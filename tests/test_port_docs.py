@@ -68,12 +68,7 @@ def test_the_source_and_its_parts_declare_what_they_document():
 def test_the_controller_and_the_tip_declare_what_they_document():
     built = MakeArmDiagram(_field())
     inputs, outputs = documented(ImpedanceController)
-    got_in, got_out = declared(built.systems["controller"])
-    assert got_out == set(outputs)
-    # The optional inputs are named with the option that adds them.
-    assert got_in <= set(inputs) and {"estimated_state"} <= got_in
-    assert {n for n, c in inputs.items() if c is None} - {"p_WT_desired", "v_WT_desired",
-                                                          "a_WT_desired"} <= got_in
+    assert declared(built.systems["controller"]) == (set(inputs), set(outputs))
     inputs, outputs = documented(TipStateSource)
     assert declared(built.systems["tip"]) == (set(inputs), set(outputs))
 

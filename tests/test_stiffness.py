@@ -97,9 +97,9 @@ def _torque(ctrl, q, p_d, K=None, D=None, v=None, v_d=None, a_d=None):
     sim = Simulator(ctrl)
     _KEEP.append(sim)
     ctx = sim.get_mutable_context()
-    inputs = {"estimated_state": np.concatenate([q, np.zeros(7) if v is None else v]), "p_WT_desired": p_d,
-              "v_WT_desired": np.zeros(3) if v_d is None else v_d,
-              "a_WT_desired": np.zeros(3) if a_d is None else a_d}
+    inputs = {"estimated_state": np.concatenate([q, np.zeros(7) if v is None else v]),
+              "desired_WT": np.concatenate([p_d, np.zeros(3) if v_d is None else v_d,
+                                            np.zeros(3) if a_d is None else a_d])}
     if K is not None:
         inputs.update({"K_trans": np.ravel(K), "D_trans": np.ravel(D)})
     for name, value in inputs.items():
@@ -133,7 +133,7 @@ def test_variable_gains_equal_constant_gains_of_the_same_value(wam, task):
         common = dict(task=task, effort_limits=limits)
         if task == "pose":
             common["R_WT_desired"] = X_WT.rotation()
-        var = ImpedanceController(plant, instance, frame, variable_gains=True, **common)
+        var = ImpedanceController(plant, instance, frame, **common)
         const = ImpedanceController(plant, instance, frame, K_trans=K, D_trans=D, **common)
         tau_var, fault = _torque(var, q, p_d, K, D, v, v_d, a_d)
         tau_const, _ = _torque(const, q, p_d, v=v, v_d=v_d, a_d=a_d)
@@ -153,7 +153,7 @@ def test_controller_applies_the_given_stiffness_and_refuses_a_bad_one(wam):
     J = plant.CalcJacobianSpatialVelocity(ctx, JacobianWrtVariable.kV, frame, np.zeros(3),
                                           plant.world_frame(), plant.world_frame())
     ctrl = ImpedanceController(plant, instance, frame, R_WT_desired=X_WT.rotation(),
-                               effort_limits=np.full(7, 1e6), variable_gains=True)
+                               effort_limits=np.full(7, 1e6))
     R = np.linalg.qr(np.random.default_rng(4).normal(size=(3, 3)))[0]
     K = R @ np.diag([500.0, 1500.0, 3000.0]) @ R.T
     delta = np.array([0.003, -0.002, 0.004])
@@ -169,8 +169,14 @@ def test_controller_applies_the_given_stiffness_and_refuses_a_bad_one(wam):
         tau, fault = _torque(ctrl, q, X_WT.translation() - delta, K_bad, D_bad)
         np.testing.assert_allclose(tau, -tau_g, atol=1e-12)    # gravity compensation
         assert fault == 1.0
-    with pytest.raises(ValueError, match="damping_ratio"):
-        ImpedanceController(plant, instance, frame, variable_gains=True, damping_ratio=1.0)
+    # With a damping ratio the damping is critical for K: the D_trans input is not read.
+    critical = ImpedanceController(plant, instance, frame, R_WT_desired=X_WT.rotation(),
+                                   effort_limits=np.full(7, 1e6), damping_ratio=1.0)
+    v = np.full(7, 0.1)
+    tau_1, fault_1 = _torque(critical, q, X_WT.translation() - delta, K, good, v=v)
+    tau_2, _ = _torque(critical, q, X_WT.translation() - delta, K, 3.0 * good, v=v)
+    np.testing.assert_array_equal(tau_1, tau_2)
+    assert fault_1 == 0.0
 
 
 def test_wam_draws_with_covariance_gains_stiffer_normal_to_the_board():

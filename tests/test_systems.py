@@ -223,8 +223,7 @@ def test_flow_source_validation():
 def _controller_context(ctrl, plant, q, v, p_d, v_d=np.zeros(3), a_d=np.zeros(3)):
     """Context after initialisation (R_WT_desired latched) and the update at t = 0."""
     sim, ctx = _initialized(ctrl, {"estimated_state": np.concatenate([q, v]),
-                                   "p_WT_desired": p_d,
-                                   "v_WT_desired": v_d, "a_WT_desired": a_d})
+                                   "desired_WT": np.concatenate([p_d, v_d, a_d])})
     sim.AdvanceTo(1e-9)  # dispatches the periodic update at t = 0
     return ctx
 
@@ -432,39 +431,41 @@ def test_controller_validation(wam):
         ImpedanceController(plant, instance, "no_such_frame")
     with pytest.raises(ValueError, match="effort_limits"):
         ImpedanceController(plant, instance, frame, effort_limits=np.ones(6))
-    with pytest.raises(ValueError, match="desired_input"):
-        ImpedanceController(plant, instance, frame, desired_input="three")
 
 
-def test_stacked_desired_input_gives_the_same_torque(wam):
-    """desired_input="stacked" reads one (9,) port; the law and the fail-safe are unchanged."""
+def test_bad_or_absent_desired_input_gives_gravity_compensation(wam):
+    """A NaN anywhere in desired_WT, or desired_WT not connected: gravity compensation and
+    the fault flag; the optional inputs not connected take their neutral values."""
     plant, instance, frame = wam
     q = np.asarray(WAM_DRAWING_POSTURE, dtype=float)
     v = np.linspace(-0.2, 0.2, 7)
-    p_d = _tip(plant, frame, q).translation() + np.array([0.01, -0.005, 0.02])
-    v_d, a_d = np.array([0.05, 0.0, -0.02]), np.array([0.1, 0.2, 0.0])
-    separate = ImpedanceController(plant, instance, frame)
-    tau_sep, fault_sep = _update(separate, _controller_context(separate, plant, q, v, p_d, v_d, a_d))
-    stacked = ImpedanceController(plant, instance, frame, desired_input="stacked")
-    assert not stacked.HasInputPort("p_WT_desired")
-    desired = np.concatenate([p_d, v_d, a_d])
     x = np.concatenate([q, v])
-    sim, ctx = _initialized(stacked, {"estimated_state": x, "desired_WT": desired})
+    p_d = _tip(plant, frame, q).translation() + np.array([0.01, -0.005, 0.02])
+    desired = np.concatenate([p_d, [0.05, 0.0, -0.02], [0.1, 0.2, 0.0]])
+    ctrl = ImpedanceController(plant, instance, frame)
+    sim, ctx = _initialized(ctrl, {"estimated_state": x, "desired_WT": desired})
     sim.AdvanceTo(1e-9)
-    tau_st, fault_st = _update(stacked, ctx)
-    assert fault_sep == fault_st == 0.0
-    assert np.max(np.abs(tau_sep)) > 1.0                  # real torques [N m]
-    np.testing.assert_array_equal(tau_st, tau_sep)
-    # A NaN anywhere in the stacked input: gravity compensation and the fault flag.
-    desired[7] = np.nan
-    sim, ctx = _initialized(stacked, {"estimated_state": x, "desired_WT": desired})
+    tau, fault = _update(ctrl, ctx)
+    assert fault == 0.0 and np.max(np.abs(tau)) > 1.0       # real torques [N m]
+    # The neutral values, given: the same torque, bit for bit.
+    g = ctrl.gains
+    sim, ctx = _initialized(ctrl, {"estimated_state": x, "desired_WT": desired,
+                                   "K_trans": g.K_trans.ravel(), "D_trans": g.D_trans.ravel(),
+                                   "activation": [1.0], "drag": np.zeros(3)})
     sim.AdvanceTo(1e-9)
-    tau_nan, fault_nan = _update(stacked, ctx)
-    assert fault_nan == 1.0 and np.all(np.isfinite(tau_nan))
+    np.testing.assert_array_equal(_update(ctrl, ctx)[0], tau)
     gravity_only = ImpedanceController(plant, instance, frame, gravity_compensation_only=True)
-    sim, ctx = _initialized(gravity_only, {"estimated_state": np.concatenate([q, v])})
+    sim, ctx = _initialized(gravity_only, {"estimated_state": x})
     sim.AdvanceTo(1e-9)
-    np.testing.assert_allclose(tau_nan, _update(gravity_only, ctx)[0], atol=1e-12)
+    tau_g = _update(gravity_only, ctx)[0]
+    nan_desired = desired.copy()
+    nan_desired[7] = np.nan
+    for inputs in ({"estimated_state": x}, {"estimated_state": x, "desired_WT": nan_desired}):
+        sim, ctx = _initialized(ctrl, inputs)
+        sim.AdvanceTo(1e-9)
+        tau_bad, fault_bad = _update(ctrl, ctx)
+        assert fault_bad == 1.0 and np.all(np.isfinite(tau_bad))
+        np.testing.assert_allclose(tau_bad, tau_g, atol=1e-12)
 
 
 def test_position_task_has_three_rows(wam):
@@ -747,15 +748,16 @@ def test_tip_state_with_nan_state_outputs_nan_instead_of_aborting():
     assert np.all(np.isnan(tip.GetOutputPort("v_WT").Eval(ctx)))
 
 
-def test_stacked_input_with_a_fixed_hold_position():
-    """AddImpedanceController wires one constant (9,) source when asked for the stacked input."""
+def test_a_fixed_hold_position_is_one_constant_desired_input():
+    """AddImpedanceController wires one constant (9,) source for a held position; its parts
+    are logged, and the arm comes to rest there."""
     from drake_flowfield.robot.diagram import MakeArmDiagram, simulate
 
-    logs = {}
-    for mode in ("separate", "stacked"):
-        built = MakeArmDiagram(None, p_WT_hold="initial", with_board=False,
-                               controller=dict(desired_input=mode))
-        assert built.systems["controller"].HasInputPort("desired_WT") == (mode == "stacked")
-        logs[mode] = simulate(built, 0.2, v0=np.full(7, 0.2))
-    assert np.max(np.abs(logs["separate"]["tau"])) > 1.0
-    np.testing.assert_array_equal(logs["stacked"]["tau"], logs["separate"]["tau"])
+    built = MakeArmDiagram(None, p_WT_hold="initial", with_board=False)
+    logs = simulate(built, 0.5, v0=np.full(7, 0.2))
+    assert np.max(np.abs(logs["tau"])) > 1.0
+    assert logs["fault"].max() == 0.0
+    held = logs["p_WT_desired"][0]
+    np.testing.assert_array_equal(logs["p_WT_desired"], np.tile(held, (len(logs["t"]), 1)))
+    assert np.all(logs["v_WT_desired"] == 0.0) and np.all(logs["a_WT_desired"] == 0.0)
+    assert np.linalg.norm(logs["p_WT"][-1] - held) < 2e-3

@@ -262,7 +262,7 @@ class GainsConfig:
     reference_memory: float = 1.0
     # Along a drag of the reference (a hand that moves the tip its reference leash away,
     # FlowFieldSource's drag output) the translational damping is the free-space damping
-    # (ImpedanceController(drag_input=True), docs/method.md, section 11); false: D
+    # (ImpedanceController's drag input, docs/method.md, section 11); false: D
     # everywhere in a region.
     drag_release: bool = True
 

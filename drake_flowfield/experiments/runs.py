@@ -135,7 +135,7 @@ def controller_options(cfg: ScenarioConfig) -> dict:
                                    friction=g.free_space_friction),
                    energy_tank=dict(capacity=g.tank_capacity, enabled=g.energy_tank))
     if not g.drag_release:      # (else the diagram releases it where the gains allow)
-        options["drag_input"] = False
+        options["release_drag"] = False
     return options
 
 

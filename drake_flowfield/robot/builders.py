@@ -8,7 +8,7 @@ port (``state=``, ``estimated_state=``) to put a measurement model in between.
 from __future__ import annotations
 
 import numpy as np
-from pydrake.systems.primitives import ConstantVectorSource
+from pydrake.systems.primitives import ConstantVectorSource, Demultiplexer
 
 from drake_flowfield import _validate
 from drake_flowfield.robot.systems import (
@@ -28,7 +28,7 @@ __all__ = [
     "AddLiveHand",
 ]
 
-#: The controller's three desired inputs (and a FlowFieldSource's outputs).
+#: The parts of ``desired_WT`` (a FlowFieldSource's outputs of these names).
 DESIRED_PORTS = ("p_WT_desired", "v_WT_desired", "a_WT_desired")
 
 
@@ -66,107 +66,75 @@ def AddFlowFieldSource(builder, field, tip_state, *, period=0.01, factory=FlowFi
 
 
 def AddImpedanceController(builder, plant, instance, tip_frame, *, desired=None,
-                           estimated_state=None, **kwargs):
+                           estimated_state=None, release_drag=True, **kwargs):
     """Add an :class:`ImpedanceController` wired to the plant's actuation input.
 
     Parameters
     ----------
     desired : system, (3,) array or None
-        A system with outputs ``p_WT_desired``, ``v_WT_desired``,
-        ``a_WT_desired`` (e.g. a FlowFieldSource, whose stacked
-        ``desired_WT`` is then used: ``desired_input="stacked"`` unless
-        given; and whose ``K_trans``, ``D_trans`` feed the controller's with
-        ``variable_gains=True``); or a fixed tip position p_WT [m] to hold
-        (zero desired velocity and acceleration); or None for gravity
-        compensation only. A source with an ``activation`` output schedules
-        the controller's gains (``activation_input=True`` unless given); one
-        with a ``drag`` output releases the damping along the drag
-        (``drag_input=True`` unless given, where the gains allow it:
-        :meth:`ImpedanceController.drag_compatible`).
+        A system with the output ``desired_WT`` (a FlowFieldSource; its
+        ``activation``, and its ``K_trans``, ``D_trans`` where it has them,
+        feed the controller's inputs of the same names); or a fixed tip
+        position p_WT [m] to hold (zero desired velocity and acceleration,
+        a constant source); or None for gravity compensation only.
     estimated_state : OutputPort, optional
         What the controller reads as the arm's state; default
         ``plant.get_state_output_port(instance)``.
+    release_drag : bool, default=True
+        Connect the source's ``drag`` (where it has one and the gains allow
+        it: :meth:`ImpedanceController.drag_compatible`; not with covariance
+        gains): the damping is released along a hand's drag.
     **kwargs
         Passed to :class:`ImpedanceController` (gains, period, task, ...).
     """
     if desired is None:
         kwargs["gravity_compensation_only"] = True
-    is_system = hasattr(desired, "HasOutputPort")
-    if is_system and desired.HasOutputPort("desired_WT"):  # one port read per step, not three
-        kwargs.setdefault("desired_input", "stacked")
-    if is_system and desired.HasOutputPort("activation"):  # gains scheduled by the field
-        kwargs.setdefault("activation_input", True)
-    if is_system and desired.HasOutputPort("drag") and "drag_input" not in kwargs:
-        defaults = ImpedanceController.__init__.__kwdefaults__
-        kwargs["drag_input"] = ImpedanceController.drag_compatible(
-            kwargs.get("D_trans", defaults["D_trans"]), kwargs.get("damping_ratio"),
-            kwargs.get("variable_gains", False))
     controller = builder.AddSystem(ImpedanceController(plant, instance, tip_frame, **kwargs))
     controller.set_name("impedance_controller")
     builder.Connect(plant.get_state_output_port(instance) if estimated_state is None
                     else estimated_state, controller.GetInputPort("estimated_state"))
     builder.Connect(controller.GetOutputPort("actuation"),
                     plant.get_actuation_input_port(instance))
-    if is_system:
-        _ConnectDesired(builder, desired, controller)
+    if hasattr(desired, "HasOutputPort"):
+        _ConnectDesired(builder, desired, controller, release_drag)
     else:
         _AddHeldPosition(builder, desired, controller)
     return controller
 
 
-def _ConnectDesired(builder, source, controller):
-    """Connect a source's desired motion (and gains) to the controller's inputs."""
-    if controller.HasInputPort("desired_WT"):
-        builder.Connect(source.GetOutputPort("desired_WT"), controller.GetInputPort("desired_WT"))
-    else:
-        for name in DESIRED_PORTS:
-            builder.Connect(source.GetOutputPort(name), controller.GetInputPort(name))
-    if controller.HasInputPort("K_trans"):
-        if not source.HasOutputPort("K_trans"):
-            raise _validate.InputError("variable_gains: needs a FlowFieldSource built with gains")
-        for name in ("K_trans", "D_trans"):
-            builder.Connect(source.GetOutputPort(name), controller.GetInputPort(name))
-    if controller.HasInputPort("activation"):
-        if not source.HasOutputPort("activation"):
-            raise _validate.InputError("activation_input: needs a source with an 'activation' "
-                                       "output (a FlowFieldSource)")
-        builder.Connect(source.GetOutputPort("activation"), controller.GetInputPort("activation"))
-    if controller.HasInputPort("drag"):
-        if not source.HasOutputPort("drag"):
-            raise _validate.InputError("drag_input: needs a source with a 'drag' output "
-                                       "(a FlowFieldSource)")
-        builder.Connect(source.GetOutputPort("drag"), controller.GetInputPort("drag"))
+def _ConnectDesired(builder, source, controller, release_drag):
+    """Connect a source's desired motion, activation, gains and drag to the controller."""
+    if not source.HasOutputPort("desired_WT"):
+        raise _validate.InputError("desired: a system needs a 'desired_WT' output (9,) "
+                                   "(e.g. a FlowFieldSource; stack p, v, a with a Multiplexer)")
+    names = ["desired_WT"]
+    if source.HasOutputPort("activation"):
+        names.append("activation")
+    variable = source.HasOutputPort("K_trans")
+    if variable:
+        names += ["K_trans", "D_trans"]
+    if release_drag and not variable and source.HasOutputPort("drag") and \
+            controller.drag_damping is not None:
+        names.append("drag")
+    for name in names:
+        builder.Connect(source.GetOutputPort(name), controller.GetInputPort(name))
 
 
 def _AddHeldPosition(builder, p_WT_hold, controller):
-    """Constant sources for a held tip position (None: the origin, for gravity compensation).
-
-    They are named ``p_WT_desired_source``, ``v_WT_desired_source``,
-    ``a_WT_desired_source`` (and ``desired_WT_source`` for a stacked input).
-    """
+    """A constant ``desired_WT`` for a held tip position (None: the origin, for gravity
+    compensation), named ``desired_WT_source``, and a Demultiplexer of it into
+    :data:`DESIRED_PORTS` (named ``desired_WT_parts``), for the logs."""
     try:
         p = np.zeros(3) if p_WT_hold is None else _validate.vector(p_WT_hold, "desired", 3)
     except _validate.InputError:
         raise _validate.InputError(f"desired: expected a system, a finite (3,) position or "
                                    f"None, got {p_WT_hold!r}") from None
-    if controller.HasInputPort("K_trans"):
-        raise _validate.InputError("variable_gains: needs a FlowFieldSource built with gains")
-    if controller.HasInputPort("activation"):
-        raise _validate.InputError("activation_input: needs a FlowFieldSource (a held position "
-                                   "has no activation)")
-    if controller.HasInputPort("drag"):
-        raise _validate.InputError("drag_input: needs a FlowFieldSource (a held position has no "
-                                   "reference to drag)")
-    stacked = controller.HasInputPort("desired_WT")
-    for name, value in zip(DESIRED_PORTS, (p, np.zeros(3), np.zeros(3))):
-        src = builder.AddSystem(ConstantVectorSource(value))
-        src.set_name(name + "_source")
-        if not stacked:
-            builder.Connect(src.get_output_port(), controller.GetInputPort(name))
-    if stacked:
-        src = builder.AddSystem(ConstantVectorSource(np.concatenate([p, np.zeros(6)])))
-        src.set_name("desired_WT_source")
-        builder.Connect(src.get_output_port(), controller.GetInputPort("desired_WT"))
+    src = builder.AddSystem(ConstantVectorSource(np.concatenate([p, np.zeros(6)])))
+    src.set_name("desired_WT_source")
+    builder.Connect(src.get_output_port(), controller.GetInputPort("desired_WT"))
+    parts = builder.AddSystem(Demultiplexer([3, 3, 3]))
+    parts.set_name("desired_WT_parts")
+    builder.Connect(src.get_output_port(), parts.get_input_port())
 
 
 def AddHumanForceScript(builder, plant, segments, frame, p_FH=None, *, name=None, p_FT=None):

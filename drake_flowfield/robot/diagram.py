@@ -140,7 +140,6 @@ def _source_and_controller_options(control: ControlConfig, field):
                 controller.get(name, default))))))
         gains = CovarianceGains(field, **opts)
     source["gains"] = gains
-    controller["variable_gains"] = True
     return source, controller
 
 
@@ -190,9 +189,10 @@ def _AddLogsAndExports(builder, built: ArmDiagram, log_period):
     ports = {"x": ("plant.state", plant.get_state_output_port(built.instance)),
              "p_WT": ("tip_true.p_WT", true_tip.GetOutputPort("p_WT")),
              "v_WT": ("tip_true.v_WT", true_tip.GetOutputPort("v_WT"))}
-    for name in DESIRED_PORTS:
+    parts = None if source is not None else builder.GetSubsystemByName("desired_WT_parts")
+    for i, name in enumerate(DESIRED_PORTS):
         ports[name] = (None, source.GetOutputPort(name) if source is not None else
-                       builder.GetSubsystemByName(name + "_source").get_output_port())
+                       parts.get_output_port(i))
     if source is not None:
         ports["weights"] = ("source.weights", source.GetOutputPort("weights"))
         ports["source_fault"] = ("source.fault", source.GetOutputPort("fault"))

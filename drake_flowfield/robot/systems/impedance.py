@@ -1,8 +1,56 @@
-"""ImpedanceController: task-space impedance control without a force sensor (eq. 8-12)."""
+"""ImpedanceController: task-space impedance control without a force sensor (eq. 8-12).
+
+The law (docs/method.md, section 6), computed every ``period`` from the
+plant's ``CalcMassMatrix``, ``CalcJacobianSpatialVelocity`` (kV),
+``CalcBiasSpatialAcceleration`` (kV), ``CalcBiasTerm`` and
+``CalcGravityGeneralizedForces`` at the estimated state::
+
+    F   = Lambda (a_d + J M^-1 C v - Jdot v) - K e - D (V - V_d)
+    tau = -tau_g + J^T F - d_null (I - J^T Jbar^T) M v
+    u   = clip(B^T tau, -effort, effort)
+
+with the 6-row task ``J`` of the tip frame T (rows: angular, then
+translational, world frame), the error ``e = [rot(R_WT R_WD^T); p_WT -
+p_WT_desired]``, ``V = J v``, ``V_d = [0; v_WT_desired]``, ``a_d = [0;
+a_WT_desired]``, ``Lambda = (J M^-1 J^T)^-1`` (damped:
+:func:`damped_task_inertia`) and the dynamically consistent inverse ``Jbar =
+M^-1 J^T Lambda``. The arithmetic after Drake's calls is
+:func:`drake_flowfield.robot._law_kernel.impedance_terms`, compiled by numba,
+split as ``tau = -tau_g + tau_dissipative + beta tau_driving`` with ``beta``
+the energy tank's gate.
+
+- The desired inertia is the robot's own, so no external force appears in
+  the law: it reads no force signal (eq. 12). The closed loop is then
+  ``Lambda (xddot - xddot_d) + D edot + K e = F_ext``.
+- ``Lambda (J M^-1 C v - Jdot v)`` is the task-space Coriolis term ``mu
+  xdot`` of eq. (8), taken along the actual velocity (Drake gives ``C(q, v)
+  v``, not C alone); on the desired motion it equals ``mu xdot_d``.
+- The rotational rows hold the tip orientation at ``R_WT_desired`` (default:
+  the orientation latched at initialisation, kept in the discrete state).
+  ``task="position"`` drops them (3-row task).
+- The null-space term damps self-motion at the rate ``null_damping`` [1/s]
+  (``-d_null M v`` projected by ``I - J^T Jbar^T``): it does not act on the
+  task. With nv equal to the task size there is no null space.
+- Gravity: Drake's tau_g is on the right of ``M vdot + C v = tau_g + tau``,
+  so compensation is ``-tau_g``.
+- Activation (docs/method.md, section 11): the translational stiffness and
+  damping fade with the field's activation a in [0, 1] to the free-space
+  damping and friction of :class:`FreeSpace`: where no skill is active the
+  arm is light to move and comes to rest where it is left.
+- Sampled damping: D is replaced by
+  :func:`~drake_flowfield.robot._law_kernel.sampled_damping` (D, J M^-1 J^T,
+  period), the damping in series with the arm's admittance over one held
+  period: it decays every mode monotonically and is D where the arm is heavy.
+- Power and energy: ``power`` is the net power the held torque injects,
+  ``(tau + tau_g) . v`` [W], ``energy`` ``[injected, tank level, returned]``
+  [J] (:class:`EnergyTank`). The tank's invariant: ``injected <= initial
+  level + returned`` at every update.
+- Optional inputs, as MultibodyPlant's: an input that is not connected takes
+  its neutral value (the constant gains, the activation 1, no drag); nothing
+  is switched on by a flag.
+"""
 
 from __future__ import annotations
-
-import math
 
 import numpy as np
 from pydrake.common.value import AbstractValue
@@ -23,27 +71,22 @@ __all__ = ["EnergyTank", "FreeSpace", "ImpedanceController", "ImpedanceGains", "
 
 #: Task-space choices: 6 rows (orientation held) or 3 rows (position only).
 TASKS = ("pose", "position")
-#: How the desired motion comes in: three ports, or one stacked (9,) port.
-DESIRED_INPUTS = ("separate", "stacked")
 _NAN3 = np.full(3, np.nan)
 
 
 class ImpedanceController(LeafSystem):
-    """Task-space impedance control of the tool tip, docs/method.md, section 6 (eq. 8-12).
+    """Task-space impedance control of the tool tip (eq. 8-12; the law: this module's text).
 
     .. pydrake_system::
 
         name: ImpedanceController
         input_ports:
         - estimated_state
-        - p_WT_desired
-        - v_WT_desired
-        - a_WT_desired
-        - desired_WT (desired_input="stacked", replaces the three above)
-        - K_trans (variable_gains=True)
-        - D_trans (variable_gains=True)
-        - activation (activation_input=True)
-        - drag (drag_input=True)
+        - desired_WT
+        - K_trans
+        - D_trans
+        - activation
+        - drag
         output_ports:
         - actuation
         - fault
@@ -52,116 +95,47 @@ class ImpedanceController(LeafSystem):
         - p_WT
         - v_WT
 
-    Every ``period`` (sample-and-hold) it computes, from the plant's
-    ``CalcMassMatrix``, ``CalcJacobianSpatialVelocity`` (kV),
-    ``CalcBiasSpatialAcceleration`` (kV), ``CalcBiasTerm`` and
-    ``CalcGravityGeneralizedForces`` at the estimated state::
-
-        F   = Lambda (a_d + J M^-1 C v - Jdot v) - K e - D (V - V_d)
-        tau = -tau_g + J^T F - d_null (I - J^T Jbar^T) M v
-        u   = clip(B^T tau, -effort, effort)
-
-    in the split of :func:`drake_flowfield.robot._law_kernel.impedance_terms`,
-    ``tau = -tau_g + tau_dissipative + beta tau_driving``, with ``beta`` the
-    energy tank's gate (``energy_tank``), K and D scheduled by the field's
-    activation (``activation_input``, ``free_space``) and D replaced by the
-    damping a sample-and-hold of ``period`` can apply (``sampled_damping``).
-
-    with the 6-row task ``J`` of the tip frame T (rows: angular, then
-    translational, world frame), the error ``e = [rot(R_WT R_WD^T);
-    p_WT - p_WT_desired]``, ``V = J v``, ``V_d = [0; v_WT_desired]``,
-    ``a_d = [0; a_WT_desired]``, ``Lambda = (J M^-1 J^T)^-1`` (damped, see
-    :func:`damped_task_inertia`) and the dynamically consistent inverse
-    ``Jbar = M^-1 J^T Lambda``. The arithmetic after Drake's calls is
-    :func:`drake_flowfield.robot._law_kernel.impedance_law`, compiled by numba.
-
-    - The desired inertia is the robot's own, so no external force appears in
-      the law: it reads no force signal (eq. 12). The closed loop is then
-      ``Lambda (xddot - xddot_d) + D edot + K e = F_ext``.
-    - ``Lambda (J M^-1 C v - Jdot v)`` is the task-space Coriolis term
-      ``mu xdot`` of eq. (8), taken along the actual velocity (Drake gives
-      ``C(q, v) v``, not C alone); on the desired motion it equals
-      ``mu xdot_d``.
-    - The rotational rows hold the tip orientation at ``R_WT_desired``
-      (default: the orientation latched at initialisation from the state
-      input, kept in the discrete state). ``task="position"`` drops them
-      (3-row task).
-    - The null-space term damps self-motion at the rate ``null_damping``
-      [1/s] (``-d_null M v`` projected by ``I - J^T Jbar^T``): it does not act on
-      the task. With nv equal to the task size there is no null space.
-    - Gravity: Drake's tau_g is on the right of ``M vdot + C v = tau_g + tau``,
-      so compensation is ``-tau_g``. ``gravity_compensation_only=True`` gives
-      ``tau = -tau_g`` (the teaching mode); the desired inputs are then ignored
-      and need not be connected.
-    - Saturation: each actuator's input is clipped to its effort limit
-      (``JointActuator.effort_limit()``, or ``effort_limits``).
-    - Fail-safe: a non-finite desired input (or a non-finite result) gives
-      gravity compensation (clipped) and ``fault = 1``; a non-finite state gives
-      zero actuation and ``fault = 1``. The actuation is never non-finite.
-    - Activation (docs/method.md, section 11): with ``activation_input`` the
-      translational stiffness and damping fade with the field's activation a
-      in [0, 1] to the free-space damping and friction of ``free_space``
-      (:class:`FreeSpace`): where no skill is active the arm is light to move
-      and comes to rest where it is left.
-    - Sampled damping: D is replaced by
-      :func:`~drake_flowfield.robot._law_kernel.sampled_damping` (D, J M^-1
-      J^T, period), the damping in series with the arm's admittance over one
-      held period. The explicit damping of the printed law, held for 1 ms,
-      overshoots along the light directions of the wrist (a step-to-step
-      alternation of the torques while a hand moves the arm); this one
-      decays every mode monotonically and is D where the arm is heavy.
-    - Power and energy: ``power`` is the net power the held torque injects,
-      ``(tau + tau_g) . v`` [W] (net of gravity compensation, Drake's sign of
-      tau_g), ``energy`` ``[injected, tank level, returned]`` [J]: its
-      integral (rectangle rule over the held periods), the energy tank's
-      level and the dissipation returned to the tank (:class:`EnergyTank`).
-      The tank's invariant: ``injected <= initial level + returned`` at every
-      update, and ``level = initial - injected - spilled`` (``spilled >= 0``:
-      what a full tank could not take).
-    - State: the actuation, the fault flag, the held orientation, the power
-      and the energies are discrete state; the plant context the kinematics are computed in is a
-      cache entry of this system's context (as in Drake's
-      ``JointStiffnessController``), so contexts can be cloned and reset.
+    Every ``period`` (sample-and-hold) it computes the actuation of the law
+    at the estimated state. Fail-safe: a non-finite input (or result) gives
+    gravity compensation (clipped) and ``fault = 1``; a non-finite state gives
+    zero actuation and ``fault = 1``. The actuation is never non-finite. The
+    plant context the kinematics are computed in is a cache entry of this
+    system's context (as in Drake's ``JointStiffnessController``), so
+    contexts can be cloned and reset.
 
     Input ports
     -----------
-    estimated_state : (nq + nv,) the arm's state [q; v] (e.g.
-        ``plant.get_state_output_port(instance)``) [rad, rad/s].
-    p_WT_desired : (3,) desired tip position, world frame [m].
-    v_WT_desired : (3,) desired tip velocity, world frame [m/s].
-    a_WT_desired : (3,) desired tip acceleration, world frame [m/s^2].
-    desired_WT : (9,) ``[p; v; a]`` desired, stacked; with
-        ``desired_input="stacked"`` this one port replaces the three above
-        (a FlowFieldSource's ``desired_WT``: one port read per step).
-    K_trans, D_trans : (9,) each, with ``variable_gains=True``: translational
-        stiffness [N/m] and damping [N s/m], 3 x 3 row-major, world frame,
-        replacing the constant ones at every update (a :class:`FlowFieldSource`
-        built with covariance gains has outputs of these names). Inputs that
-        are not finite, or not symmetric positive definite, give gravity
-        compensation and the fault output, like any other bad input.
-
-    activation : (1,) with ``activation_input=True``: the field's activation
-        in [0, 1] (a FlowFieldSource's ``activation``); not finite: the
-        fail-safe.
-    drag : (3,) with ``drag_input=True``: ``w = s u`` [-], ``|w| <= 1`` (a
-        FlowFieldSource's ``drag``): the translational damping becomes
-        ``D - (D - drag_damping) w w^T``, so along a drag (``s = 1``) the tip
-        is damped by ``drag_damping`` and across it by D. Not finite or
-        ``|w| > 1``: the fail-safe.
+    estimated_state : (nq + nv,) the arm's state [q; v] [rad, rad/s].
+    desired_WT : (9,) ``[p; v; a]`` desired tip motion, world frame [m, m/s,
+        m/s^2] (a FlowFieldSource's ``desired_WT``; stack separate signals
+        with a Multiplexer). Not connected: the fail-safe, unless
+        ``gravity_compensation_only``.
+    K_trans, D_trans : (9,) each, translational stiffness [N/m] and damping
+        [N s/m], 3 x 3 row-major, world frame (a FlowFieldSource built with
+        covariance gains). Not connected: the constant ``K_trans``,
+        ``D_trans``. Not symmetric positive definite (or not finite): the
+        fail-safe. With ``damping_ratio`` the damping is critical for K and
+        ``D_trans`` is not read.
+    activation : (1,) the field's activation in [0, 1] (a FlowFieldSource's
+        ``activation``). Not connected: 1 (the gains in full).
+    drag : (3,) ``w = s u`` [-], ``|w| <= 1`` (a FlowFieldSource's
+        ``drag``): the translational damping becomes ``D - (D -
+        drag_damping) w w^T``, so along a full drag the tip is damped by
+        ``drag_damping`` and across it by D. It acts on the constant,
+        isotropic ``D_trans`` only (:meth:`drag_compatible`; else, and with
+        ``D_trans`` connected, it is not read). Not connected: no drag. Not
+        finite or ``|w| > 1``: the fail-safe.
 
     Output ports
     ------------
     actuation : (nu,) actuator inputs (joint torques [N m]) in the order of
         ``plant.get_actuation_input_port(instance)``.
     fault : (1,) 1.0 if the last update fell back to the fail-safe.
-    power : (1,) ``(tau + tau_g) . v`` [W] of the held torque (tau the
-        actuation as joint torques).
-    energy : (3,) ``[injected, level, returned]`` [J]: the integral of
-        ``power``, the energy tank's level, the dissipation returned to it.
+    power : (1,) ``(tau + tau_g) . v`` [W] of the held torque.
+    energy : (3,) ``[injected, level, returned]`` [J].
     p_WT, v_WT : (3,) each: the tip's position [m] and translational velocity
-        [m/s] in the world frame at the estimated state, from the plant context
-        the law uses (NaN where that state is not finite): a source that reads
-        them costs no second kinematics update.
+        [m/s] at the estimated state, from the plant context the law uses (NaN
+        where that state is not finite).
 
     Parameters
     ----------
@@ -170,73 +144,45 @@ class ImpedanceController(LeafSystem):
     instance : ModelInstanceIndex
     tip_frame : Frame or str
     period : float, optional
-        Torque-loop period [s]; default the plant's time step, or 1 ms for a
-        continuous plant.
+        Torque-loop period [s]; default the plant's time step, or 1 ms.
     K_trans : float, (3,) or (3, 3), default=1500.0
-        Translational stiffness [N/m], world frame: 2 cm of displacement then
-        takes 30 N, within what the WAM's wrist can resist while holding the
-        orientation (its effort limits: ``models/README.md``).
+        Translational stiffness [N/m], world frame.
     D_trans : float, (3,) or (3, 3), default=120.0
-        Translational damping [N s/m], world frame: about critical over the
-        WAM's task inertias in the drawing posture.
+        Translational damping [N s/m], world frame.
     K_rot : float, (3,) or (3, 3), default=(400, 400, 40)
-        Rotational stiffness [N m/rad] expressed in the tip frame T (rotated
-        to W at each update). Stiff about the axes normal to the pen, so that
-        the transient coupling of the task inertia (a tip force also
-        accelerates the orientation) barely tilts the pen; soft about the pen
-        axis (T's z, the roll, irrelevant to drawing), whose task inertia and
-        joint (J7) are small.
+        Rotational stiffness [N m/rad] in the tip frame T (soft about the pen
+        axis, T's z).
     D_rot : float, (3,) or (3, 3), default=(2.5, 2.5, 0.25)
-        Rotational damping [N m s/rad] in the tip frame T (about critical).
+        Rotational damping [N m s/rad] in the tip frame T.
     damping_ratio : float, optional
-        If given, the damping is not constant: it is recomputed at every update
-        from the task inertia as :func:`critical_damping` (Lambda, K, ratio),
-        replacing ``D_trans`` and ``D_rot``.
+        The damping recomputed at every update as :func:`critical_damping`
+        (Lambda, K, ratio), replacing ``D_trans`` and ``D_rot``.
     null_damping : float, default=50.0
-        Null-space damping rate [1/s] (self-motion decays like exp(-50 t)).
+        Null-space damping rate [1/s].
     task : {"pose", "position"}, default="pose"
     R_WT_desired : array (3, 3) or RotationMatrix, optional
         Orientation to hold; default the initial orientation.
     gravity_compensation_only : bool, default=False
+        ``tau = -tau_g`` (the teaching mode); the other inputs are not read.
     singular_damping : float, default=1e-3
-        Damping of the normalised eigenvalues of ``J M^-1 J^T`` (0: none, the
-        exact inverse, zero along exactly singular directions).
+        Damping of the normalised eigenvalues of ``J M^-1 J^T``.
     effort_limits : array, shape (nu,), optional
         Override of the actuators' effort limits [N m].
-    variable_gains : bool, default=False
-        Adds the inputs ``K_trans`` and ``D_trans``.
-    desired_input : {"separate", "stacked"}, default="separate"
-        The desired motion as three inputs or as the one ``desired_WT``.
-    activation_input : bool, default=False
-        Adds the input ``activation`` that schedules the translational gains
-        (without it the activation is 1: the constant gains).
     free_space : FreeSpace or dict, optional
-        The free-space damping and friction; default ``FreeSpace()``.
     energy_tank : EnergyTank, dict or bool, default=True
-        The energy tank (True: ``EnergyTank()``; False: the gate open, the
-        accounting kept).
     sampled_damping : bool, default=True
-        Replace D by the damping the sample-and-hold can apply (False: the
-        printed law's D, held).
-    drag_input : bool, default=False
-        Adds the input ``drag``. Needs an isotropic constant ``D_trans`` (a
-        scalar, or ``d I``), no ``damping_ratio`` and no ``variable_gains``.
+        False: the printed law's D, held.
     drag_damping : float, optional
         The translational damping along a full drag [N s/m] (> 0); default
-        the free-space damping (``free_space``): a hand that moves the arm
-        inside a region meets no more damping than outside one, plus the
-        stiffness's leashed pull.
+        the free-space damping.
     """
 
     def __init__(self, plant, instance, tip_frame, *, period=None,
                  K_trans=1500.0, D_trans=120.0, K_rot=(400.0, 400.0, 40.0),
-                 D_rot=(2.5, 2.5, 0.25), damping_ratio=None,
-                 null_damping=50.0,
+                 D_rot=(2.5, 2.5, 0.25), damping_ratio=None, null_damping=50.0,
                  task="pose", R_WT_desired=None, gravity_compensation_only=False,
-                 singular_damping=1e-3, effort_limits=None, variable_gains=False,
-                 desired_input="separate", activation_input=False, free_space=None,
-                 energy_tank=True, sampled_damping=True, drag_input=False,
-                 drag_damping=None):
+                 singular_damping=1e-3, effort_limits=None, free_space=None,
+                 energy_tank=True, sampled_damping=True, drag_damping=None):
         super().__init__()
         self._task = _validate.choice(task, "task", TASKS)
         self._nq, self._nv = arm_dimensions(plant, instance, task)
@@ -259,34 +205,19 @@ class ImpedanceController(LeafSystem):
             R = R_WT_desired.matrix() if isinstance(R_WT_desired, RotationMatrix) \
                 else R_WT_desired
             self._R_fixed = _validate.rotation_matrix(R, "R_WT_desired")
-        self._variable = bool(variable_gains)
-        if self._variable and damping_ratio is not None:
-            raise _validate.InputError("variable_gains: cannot be combined with damping_ratio "
-                                       "(the damping comes with the stiffness)")
-        self._stacked = _validate.choice(desired_input, "desired_input",
-                                         DESIRED_INPUTS) == "stacked"
-        self._scheduled = bool(activation_input)
         self._free = FreeSpace.of(free_space)
         self._tank = EnergyTank.of(energy_tank)
         self._sample_period = self._period if sampled_damping else 0.0
-        self._drag = bool(drag_input)
-        self._drag_release = 0.0
-        if self._drag:
-            if not self.drag_compatible(D_trans, damping_ratio, variable_gains):
-                raise _validate.InputError(
-                    "drag_input: needs an isotropic constant D_trans (a scalar or d I), without "
-                    "damping_ratio and variable_gains")
-            d_drag = self._free.damping if drag_damping is None else \
-                _validate.positive_finite(drag_damping, "drag_damping")
-            self._drag_release = float(self._gains.D_trans[0, 0]) - d_drag
-        elif drag_damping is not None:
+        d_drag = self._free.damping if drag_damping is None else \
             _validate.positive_finite(drag_damping, "drag_damping")
+        self._drag_release = float(self._gains.D_trans[0, 0]) - d_drag \
+            if self.drag_compatible(D_trans, damping_ratio) else 0.0
         self._DeclarePortsAndState()
 
     @staticmethod
-    def drag_compatible(D_trans, damping_ratio=None, variable_gains=False) -> bool:
-        """Whether a controller with these arguments can take the ``drag`` input."""
-        if damping_ratio is not None or variable_gains:
+    def drag_compatible(D_trans, damping_ratio=None) -> bool:
+        """Whether a controller with these arguments releases its damping along ``drag``."""
+        if damping_ratio is not None:
             return False
         try:
             D = _validate.spd_matrix(D_trans, "D_trans", 3)
@@ -298,20 +229,11 @@ class ImpedanceController(LeafSystem):
         """Inputs, the plant-context cache entry, the discrete state, events and outputs."""
         plant, nv = self._plant, self._nv
         self._state_port = self.DeclareVectorInputPort("estimated_state", self._nq + nv)
-        if self._stacked:
-            self._desired_port = self.DeclareVectorInputPort("desired_WT", 9)
-        else:
-            self._p_port = self.DeclareVectorInputPort("p_WT_desired", 3)
-            self._v_port = self.DeclareVectorInputPort("v_WT_desired", 3)
-            self._a_port = self.DeclareVectorInputPort("a_WT_desired", 3)
-        if self._variable:
-            self._K_port = self.DeclareVectorInputPort("K_trans", 9)
-            self._D_port = self.DeclareVectorInputPort("D_trans", 9)
-        if self._scheduled:
-            self._activation_port = self.DeclareVectorInputPort("activation", 1)
-        if self._drag:
-            self._drag_port = self.DeclareVectorInputPort("drag", 3)
-        # The plant context at the estimated state, recomputed when that input changes.
+        self._desired_port = self.DeclareVectorInputPort("desired_WT", 9)
+        self._K_port = self.DeclareVectorInputPort("K_trans", 9)
+        self._D_port = self.DeclareVectorInputPort("D_trans", 9)
+        self._activation_port = self.DeclareVectorInputPort("activation", 1)
+        self._drag_port = self.DeclareVectorInputPort("drag", 3)
         model = AbstractValue.Make(plant.CreateDefaultContext())
         self._plant_context_entry = self.DeclareCacheEntry(
             "plant_context_at_estimated_state",
@@ -326,10 +248,9 @@ class ImpedanceController(LeafSystem):
         self._energy_index = self.DeclareDiscreteState([0.0, self._tank.initial, 0.0])
         self.DeclareInitializationDiscreteUpdateEvent(self._Initialize)
         self.DeclarePeriodicDiscreteUpdateEvent(self._period, 0.0, self._Update)
-        self.DeclareStateOutputPort("actuation", self._actuation_index)
-        self.DeclareStateOutputPort("fault", self._fault_index)
-        self.DeclareStateOutputPort("power", self._power_index)
-        self.DeclareStateOutputPort("energy", self._energy_index)
+        for name, index in (("actuation", self._actuation_index), ("fault", self._fault_index),
+                            ("power", self._power_index), ("energy", self._energy_index)):
+            self.DeclareStateOutputPort(name, index)
         at_state = {self._plant_context_entry.ticket()}
         self.DeclareVectorOutputPort("p_WT", 3, self.CalcTipPosition,
                                      prerequisites_of_calc=at_state)
@@ -337,40 +258,20 @@ class ImpedanceController(LeafSystem):
                                      prerequisites_of_calc=at_state)
 
     # ------------------------------------------------------------------ info
-    @property
-    def tip_frame(self):
-        """The tip frame T (a Frame of the plant)."""
-        return self._frame
-
-    @property
-    def gains(self) -> ImpedanceGains:
-        """The constant gains (the inputs replace K_trans and D_trans with variable gains)."""
-        return self._gains
-
-    @property
-    def effort_limits(self) -> np.ndarray:
-        """(nu,) effort limits [N m] in actuation order."""
-        return self._effort.copy()
-
-    @property
-    def period(self) -> float:
-        """The torque-loop period [s]."""
-        return self._period
-
-    @property
-    def energy_tank(self) -> EnergyTank:
-        """The energy tank's parameters."""
-        return self._tank
+    tip_frame = property(lambda self: self._frame, doc="The tip frame T (a Frame of the plant).")
+    gains = property(lambda self: self._gains,
+                     doc="The constant gains (connected K_trans, D_trans replace them).")
+    effort_limits = property(lambda self: self._effort.copy(),
+                             doc="(nu,) effort limits [N m] in actuation order.")
+    period = property(lambda self: self._period, doc="The torque-loop period [s].")
+    energy_tank = property(lambda self: self._tank, doc="The energy tank's parameters.")
+    free_space = property(lambda self: self._free, doc="The free-space damping and friction.")
 
     @property
     def drag_damping(self):
-        """The translational damping along a full drag [N s/m] (None without ``drag_input``)."""
-        return float(self._gains.D_trans[0, 0]) - self._drag_release if self._drag else None
-
-    @property
-    def free_space(self) -> FreeSpace:
-        """The free-space damping and friction."""
-        return self._free
+        """The translational damping along a full drag [N s/m] (None: the drag is not read)."""
+        return float(self._gains.D_trans[0, 0]) - self._drag_release \
+            if self._drag_release else None
 
     def R_WT_desired(self, context) -> np.ndarray:
         """The held orientation (3, 3) in this system's ``context``."""
@@ -408,7 +309,7 @@ class ImpedanceController(LeafSystem):
         if plant_context is not None:
             if self._R_fixed is None:
                 R = self._frame.CalcPoseInWorld(plant_context).rotation().matrix()
-                discrete_state.get_mutable_vector(self._R_index).SetFromVector(R.reshape(-1))
+                discrete_state.set_value(self._R_index, R.reshape(-1))
             # The desired inputs may come from systems whose own initialisation has
             # not happened yet in this context (Drake applies all initialisation
             # updates to the same pre-initialisation context), so the first
@@ -417,25 +318,23 @@ class ImpedanceController(LeafSystem):
             tau_g = self._plant.CalcGravityGeneralizedForces(plant_context)
             if all_finite(tau_g):
                 u = np.clip(self._B.T @ -tau_g, -self._effort, self._effort)
-        discrete_state.get_mutable_vector(self._actuation_index).SetFromVector(u)
-        discrete_state.get_mutable_vector(self._fault_index).SetFromVector([0.0])
+        discrete_state.set_value(self._actuation_index, u)
+        discrete_state.set_value(self._fault_index, [0.0])
 
     def _Update(self, context, discrete_state):
-        R_WD = discrete_state.get_vector(self._R_index).get_value()
-        energy = discrete_state.get_mutable_vector(self._energy_index).get_mutable_value()
-        tau, fault, v, tau_g, dissipated = self._Command(context, R_WD.reshape(3, 3), energy[1])
+        energy = discrete_state.get_mutable_value(self._energy_index)
+        tau, fault, v, tau_g, dissipated = self._Command(
+            context, discrete_state.value(self._R_index).reshape(3, 3), energy[1])
         u = tau if self._B_identity else self._B.T @ tau
         u = np.minimum(np.maximum(u, self._neg_effort), self._effort)  # (np.clip, faster)
-        if not all_finite(u):  # cannot happen after the guards; belt and braces
-            u, fault = np.zeros(self._nv), True
-        discrete_state.get_mutable_vector(self._actuation_index).SetFromVector(u)
-        discrete_state.get_mutable_vector(self._fault_index).SetAtIndex(0, float(fault))
+        discrete_state.set_value(self._actuation_index, u)
+        discrete_state.set_value(self._fault_index, [float(fault)])
         power = 0.0
         if tau_g is not None:
             applied = u if self._B_identity else self._B @ u
             power = float((applied + tau_g) @ v)
         self._tank.book(energy, self._period, power, dissipated)
-        discrete_state.get_mutable_vector(self._power_index).SetAtIndex(0, power)
+        discrete_state.set_value(self._power_index, [power])
 
     def CalcGeneralizedForces(self, context, R_WD, level=None):
         """Unsaturated generalized forces (nv,) [N m] and the fault flag.
@@ -450,27 +349,25 @@ class ImpedanceController(LeafSystem):
         return tau, fault
 
     def _Command(self, context, R_WD, level):
-        """tau (nv,) [N m], the fault flag, v (nv,), tau_g (nv,) (both None without a
-        finite state) and the power the dissipative part takes out of the arm [W] (>= 0)."""
+        """tau (nv,) [N m] (finite), the fault flag, v (nv,), tau_g (nv,) (both None where
+        the state or gravity is not finite) and the power the dissipative part takes out of
+        the arm [W] (>= 0)."""
         x, plant_context = self._PlantContext(context)
         if plant_context is None:
             return np.zeros(self._nv), True, None, None, 0.0
         v = x[self._nq:]
         tau_g = self._plant.CalcGravityGeneralizedForces(plant_context)
+        if not all_finite(tau_g):
+            return np.zeros(self._nv), True, None, None, 0.0
         if self._gravity_only:
             return -tau_g, False, v, tau_g, 0.0
-        desired = self._Desired(context)
-        if desired is None:
+        inputs = self._Inputs(context)
+        if inputs is None:
             return -tau_g, True, v, tau_g, 0.0
-        p_d, v_d, a_d, activation = desired
-        KD = self._KD if not self._variable else self._VariableGains(context)
-        if self._drag and KD is not None:
-            KD = self._Dragged(context, KD)
-        if KD is None:
-            return -tau_g, True, v, tau_g, 0.0
-        terms = self._ImpedanceTerms(plant_context, v, p_d, v_d, a_d, R_WD, KD, activation)
+        desired, KD, activation = inputs
+        terms = self._ImpedanceTerms(plant_context, v, desired, R_WD, KD, activation)
         if not all_finite(terms):
-            return (-tau_g if all_finite(tau_g) else np.zeros(self._nv)), True, v, tau_g, 0.0
+            return -tau_g, True, v, tau_g, 0.0
         drive, dissipative = terms[0], terms[1]
         dissipated = max(-float(dissipative @ v), 0.0)
         beta = 1.0
@@ -479,27 +376,26 @@ class ImpedanceController(LeafSystem):
                                     self._period, self._tank.level_band * self._tank.capacity)
         return dissipative + beta * drive - tau_g, False, v, tau_g, dissipated
 
-    def _Desired(self, context):
-        """p_d, v_d, a_d (3,) each and the activation from the inputs; None if not finite."""
-        if self._stacked:
-            desired = self._desired_port.Eval(context)
-            if not all_finite(desired):
-                return None
-            p_d, v_d, a_d = desired[:3], desired[3:6], desired[6:]
-        else:
-            p_d = self._p_port.Eval(context)
-            v_d = self._v_port.Eval(context)
-            a_d = self._a_port.Eval(context)
-            if not all_finite(p_d, v_d, a_d):
-                return None
+    def _Inputs(self, context):
+        """The desired motion (9,), ``[K_T D_T]`` and the activation from the inputs (the
+        neutral value of each one not connected); None if any is bad."""
+        port = self._desired_port
+        if not port.HasValue(context):
+            return None
+        desired = port.Eval(context)
+        KD = self._KD
+        if self._K_port.HasValue(context) or self._D_port.HasValue(context):
+            KD = self._VariableGains(context)
+        elif self._drag_release != 0.0 and self._drag_port.HasValue(context):
+            KD = self._Dragged(self._drag_port.Eval(context))
         activation = 1.0
-        if self._scheduled:
+        if self._activation_port.HasValue(context):
             activation = float(self._activation_port.Eval(context)[0])
-            if not math.isfinite(activation):
-                return None
-        return p_d, v_d, a_d, activation
+        if KD is None or not all_finite(desired, activation):
+            return None
+        return desired, KD, activation
 
-    def _ImpedanceTerms(self, plant_context, v, p_d, v_d, a_d, R_WD, KD, activation):
+    def _ImpedanceTerms(self, plant_context, v, desired, R_WD, KD, activation):
         """eq. (8)-(12) at ``plant_context``, split: Drake's dynamics, then the law's arithmetic.
 
         Kinematics and dynamics (M, C v, X_WT, J, Jdot v) come from one update
@@ -518,31 +414,34 @@ class ImpedanceController(LeafSystem):
         if self._task != "pose":
             J, Jdot_v = J[3:], Jdot_v[3:]
         g, f = self._gains, self._free
-        return _law_kernel.call("impedance_terms", M, Cv, X_WT, J, Jdot_v, v, p_d, v_d, a_d,
-                                R_WD, KD, g.null_damping, g.singular_damping, g.damping_ratio,
-                                float(activation), f.damping, f.friction, f.friction_speed,
-                                self._sample_period)
+        return _law_kernel.call("impedance_terms", M, Cv, X_WT, J, Jdot_v, v, desired[:3],
+                                desired[3:6], desired[6:], R_WD, KD, g.null_damping,
+                                g.singular_damping, g.damping_ratio, activation, f.damping,
+                                f.friction, f.friction_speed, self._sample_period)
 
-    def _Dragged(self, context, KD):
-        """KD with the translational damping released along the ``drag`` input; None if
-        that input is not finite or longer than 1."""
-        w = self._drag_port.Eval(context)
+    def _Dragged(self, w):
+        """The constant ``[K_T D_T]`` with the translational damping released along the drag
+        ``w`` (3,); None if it is not finite or longer than 1."""
         wx, wy, wz = float(w[0]), float(w[1]), float(w[2])
         s = wx * wx + wy * wy + wz * wz
         if not s <= 1.0 + 1e-9:           # (NaN too)
             return None
-        if s == 0.0 or self._drag_release == 0.0:
-            return KD
-        m = KD.shape[0]
-        KD = KD.copy()
+        if s == 0.0:
+            return self._KD
+        m = self._KD.shape[0]
+        KD = self._KD.copy()
         KD[m - 3:, 2 * m - 3:] -= self._drag_release * np.outer(w, w)
         return KD
 
     def _VariableGains(self, context):
-        """``[K_T D_T]`` with the K_trans, D_trans inputs in its translational block; None if
-        they are not symmetric positive definite."""
-        K = self._K_port.Eval(context).reshape(3, 3)
-        D = self._D_port.Eval(context).reshape(3, 3)
+        """``[K_T D_T]`` with the K_trans, D_trans inputs (the constant ones where not
+        connected) in its translational block; None if they are not symmetric positive
+        definite."""
+        g = self._gains
+        K = self._K_port.Eval(context).reshape(3, 3) if self._K_port.HasValue(context) \
+            else g.K_trans
+        D = self._D_port.Eval(context).reshape(3, 3) \
+            if g.damping_ratio <= 0.0 and self._D_port.HasValue(context) else g.D_trans
         for G in (K, D):
             if not all_finite(G) or not np.allclose(G, G.T, rtol=1e-9, atol=1e-9):
                 return None
