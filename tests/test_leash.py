@@ -166,10 +166,10 @@ def test_at_a_regions_edge_a_held_tip_has_the_reference_back_within_the_referenc
     assert np.all(d[40:] >= LEASH - 1e-12) and np.all(d[40:] <= LEASH + 0.1e-3 + 1e-12)
 
 
-def _gaps(source, v, n, v_tip, blind=(), failing=None):
+def _gaps(source, v, n, v_tip, blind=(), failing=None, field=None):
     """|p_d - tip| [m] at the 1 ms ticks while the field is the constant v and the tip moves
-    at v_tip; a NaN measurement at the ticks in ``blind``; ``failing(k)`` True: the field
-    raises ArithmeticError at tick k."""
+    at v_tip; a NaN measurement at the ticks in ``blind``; ``failing(k)`` True: the source's
+    ``field`` (a _SometimesFailing) raises ArithmeticError at tick k."""
     sim = Simulator(source)
     _KEEP.append(sim)
     ctx = sim.get_mutable_context()
@@ -182,7 +182,7 @@ def _gaps(source, v, n, v_tip, blind=(), failing=None):
         tip = p0 + (k - 1) * _H * v_tip
         source.GetInputPort("p_WT").FixValue(ctx, np.full(3, np.nan) if k - 1 in blind else tip)
         if failing is not None:
-            source.sampler._field.failing = failing(k - 1)
+            field.failing = failing(k - 1)
         sim.AdvanceTo(k * _H)
         out.append(np.linalg.norm(source.GetOutputPort("p_WT_desired").Eval(ctx) - tip))
     return np.array(out)
@@ -210,8 +210,9 @@ def test_after_a_fault_the_reference_restarts_on_the_tip():
     assert blind[150:].max() <= 0.2 * (_H + 0.55 * _DT)       # 1.3 mm; a stale anchor: 3 mm
     # The tip lags the field (half its speed): the reference runs one leash ahead, until the
     # field fails; the fault anchors on the tip itself (then the tip moves on, 0.1 mm a tick).
-    src = FlowFieldSource(_SometimesFailing(v), _DT, anchor_period=_H)
-    failed = _gaps(src, v, 300, 0.5 * v, failing=lambda k: 100 <= k < 110)
+    field = _SometimesFailing(v)
+    src = FlowFieldSource(field, _DT, anchor_period=_H)
+    failed = _gaps(src, v, 300, 0.5 * v, failing=lambda k: 100 <= k < 110, field=field)
     assert failed[60:100].min() >= LEASH - 1e-12
     assert failed[100:110].max() <= 0.1 * _H + 1e-12
 

@@ -44,8 +44,13 @@ from drake_flowfield._numba import register_warmup
 from drake_flowfield.robot._law_kernel import _smoothstep
 from drake_flowfield.robot.command_params import CommandParams, DragParams, LeashParams
 
-__all__ = ["CommandParams", "DragParams", "LeashParams", "call", "command_at", "desired_at",
-           "drag", "governor_step", "leash_step", "leashed", "norm3", "presented"]
+__all__ = ["CommandParams", "DragParams", "LeashParams", "SAMPLE", "call", "command_at",
+           "command_part", "activation_part", "desired_at", "drag", "governor_step", "governor_step_on_sample",
+           "leash_step", "leashed", "norm3", "presented", "sampler_commit",
+           "sampler_reference"]
+
+#: The sampler's arrays the governor reads, stacked in its ``sample`` input: name, size.
+SAMPLE = (("motion", 9), ("before", 6), ("activation", 2), ("clock", 5), ("fault", 1))
 
 
 # ------------------------------------------------------------------ laws
@@ -178,13 +183,26 @@ def command_at(anchor, reference, motion, before, activation, clock, fault, t, p
     presented(motion, before, clock, t, params[0], params[2], va)
     for i in range(6):
         out[3 + i] = va[i]
-    period = params[0]
-    tau = min(max(t - clock[0], 0.0), period)
-    out[9] = activation[0] + (tau / period) * (activation[1] - activation[0])
+    out[9] = _activation_now(activation, clock, t, params[0])
     r = np.empty(3)
     _reference_now(reference, anchor, out, params[11] != 0.0 and not held, r)
     for i in range(3):
         out[10 + i] = r[i]
+
+
+@_jit
+def _activation_now(activation, clock, t, period):
+    """The activation at time t [s], interpolated over the field period from the update
+    before the last's to the last's."""
+    tau = min(max(t - clock[0], 0.0), period)
+    return activation[0] + (tau / period) * (activation[1] - activation[0])
+
+
+@_jit
+def activation_part(sample, t, params, out):
+    """``out[0]`` = the activation of :func:`command_at` at time t [s] (``sample`` (23,) as
+    in :func:`command_part`), without the rest of the command."""
+    out[0] = _activation_now(sample[15:17], sample[17:22], t, params[0])
 
 
 @_jit
@@ -370,6 +388,81 @@ def governor_step(p, p_ok, v, v_connected, t, initializing, tick, motion, before
     anchor[3] = t
 
 
+# ------------------------------------------------ the systems' updates
+@_jit
+def command_part(anchor, reference, sample, t, params, first, out):
+    """``out`` (n,) = the part ``[first, first + n)`` of :func:`command_at` at time t [s],
+    the sampler's arrays read from ``sample`` (23,) (:data:`SAMPLE`)."""
+    full = np.empty(13)
+    command_at(anchor, reference, sample[0:9], sample[9:15], sample[15:17], sample[17:22],
+               sample[22:23], t, params, full)
+    for i in range(out.shape[0]):
+        out[i] = full[first + i]
+
+
+@_jit
+def governor_step_on_sample(p, v, v_connected, t, initializing, tick, sample, reference,
+                            anchor, leashes, drag_, params):
+    """:func:`governor_step` with the sampler's arrays read from ``sample`` (23,) and the
+    tip ``p`` checked here (finite or not)."""
+    p_ok = math.isfinite(p[0]) and math.isfinite(p[1]) and math.isfinite(p[2])
+    governor_step(p, p_ok, v, v_connected, t, initializing, tick, sample[0:9], sample[9:15],
+                  sample[15:17], sample[17:22], sample[22:23], reference, anchor, leashes,
+                  drag_, params)
+
+
+@_jit
+def sampler_reference(p, governor, motion, before, activation, clock, fault, t, params,
+                      before_out, x_out):
+    """Where the sampler evaluates the field at time t [s]: into ``x_out`` (3,) [m];
+    ``before_out`` (6,) the motion presented just before the update (:func:`presented`).
+
+    The tip p [m] at a first update (or without a leash), else the reference the
+    governor's leashes put within reach of the tip (:func:`leash_step` on the governor's
+    ``[reference (3), anchor (4), leashes (2)]`` before this instant). Returns whether
+    the update is a first one.
+    """
+    first = clock[1] == 0.0 or not clock[0] < t
+    presented(motion, before, clock, t, params[0], params[2], before_out)
+    for i in range(3):
+        x_out[i] = p[i]
+    if params[3] > 0.0 and not first:
+        anchor = governor[3:7]
+        p_d = np.empty(3)
+        desired_at(anchor, motion, before, clock, t, params, p_d)
+        out = np.empty(8)
+        leash_step(p, p_d, before_out, governor[0:3], anchor, governor[7], governor[8],
+                   activation[1] >= 1.0, fault[0] != 0.0, params, out)
+        for i in range(3):
+            x_out[i] = out[i]
+    return first
+
+
+@_jit
+def sampler_commit(x, v_k, a_k, weights, good, first, new_activation, t, before_new,
+                   motion, before, activation, clock, fault, weights_out):
+    """Write one field update into the sampler's arrays (their old values on entry).
+
+    ``good``: the field gave finite ``v_k``, ``a_k``, ``weights`` at ``x``; else the
+    update holds zero motion at ``x`` (the tip, or the last anchor while blind), zero
+    weights and the activation ``new_activation`` (1: the full gains while blind).
+    """
+    old_activation, old_fault = activation[1], fault[0]
+    for i in range(3):
+        motion[i] = x[i]
+        motion[3 + i] = v_k[i] if good else 0.0
+        motion[6 + i] = a_k[i] if good else 0.0
+    for i in range(weights_out.shape[0]):
+        weights_out[i] = weights[i] if good else 0.0
+    activation[0] = new_activation if first else old_activation
+    activation[1] = new_activation
+    for i in range(6):
+        before[i] = before_new[i]
+    clock[0], clock[1], clock[2], clock[3] = t, 1.0, 1.0 if first else 0.0, old_fault
+    clock[4] = 1.0 if good and not first else 0.0
+    fault[0] = 0.0 if good else 1.0
+
+
 # ------------------------------------------------------------ dispatch
 #: name -> the pure-Python version of this module's function of that name.
 PURE_PYTHON = _numba.pure_python_twins(globals(), [n for n in __all__ if n != "call"])
@@ -391,3 +484,10 @@ def _warmup():
     presented(z(9), z(6), z(5), 0.0, 0.01, 0.0, z(6))
     desired_at(z(4), z(9), z(6), z(5), 0.0, params, z(3))
     command_at(z(4), z(3), z(9), z(6), np.ones(2), z(5), z(1), 0.0, params, z(13))
+    command_part(z(4), z(3), z(23), 0.0, params, 0, z(9))
+    activation_part(z(23), 0.0, params, z(1))
+    governor_step_on_sample(z(3), z(3), True, 0.0, False, True, z(23), z(3), z(4),
+                            np.array([0.015, 1.0]), z(3), params)
+    sampler_reference(z(3), z(9), z(9), z(6), np.ones(2), z(5), z(1), 0.0, params, z(6), z(3))
+    sampler_commit(z(3), z(3), z(3), z(4), True, True, 1.0, 0.0, z(6), z(9), z(6), z(2), z(5),
+                   z(1), z(4))

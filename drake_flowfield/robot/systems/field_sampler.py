@@ -16,6 +16,8 @@ from drake_flowfield.robot.systems._checks import all_finite
 
 __all__ = ["FieldSampler", "HeldField", "check_field"]
 
+_NO_MOTION = np.zeros(0)       # (read only where the field gave a result)
+
 
 def check_field(field) -> int:
     """Validate the field protocol; return its number of components K."""
@@ -194,6 +196,7 @@ class FieldSampler(LeafSystem):
         for name, x0 in groups:
             self._groups[name] = index = self.DeclareDiscreteState(x0)
             self.DeclareStateOutputPort(name, index)
+        self._group_indices = list(self._groups.values())
         self.DeclareInitializationDiscreteUpdateEvent(self.Update)
         self.DeclarePeriodicDiscreteUpdateEvent(params.period, 0.0, self.Update)
 
@@ -226,46 +229,24 @@ class FieldSampler(LeafSystem):
         p = self._p_port.Eval(context)
         p_ok = all_finite(p)
         t = context.get_time()
-        value = {name: context.get_discrete_state(i).get_value()
-                 for name, i in self._groups.items()}
-        clock, params = value["clock"], self._vector
-        first = clock[1] == 0.0 or not clock[0] < t
-        before = np.empty(6)
-        kernel.call("presented", value["motion"], value["before"], clock, t,
-                    params[0], params[2], before)
-        x = p
-        if p_ok and params[3] > 0.0 and not first:
-            g = self._governor_port.Eval(context)
-            anchor = g[3:7]
-            p_d, out = np.empty(3), np.empty(8)
-            kernel.call("desired_at", anchor, value["motion"], value["before"], clock, t,
-                        params, p_d)
-            kernel.call("leash_step", p, p_d, before, g[:3], anchor, g[7], g[8],
-                        value["activation_pair"][1] >= 1.0, value["fault"][0] != 0.0,
-                        params, out)
-            x = out[:3]
+        groups = self._group_indices
+        state = [discrete.get_mutable_value(i) for i in groups]
+        motion, before, activation, clock, fault, weights = state[:6]
+        before_new, x = np.empty(6), np.empty(3)
+        first = kernel.call("sampler_reference", p, self._governor_port.Eval(context), motion,
+                            before, activation, clock, fault, t, self._vector, before_new, x)
         field, fast, full = self._Known(self._field_port.Eval(context).field)
         result = _field_at(field, fast, self._K, x) if p_ok else None
-        def put(name, v):
-            discrete.get_mutable_vector(self._groups[name]).SetFromVector(v)
-
-        old_activation = value["activation_pair"][1]
         if result is None:
-            anchor_at = p if p_ok else value["motion"][:3]
-            put("motion", np.concatenate([anchor_at, np.zeros(6)]))
-            put("weights", np.zeros(self._K))
-            new_activation, weights = 1.0, np.zeros(self._K)
+            x = p if p_ok else motion[:3]
+            v_k = a_k = w = _NO_MOTION
+            new_activation = 1.0
         else:
-            v_k, a_k, weights = result
-            put("motion", np.concatenate([x, v_k, a_k]))
-            put("weights", weights)
-            new_activation = field_activation(weights, self._activation, full)
-        put("activation_pair", [new_activation if first else old_activation, new_activation])
-        put("before", before)
-        put("clock", [t, 1.0, float(first), value["fault"][0],
-                      float(result is not None and not first)])
-        put("fault", [0.0 if result is not None else 1.0])
+            v_k, a_k, w = result
+            new_activation = field_activation(w, self._activation, full)
+        kernel.call("sampler_commit", x, v_k, a_k, w, result is not None, first, new_activation,
+                    t, before_new, motion, before, activation, clock, fault, weights)
         if self._gains is not None:
             K, D = self._gains.gains(weights)
-            put("K_trans", np.ravel(K))
-            put("D_trans", np.ravel(D))
+            state[6][:] = np.ravel(K)
+            state[7][:] = np.ravel(D)

@@ -34,7 +34,8 @@ from drake_flowfield import _validate
 from drake_flowfield.robot import _command_kernel as kernel
 from drake_flowfield.robot.command_params import CommandParams, DragParams, LeashParams
 from drake_flowfield.robot.systems.field_sampler import FieldSampler, HeldField, check_field
-from drake_flowfield.robot.systems.reference_governor import SAMPLE_SIZES, ReferenceGovernor
+from drake_flowfield.robot.systems.reference_governor import (GOVERNOR_STATE, SAMPLE_SIZES,
+                                                              ReferenceGovernor)
 
 __all__ = ["CommandParams", "DragParams", "FlowFieldCommand", "FlowFieldSource", "LeashParams",
            "LEASH", "REFERENCE_LEASH", "REFERENCE_MEMORY", "DRAG_ONSET", "DRAG_SPEED",
@@ -208,7 +209,11 @@ class FlowFieldCommand(Diagram):
         for i, (name, _) in enumerate(SAMPLE_SIZES):
             builder.Connect(self._sampler.GetOutputPort(name), mux.get_input_port(i))
         builder.Connect(mux.get_output_port(), self._governor.GetInputPort("sample"))
-        builder.Connect(self._governor.GetOutputPort("governor_state"),
+        governor_state = builder.AddSystem(Multiplexer([n for _, n in GOVERNOR_STATE]))
+        governor_state.set_name("governor_state")
+        for i, (name, _) in enumerate(GOVERNOR_STATE):
+            builder.Connect(self._governor.GetOutputPort(name), governor_state.get_input_port(i))
+        builder.Connect(governor_state.get_output_port(),
                         self._sampler.GetInputPort("governor_state"))
         builder.ExportInput(self._sampler.GetInputPort("p_WT"), "p_WT")
         builder.ConnectInput("p_WT", self._governor.GetInputPort("p_WT"))

@@ -61,7 +61,9 @@ from pydrake.systems.framework import LeafSystem, ValueProducer
 from drake_flowfield import _validate
 from drake_flowfield.robot import _law_kernel
 from drake_flowfield.robot.systems._checks import all_finite, resolve_frame
-from drake_flowfield.robot.systems.impedance_params import EnergyTank, FreeSpace, ImpedanceGains
+from drake_flowfield.robot.systems.impedance_params import (EnergyTank, FreeSpace, ImpedanceGains,
+                                                           released_along_drag,
+                                                           with_translational_gains)
 from drake_flowfield.robot.systems.task_space import (arm_dimensions, arm_actuation,
                                                       critical_damping, damped_task_inertia,
                                                       rotation_error)
@@ -74,7 +76,61 @@ TASKS = ("pose", "position")
 _NAN3 = np.full(3, np.nan)
 
 
-class ImpedanceController(LeafSystem):
+class _ArmAtEstimatedState(LeafSystem):
+    """The arm's plant context at the ``estimated_state`` input (a cache entry of this
+    system's context, recomputed when the input changes) and the tip's ``p_WT``, ``v_WT``
+    computed in it: the kinematics a controller and a source share."""
+
+    def __init__(self, plant, instance, tip_frame, task):
+        super().__init__()
+        self._nq, self._nv = arm_dimensions(plant, instance, task)
+        self._plant, self._instance = plant, instance
+        self._frame = resolve_frame(plant, tip_frame, "tip_frame", instance)
+        self._world = plant.world_frame()
+        self._p_TT = np.zeros(3)
+        self._state_port = self.DeclareVectorInputPort("estimated_state", self._nq + self._nv)
+        model = AbstractValue.Make(plant.CreateDefaultContext())
+        self._plant_context_entry = self.DeclareCacheEntry(
+            "plant_context_at_estimated_state",
+            ValueProducer(allocate=model.Clone, calc=self._CalcPlantContext),
+            {self.input_port_ticket(self._state_port.get_index())})
+
+    tip_frame = property(lambda self: self._frame, doc="The tip frame T (a Frame of the plant).")
+
+    def _DeclareTipOutputs(self):
+        at_state = {self._plant_context_entry.ticket()}
+        self.DeclareVectorOutputPort("p_WT", 3, self.CalcTipPosition,
+                                     prerequisites_of_calc=at_state)
+        self.DeclareVectorOutputPort("v_WT", 3, self.CalcTipVelocity,
+                                     prerequisites_of_calc=at_state)
+
+    def _CalcPlantContext(self, context, value):
+        """The cache entry: the plant context set to the estimated state (left as is if NaN)."""
+        x = self._state_port.Eval(context)
+        if all_finite(x):
+            self._plant.SetPositionsAndVelocities(value.get_mutable_value(), self._instance, x)
+
+    def _PlantContext(self, context):
+        """The estimated state (nq + nv,) and the plant context set to it (None if not finite)."""
+        x = self._state_port.Eval(context)
+        if not all_finite(x):
+            return x, None
+        return x, self._plant_context_entry.Eval(context)
+
+    def CalcTipPosition(self, context, output):
+        """p_WT (3,) [m] at the estimated state (NaN if it is not finite)."""
+        _, plant_context = self._PlantContext(context)
+        output.SetFromVector(_NAN3 if plant_context is None else self._plant.CalcPointsPositions(
+            plant_context, self._frame, self._p_TT, self._world).reshape(3))
+
+    def CalcTipVelocity(self, context, output):
+        """v_WT (3,) [m/s] at the estimated state (NaN if it is not finite)."""
+        _, plant_context = self._PlantContext(context)
+        output.SetFromVector(_NAN3 if plant_context is None else
+                             self._frame.CalcSpatialVelocityInWorld(plant_context).translational())
+
+
+class ImpedanceController(_ArmAtEstimatedState):
     """Task-space impedance control of the tool tip (eq. 8-12; the law: this module's text).
 
     .. pydrake_system::
@@ -95,36 +151,27 @@ class ImpedanceController(LeafSystem):
         - p_WT
         - v_WT
 
-    Every ``period`` (sample-and-hold) it computes the actuation of the law
-    at the estimated state. Fail-safe: a non-finite input (or result) gives
-    gravity compensation (clipped) and ``fault = 1``; a non-finite state gives
-    zero actuation and ``fault = 1``. The actuation is never non-finite. The
-    plant context the kinematics are computed in is a cache entry of this
-    system's context (as in Drake's ``JointStiffnessController``), so
-    contexts can be cloned and reset.
+    Every ``period`` (sample-and-hold) the actuation of the law at the estimated
+    state. Fail-safe: a bad input or result gives gravity compensation (clipped)
+    and ``fault = 1``; a non-finite state zero actuation and ``fault = 1``: the
+    actuation is never non-finite. The plant context of the kinematics is a
+    cache entry (as in Drake's ``JointStiffnessController``).
 
     Input ports
     -----------
     estimated_state : (nq + nv,) the arm's state [q; v] [rad, rad/s].
     desired_WT : (9,) ``[p; v; a]`` desired tip motion, world frame [m, m/s,
-        m/s^2] (a FlowFieldSource's ``desired_WT``; stack separate signals
-        with a Multiplexer). Not connected: the fail-safe, unless
-        ``gravity_compensation_only``.
+        m/s^2] (stack separate signals with a Multiplexer). Not connected: the
+        fail-safe, unless ``gravity_compensation_only``.
     K_trans, D_trans : (9,) each, translational stiffness [N/m] and damping
-        [N s/m], 3 x 3 row-major, world frame (a FlowFieldSource built with
-        covariance gains). Not connected: the constant ``K_trans``,
-        ``D_trans``. Not symmetric positive definite (or not finite): the
-        fail-safe. With ``damping_ratio`` the damping is critical for K and
-        ``D_trans`` is not read.
-    activation : (1,) the field's activation in [0, 1] (a FlowFieldSource's
-        ``activation``). Not connected: 1 (the gains in full).
-    drag : (3,) ``w = s u`` [-], ``|w| <= 1`` (a FlowFieldSource's
-        ``drag``): the translational damping becomes ``D - (D -
-        drag_damping) w w^T``, so along a full drag the tip is damped by
-        ``drag_damping`` and across it by D. It acts on the constant,
-        isotropic ``D_trans`` only (:meth:`drag_compatible`; else, and with
-        ``D_trans`` connected, it is not read). Not connected: no drag. Not
-        finite or ``|w| > 1``: the fail-safe.
+        [N s/m], 3 x 3 row-major, world frame. Not connected: the constant
+        ones. Not symmetric positive definite: the fail-safe. With
+        ``damping_ratio``, ``D_trans`` is not read.
+    activation : (1,) the field's activation in [0, 1]. Not connected: 1.
+    drag : (3,) ``w = s u`` [-], ``|w| <= 1``: the translational damping
+        becomes ``D - (D - drag_damping) w w^T``. Read only with a constant
+        isotropic ``D_trans`` (:meth:`drag_compatible`) and K_trans, D_trans
+        not connected. Not connected: no drag. ``|w| > 1`` or NaN: the fail-safe.
 
     Output ports
     ------------
@@ -133,9 +180,8 @@ class ImpedanceController(LeafSystem):
     fault : (1,) 1.0 if the last update fell back to the fail-safe.
     power : (1,) ``(tau + tau_g) . v`` [W] of the held torque.
     energy : (3,) ``[injected, level, returned]`` [J].
-    p_WT, v_WT : (3,) each: the tip's position [m] and translational velocity
-        [m/s] at the estimated state, from the plant context the law uses (NaN
-        where that state is not finite).
+    p_WT, v_WT : (3,) each: the tip's position [m] and velocity [m/s] at the
+        estimated state (NaN where it is not finite).
 
     Parameters
     ----------
@@ -150,13 +196,11 @@ class ImpedanceController(LeafSystem):
     D_trans : float, (3,) or (3, 3), default=120.0
         Translational damping [N s/m], world frame.
     K_rot : float, (3,) or (3, 3), default=(400, 400, 40)
-        Rotational stiffness [N m/rad] in the tip frame T (soft about the pen
-        axis, T's z).
+        Rotational stiffness [N m/rad] in the tip frame T.
     D_rot : float, (3,) or (3, 3), default=(2.5, 2.5, 0.25)
         Rotational damping [N m s/rad] in the tip frame T.
     damping_ratio : float, optional
-        The damping recomputed at every update as :func:`critical_damping`
-        (Lambda, K, ratio), replacing ``D_trans`` and ``D_rot``.
+        D recomputed as :func:`critical_damping` (Lambda, K, ratio).
     null_damping : float, default=50.0
         Null-space damping rate [1/s].
     task : {"pose", "position"}, default="pose"
@@ -183,13 +227,9 @@ class ImpedanceController(LeafSystem):
                  task="pose", R_WT_desired=None, gravity_compensation_only=False,
                  singular_damping=1e-3, effort_limits=None, free_space=None,
                  energy_tank=True, sampled_damping=True, drag_damping=None):
-        super().__init__()
-        self._task = _validate.choice(task, "task", TASKS)
-        self._nq, self._nv = arm_dimensions(plant, instance, task)
-        self._plant, self._instance = plant, instance
-        self._frame = resolve_frame(plant, tip_frame, "tip_frame", instance)
-        self._world = plant.world_frame()
-        self._p_TT = np.zeros(3)
+        task = _validate.choice(task, "task", TASKS)
+        super().__init__(plant, instance, tip_frame, task)
+        self._task = task
         self._gravity_only = bool(gravity_compensation_only)
         if period is None:
             period = plant.time_step() if plant.time_step() > 0 else 1e-3
@@ -227,18 +267,12 @@ class ImpedanceController(LeafSystem):
 
     def _DeclarePortsAndState(self):
         """Inputs, the plant-context cache entry, the discrete state, events and outputs."""
-        plant, nv = self._plant, self._nv
-        self._state_port = self.DeclareVectorInputPort("estimated_state", self._nq + nv)
+        nv = self._nv
         self._desired_port = self.DeclareVectorInputPort("desired_WT", 9)
         self._K_port = self.DeclareVectorInputPort("K_trans", 9)
         self._D_port = self.DeclareVectorInputPort("D_trans", 9)
         self._activation_port = self.DeclareVectorInputPort("activation", 1)
         self._drag_port = self.DeclareVectorInputPort("drag", 3)
-        model = AbstractValue.Make(plant.CreateDefaultContext())
-        self._plant_context_entry = self.DeclareCacheEntry(
-            "plant_context_at_estimated_state",
-            ValueProducer(allocate=model.Clone, calc=self._CalcPlantContext),
-            {self.input_port_ticket(self._state_port.get_index())})
         self._actuation_index = self.DeclareDiscreteState(nv)
         self._fault_index = self.DeclareDiscreteState(1)
         R0 = self._R_fixed if self._R_fixed is not None else np.eye(3)
@@ -251,14 +285,9 @@ class ImpedanceController(LeafSystem):
         for name, index in (("actuation", self._actuation_index), ("fault", self._fault_index),
                             ("power", self._power_index), ("energy", self._energy_index)):
             self.DeclareStateOutputPort(name, index)
-        at_state = {self._plant_context_entry.ticket()}
-        self.DeclareVectorOutputPort("p_WT", 3, self.CalcTipPosition,
-                                     prerequisites_of_calc=at_state)
-        self.DeclareVectorOutputPort("v_WT", 3, self.CalcTipVelocity,
-                                     prerequisites_of_calc=at_state)
+        self._DeclareTipOutputs()
 
     # ------------------------------------------------------------------ info
-    tip_frame = property(lambda self: self._frame, doc="The tip frame T (a Frame of the plant).")
     gains = property(lambda self: self._gains,
                      doc="The constant gains (connected K_trans, D_trans replace them).")
     effort_limits = property(lambda self: self._effort.copy(),
@@ -278,31 +307,6 @@ class ImpedanceController(LeafSystem):
         return context.get_discrete_state(self._R_index).get_value().reshape(3, 3).copy()
 
     # ---------------------------------------------------------------- update
-    def _CalcPlantContext(self, context, value):
-        """The cache entry: the plant context set to the estimated state (left as is if NaN)."""
-        x = self._state_port.Eval(context)
-        if all_finite(x):
-            self._plant.SetPositionsAndVelocities(value.get_mutable_value(), self._instance, x)
-
-    def _PlantContext(self, context):
-        """The estimated state (nq + nv,) and the plant context set to it (None if not finite)."""
-        x = self._state_port.Eval(context)
-        if not all_finite(x):
-            return x, None
-        return x, self._plant_context_entry.Eval(context)
-
-    def CalcTipPosition(self, context, output):
-        """p_WT (3,) [m] at the estimated state (NaN if it is not finite)."""
-        _, plant_context = self._PlantContext(context)
-        output.SetFromVector(_NAN3 if plant_context is None else self._plant.CalcPointsPositions(
-            plant_context, self._frame, self._p_TT, self._world).reshape(3))
-
-    def CalcTipVelocity(self, context, output):
-        """v_WT (3,) [m/s] at the estimated state (NaN if it is not finite)."""
-        _, plant_context = self._PlantContext(context)
-        output.SetFromVector(_NAN3 if plant_context is None else
-                             self._frame.CalcSpatialVelocityInWorld(plant_context).translational())
-
     def _Initialize(self, context, discrete_state):
         _, plant_context = self._PlantContext(context)
         u = np.zeros(self._nv)
@@ -310,11 +314,9 @@ class ImpedanceController(LeafSystem):
             if self._R_fixed is None:
                 R = self._frame.CalcPoseInWorld(plant_context).rotation().matrix()
                 discrete_state.set_value(self._R_index, R.reshape(-1))
-            # The desired inputs may come from systems whose own initialisation has
-            # not happened yet in this context (Drake applies all initialisation
-            # updates to the same pre-initialisation context), so the first
-            # actuation is gravity compensation; the periodic update at t = 0
-            # replaces it.
+            # The inputs may come from systems not yet initialised in this context
+            # (Drake applies every initialisation update to the same context): the
+            # first actuation is gravity compensation, until the update at t = 0.
             tau_g = self._plant.CalcGravityGeneralizedForces(plant_context)
             if all_finite(tau_g):
                 u = np.clip(self._B.T @ -tau_g, -self._effort, self._effort)
@@ -387,7 +389,8 @@ class ImpedanceController(LeafSystem):
         if self._K_port.HasValue(context) or self._D_port.HasValue(context):
             KD = self._VariableGains(context)
         elif self._drag_release != 0.0 and self._drag_port.HasValue(context):
-            KD = self._Dragged(self._drag_port.Eval(context))
+            KD = released_along_drag(self._KD, self._drag_port.Eval(context),
+                                     self._drag_release)
         activation = 1.0
         if self._activation_port.HasValue(context):
             activation = float(self._activation_port.Eval(context)[0])
@@ -396,13 +399,9 @@ class ImpedanceController(LeafSystem):
         return desired, KD, activation
 
     def _ImpedanceTerms(self, plant_context, v, desired, R_WD, KD, activation):
-        """eq. (8)-(12) at ``plant_context``, split: Drake's dynamics, then the law's arithmetic.
-
-        Kinematics and dynamics (M, C v, X_WT, J, Jdot v) come from one update
-        of that context (Drake caches the kinematics between the calls); the
-        rest is :func:`drake_flowfield.robot._law_kernel.impedance_terms`
-        (driving and dissipative generalized forces, (2, nv)).
-        """
+        """The driving and dissipative generalized forces (2, nv) [N m]: Drake's M, C v,
+        X_WT, J, Jdot v at ``plant_context``, then
+        :func:`~drake_flowfield.robot._law_kernel.impedance_terms`."""
         plant, ctx, W = self._plant, plant_context, self._world
         M = plant.CalcMassMatrix(ctx)
         Cv = plant.CalcBiasTerm(ctx)
@@ -419,38 +418,12 @@ class ImpedanceController(LeafSystem):
                                 g.singular_damping, g.damping_ratio, activation, f.damping,
                                 f.friction, f.friction_speed, self._sample_period)
 
-    def _Dragged(self, w):
-        """The constant ``[K_T D_T]`` with the translational damping released along the drag
-        ``w`` (3,); None if it is not finite or longer than 1."""
-        wx, wy, wz = float(w[0]), float(w[1]), float(w[2])
-        s = wx * wx + wy * wy + wz * wz
-        if not s <= 1.0 + 1e-9:           # (NaN too)
-            return None
-        if s == 0.0:
-            return self._KD
-        m = self._KD.shape[0]
-        KD = self._KD.copy()
-        KD[m - 3:, 2 * m - 3:] -= self._drag_release * np.outer(w, w)
-        return KD
-
     def _VariableGains(self, context):
         """``[K_T D_T]`` with the K_trans, D_trans inputs (the constant ones where not
-        connected) in its translational block; None if they are not symmetric positive
-        definite."""
+        connected); None if they are not symmetric positive definite."""
         g = self._gains
         K = self._K_port.Eval(context).reshape(3, 3) if self._K_port.HasValue(context) \
             else g.K_trans
         D = self._D_port.Eval(context).reshape(3, 3) \
             if g.damping_ratio <= 0.0 and self._D_port.HasValue(context) else g.D_trans
-        for G in (K, D):
-            if not all_finite(G) or not np.allclose(G, G.T, rtol=1e-9, atol=1e-9):
-                return None
-            try:
-                np.linalg.cholesky(G)
-            except np.linalg.LinAlgError:
-                return None
-        m = self._KD.shape[0]
-        KD = self._KD.copy()
-        KD[m - 3:, m - 3:m] = K
-        KD[m - 3:, 2 * m - 3:] = D
-        return KD
+        return with_translational_gains(self._KD, K, D)

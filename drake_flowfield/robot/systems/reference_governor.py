@@ -3,18 +3,19 @@
 from __future__ import annotations
 
 import numpy as np
-from pydrake.common.value import AbstractValue
-from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
+from pydrake.systems.framework import LeafSystem
 
 from drake_flowfield import _validate
 from drake_flowfield.robot import _command_kernel as kernel
-from drake_flowfield.robot.systems._checks import all_finite
 
-__all__ = ["ReferenceGovernor", "SAMPLE_SIZES"]
+__all__ = ["ReferenceGovernor", "SAMPLE_SIZES", "GOVERNOR_STATE"]
 
 #: The sampler's groups the governor reads, in the order of its ``sample`` input.
-SAMPLE_SIZES = (("motion", 9), ("before", 6), ("activation_pair", 2), ("clock", 5),
-                ("fault", 1))
+SAMPLE_SIZES = tuple(("activation_pair" if name == "activation" else name, n)
+                     for name, n in kernel.SAMPLE)
+#: The governor's groups the sampler reads, in the order of its ``governor_state`` input.
+GOVERNOR_STATE = (("reference", 3), ("anchor", 4), ("leashes", 2))
+_ZERO3 = np.zeros(3)
 
 
 class ReferenceGovernor(LeafSystem):
@@ -31,7 +32,9 @@ class ReferenceGovernor(LeafSystem):
         - desired_WT
         - activation
         - drag
-        - governor_state
+        - reference
+        - anchor
+        - leashes
         - p_WT_desired
         - v_WT_desired
         - a_WT_desired
@@ -75,7 +78,8 @@ class ReferenceGovernor(LeafSystem):
         interpolated over the field period from the previous update's to the last's.
     drag : (3,) ``s u`` [-], zero after a faulty update, while blind and
         without a reference apart from the desired position.
-    governor_state : (9,) ``[reference, anchor, leashes]`` for the sampler.
+    reference, anchor, leashes : (3,), (4,), (2,) its state groups, for the sampler
+        (:data:`GOVERNOR_STATE`, stacked by a Multiplexer into its ``governor_state``).
     p_WT_desired, v_WT_desired, a_WT_desired : (3,) each, the parts of ``desired_WT``.
     p_WT_reference : (3,) the reference at the context's time [m].
 
@@ -97,8 +101,6 @@ class ReferenceGovernor(LeafSystem):
         self._v_port = self.DeclareVectorInputPort("v_WT", 3)
         self._sample_port = self.DeclareVectorInputPort(
             "sample", sum(n for _, n in SAMPLE_SIZES))
-        bounds = np.cumsum([0] + [n for _, n in SAMPLE_SIZES])
-        self._sample_slices = [slice(a, b) for a, b in zip(bounds[:-1], bounds[1:])]
         groups = (("reference", p0), ("anchor", np.concatenate([p0, [0.0]])),
                   ("leashes", [params.leash.effective_reference_leash, 1.0]),
                   ("drag", np.zeros(3)))
@@ -107,26 +109,21 @@ class ReferenceGovernor(LeafSystem):
         self._index = dict(zip((name for name, _ in groups), self._groups))
         self.DeclareInitializationDiscreteUpdateEvent(self._Initialize)
         self.DeclarePeriodicDiscreteUpdateEvent(params.anchor_period, 0.0, self._Step)
-        self.DeclareStateOutputPort("drag", self._index["drag"])
-        self.DeclareVectorOutputPort(
-            "governor_state", 9, self.CalcGovernorState,
-            prerequisites_of_calc={self.discrete_state_ticket(self._index[name])
-                                   for name in ("reference", "anchor", "leashes")})
+        for name in ("drag", "reference", "anchor", "leashes"):
+            self.DeclareStateOutputPort(name, self._index[name])
         now = {self.discrete_state_ticket(self._index["anchor"]),
                self.discrete_state_ticket(self._index["reference"]), self.time_ticket(),
                self.input_port_ticket(self._sample_port.get_index())}
-        self._command = self.DeclareCacheEntry(
-            "command", ValueProducer(allocate=AbstractValue.Make(np.zeros(13)).Clone,
-                                     calc=self._CalcCommand), now)
-        for name, size, part in (("desired_WT", 9, slice(0, 9)), ("activation", 1, slice(9, 10)),
-                                 ("p_WT_desired", 3, slice(0, 3)),
-                                 ("v_WT_desired", 3, slice(3, 6)),
-                                 ("a_WT_desired", 3, slice(6, 9)),
-                                 ("p_WT_reference", 3, slice(10, 13))):
+        self.DeclareVectorOutputPort("activation", 1, self._CalcActivation,
+                                     prerequisites_of_calc={
+                                         self.time_ticket(),
+                                         self.input_port_ticket(self._sample_port.get_index())})
+        for name, first, size in (("desired_WT", 0, 9),
+                                  ("p_WT_desired", 0, 3), ("v_WT_desired", 3, 3),
+                                  ("a_WT_desired", 6, 3), ("p_WT_reference", 10, 3)):
             self.DeclareVectorOutputPort(
-                name, size, lambda context, output, part=part:
-                output.SetFromVector(self._command.Eval(context)[part]),
-                prerequisites_of_calc={self._command.ticket()})
+                name, size, lambda context, output, first=first:
+                self._CalcCommand(context, output, first), prerequisites_of_calc=now)
 
     @property
     def params(self):
@@ -137,14 +134,13 @@ class ReferenceGovernor(LeafSystem):
     def _Update(self, context, discrete_state, initializing):
         p = self._p_port.Eval(context)
         v_connected = self._v_port.HasValue(context)
-        v = self._v_port.Eval(context) if v_connected else np.zeros(3)
-        s = self._sample_port.Eval(context)
+        v = self._v_port.Eval(context) if v_connected else _ZERO3
         t = context.get_time()
         tick = initializing or \
             int(round(t / self._params.anchor_period)) % self._per_update == 0
-        x = [discrete_state.get_mutable_vector(i).get_mutable_value() for i in self._groups]
-        kernel.call("governor_step", p, all_finite(p), v, v_connected, t, initializing, tick,
-                    *(s[i] for i in self._sample_slices), *x, self._vector)
+        x = [discrete_state.get_mutable_value(i) for i in self._groups]
+        kernel.call("governor_step_on_sample", p, v, v_connected, t, initializing, tick,
+                    self._sample_port.Eval(context), *x, self._vector)
 
     def _Initialize(self, context, discrete_state):
         self._Update(context, discrete_state, True)
@@ -153,17 +149,15 @@ class ReferenceGovernor(LeafSystem):
         self._Update(context, discrete_state, False)
 
     # --------------------------------------------------------------- outputs
-    def _CalcCommand(self, context, value):
-        """The cache entry: [p_d, v_d, a_d, activation, p_r] (13,) at the context's time."""
-        s = self._sample_port.Eval(context)
-        motion, before, activation, clock, fault = (s[i] for i in self._sample_slices)
-        out = value.get_mutable_value()
-        kernel.call("command_at", context.get_discrete_state(self._index["anchor"]).get_value(),
-                    context.get_discrete_state(self._index["reference"]).get_value(),
-                    motion, before, activation, clock, fault, context.get_time(), self._vector,
-                    out)
+    def _CalcActivation(self, context, output):
+        """The activation at the context's time (as in the command, computed alone)."""
+        kernel.call("activation_part", self._sample_port.Eval(context), context.get_time(),
+                    self._vector, output.get_mutable_value())
 
-    def CalcGovernorState(self, context, output: BasicVector):
-        output.SetFromVector(np.concatenate(
-            [context.get_discrete_state(self._index[name]).get_value()
-             for name in ("reference", "anchor", "leashes")]))
+    def _CalcCommand(self, context, output, first):
+        """The part from ``first`` of [p_d, v_d, a_d, activation, p_r] (13,) at the context's
+        time (:func:`~drake_flowfield.robot._command_kernel.command_part`)."""
+        state = context.get_discrete_state()
+        kernel.call("command_part", state.value(self._index["anchor"]),
+                    state.value(self._index["reference"]), self._sample_port.Eval(context),
+                    context.get_time(), self._vector, first, output.get_mutable_value())
