@@ -308,3 +308,16 @@ def test_a_scenario_passes_its_leashes_to_the_source_and_refuses_negative_ones()
     for name in ("leash", "reference_leash"):
         with pytest.raises(InputError, match=f"gains.{name}"):
             ScenarioConfig(gains=GainsConfig(**{name: -0.001})).validate()
+
+
+def test_the_leash_knee_is_the_bounds_knee():
+    """One speed bound: a source on a BoundedField takes its speed and its knee for the clip
+    and the leash; on any other field the knee is the bound's default."""
+    from drake_flowfield.learning.safety import DEFAULT_KNEE, BoundedField
+
+    base = ConstantField(np.array([0.1, 0.0, 0.0]))
+    bounded = BoundedField(base, max_speed=0.2, knee=0.6)
+    params = FlowFieldSource(bounded, _DT).params
+    assert (params.max_speed, params.leash.speed_knee) == (0.2, 0.6)
+    params = FlowFieldSource(base, _DT, max_speed=0.2).params
+    assert (params.max_speed, params.leash.speed_knee) == (0.2, DEFAULT_KNEE)

@@ -7,6 +7,7 @@ import dataclasses
 import numpy as np
 
 from drake_flowfield import _validate
+from drake_flowfield.learning.safety import DEFAULT_KNEE
 
 __all__ = ["CommandParams", "DragParams", "LeashParams", "N_PARAMS"]
 
@@ -31,9 +32,12 @@ class LeashParams:
         that is not fully active (at a region's edge), or the presented speed
         is above the knee, the reference leash shrinks to the leash at a
         constant rate over this time, and grows back at that rate otherwise.
-    speed_knee : float, default=0.8
+    speed_knee : float, default=DEFAULT_KNEE (0.8)
         Under a speed bound m the leash is whole up to a presented speed of
-        ``speed_knee m`` and shrinks linearly to 0 at m.
+        ``speed_knee m`` and shrinks linearly to 0 at m: the knee of the
+        bound, the one a BoundedField saturates above
+        (:data:`drake_flowfield.learning.safety.DEFAULT_KNEE`; a
+        FlowFieldSource takes its field's).
     knee_time : float, default=0.2
         The least time [s] over which the leash's factor swings from 1 to 0.
     """
@@ -41,7 +45,7 @@ class LeashParams:
     leash: float = 0.003
     reference_leash: float = 0.015
     reference_memory: float = 1.0
-    speed_knee: float = 0.8
+    speed_knee: float = DEFAULT_KNEE
     knee_time: float = 0.2
 
     def __post_init__(self):

@@ -31,6 +31,7 @@ from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import ConstantValueSource, Multiplexer
 
 from drake_flowfield import _validate
+from drake_flowfield.learning.safety import DEFAULT_KNEE
 from drake_flowfield.robot import _command_kernel as kernel
 from drake_flowfield.robot.command_params import CommandParams, DragParams, LeashParams
 from drake_flowfield.robot.systems.field_sampler import FieldSampler, HeldField, check_field
@@ -158,7 +159,8 @@ class FlowFieldCommand(Diagram):
     activation_full : float or "auto", default="auto"
     max_speed : float, optional
         Bound on the presented speed [m/s]; default the field's own
-        ``max_speed`` (a BoundedField), else none.
+        ``max_speed`` (a BoundedField), else none. The leash's knee is the
+        field's ``knee`` (a BoundedField's), else the default one.
     leash, reference_leash, reference_memory : float
         :class:`LeashParams` (defaults :data:`LEASH`, :data:`REFERENCE_LEASH`
         [m], :data:`REFERENCE_MEMORY` [s]); None for a leash is 0.
@@ -187,13 +189,16 @@ class FlowFieldCommand(Diagram):
                     f"anchor_period: {h} s must divide the field period {period} s into a "
                     "whole number of anchor periods")
             h = period / n
+        # One speed bound: the field's saturation (a BoundedField) and the governor's clip
+        # and leash share its speed and its knee.
         if max_speed is None:
             max_speed = getattr(field, "max_speed", None)
         max_speed = None if max_speed is None else \
             _validate.positive_finite(max_speed, "max_speed")
         leashes = LeashParams(leash=0.0 if leash is None else leash,       # (checked there)
                               reference_leash=0.0 if reference_leash is None else reference_leash,
-                              reference_memory=reference_memory)
+                              reference_memory=reference_memory,
+                              speed_knee=getattr(field, "knee", DEFAULT_KNEE))
         self._params = CommandParams(period, h, max_speed, leashes)
         builder = DiagramBuilder()
         factory = sampler_factory or FieldSampler
