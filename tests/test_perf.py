@@ -199,3 +199,12 @@ def test_benchmark_command_refuses_unwritable_paths(tmp_path, where):
                           timeout=120)
     assert proc.returncode == 2
     assert "--json" in proc.stderr and "Traceback" not in proc.stderr
+
+
+def test_the_breakdown_times_every_part_of_the_step():
+    from drake_flowfield.bench.breakdown import PARTS, control_step_parts
+
+    parts = control_step_parts(n_steps=20)
+    assert parts["n"] == 20
+    assert all(parts[name] > 0.0 for name in PARTS)
+    assert parts["total"] >= max(parts[name] for name in PARTS)

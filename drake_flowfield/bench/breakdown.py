@@ -1,0 +1,120 @@
+"""Where a control step's time goes: the step of :func:`~drake_flowfield.bench.perf.bench_control_step`
+timed part by part, in the order the simulator runs them.
+
+``python -m drake_flowfield.bench.breakdown [--steps N] [--json FILE]`` prints, for each
+part, the median over N steps [us] of its wall time where it runs in the step (the
+caches of the parts before it filled, as in a simulation):
+
+- ``p_WT``: the controller's ``p_WT`` output (the plant context set to the state, the
+  position kinematics) that the sampler reads first;
+- ``v_WT``: its ``v_WT`` output (the velocity kinematics);
+- ``sampler``: the FieldSampler's update (the reference, the field, the activation);
+- ``governor``: the ReferenceGovernor's step;
+- ``desired_WT``, ``activation``: the governor's outputs the controller reads;
+- ``controller``: the rest of the controller's update (Drake's dynamics, the law, the
+  tank, the state).
+
+The sum is the step the benchmark times, plus what the separate timers cost.
+"""
+
+from __future__ import annotations
+
+import argparse
+import gc
+import json
+import time
+
+import numpy as np
+
+from drake_flowfield._validate import integer
+
+__all__ = ["PARTS", "control_step_parts", "main"]
+
+#: The parts, in the order they run.
+PARTS = ("p_WT", "v_WT", "sampler", "governor", "desired_WT", "activation", "controller")
+
+
+def control_step_parts(n_steps: int = 3000, seed: int = 0) -> dict:
+    """Median wall time [us] of each of :data:`PARTS` over ``n_steps`` steps (after 200
+    untimed), the states drawn as :func:`~drake_flowfield.bench.perf.bench_control_step`
+    draws them; also ``total`` (the median of the steps' sums) and ``n``."""
+    from drake_flowfield.bench.perf import _drawing_setup
+    from drake_flowfield.robot.diagram import MakeArmDiagram
+
+    n_steps = integer(n_steps, "n_steps", 1)
+    field, _, q0 = _drawing_setup(None, None, None)
+    built = MakeArmDiagram(field, q0=q0, controller=dict(period=1e-3), log_period=0.01,
+                           max_speed=0.0)
+    plant, instance = built.plant, built.instance
+    source, controller = built.systems["source"], built.systems["controller"]
+    sampler, governor = source.sampler, source.governor
+    root = built.diagram.CreateDefaultContext()
+    contexts = [s.GetMyMutableContextFromRoot(root)
+                for s in (plant, sampler, governor, controller)]
+    plant_ctx, sampler_ctx, governor_ctx, ctrl_ctx = contexts
+    ports = [(controller.GetOutputPort("p_WT"), ctrl_ctx),
+             (controller.GetOutputPort("v_WT"), ctrl_ctx)]
+    reads = [(governor.GetOutputPort("desired_WT"), governor_ctx),
+             (governor.GetOutputPort("activation"), governor_ctx)]
+    rng = np.random.default_rng(seed)
+    nq = plant.num_positions(instance)
+    warm = 200
+    dq = 0.01 * rng.standard_normal((warm + n_steps, nq))
+    dv = 0.1 * rng.standard_normal((warm + n_steps, nq))
+    clock = time.perf_counter_ns
+    times = np.empty((warm + n_steps, len(PARTS)))
+    gc_was = gc.isenabled()
+    gc.disable()
+    try:
+        for i in range(warm + n_steps):
+            plant.SetPositionsAndVelocities(plant_ctx, instance, np.concatenate([q0 + dq[i],
+                                                                                 dv[i]]))
+            t = [clock()]
+            for port, ctx in ports:
+                port.Eval(ctx)
+                t.append(clock())
+            sampler_ctx.SetDiscreteState(sampler.EvalUniquePeriodicDiscreteUpdate(sampler_ctx))
+            t.append(clock())
+            governor_ctx.SetDiscreteState(
+                governor.EvalUniquePeriodicDiscreteUpdate(governor_ctx))
+            t.append(clock())
+            for port, ctx in reads:
+                port.Eval(ctx)
+                t.append(clock())
+            controller.EvalUniquePeriodicDiscreteUpdate(ctrl_ctx)
+            t.append(clock())
+            times[i] = np.diff(t) * 1e-3
+    finally:
+        if gc_was:
+            gc.enable()
+    times = times[warm:]
+    out = {name: float(np.median(times[:, k])) for k, name in enumerate(PARTS)}
+    out["total"] = float(np.median(times.sum(axis=1)))
+    out["n"] = n_steps
+    return out
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(
+        prog="python -m drake_flowfield.bench.breakdown",
+        description="Where a control step's time goes, part by part (medians [us]).")
+    parser.add_argument("--steps", type=int, default=3000)
+    parser.add_argument("--json", metavar="FILE", help="also write the result as JSON")
+    args = parser.parse_args(argv)
+    import os
+
+    from drake_flowfield.bench.perf import _machine
+
+    result = control_step_parts(args.steps)
+    result["machine"] = dict(_machine(), load_average=list(os.getloadavg()))
+    for name in PARTS + ("total",):
+        print(f"{name:<12} {result[name]:8.1f} us")
+    print(f"({result['n']} steps; load average {result['machine'].get('load_average')})")
+    if args.json:
+        with open(args.json, "w") as f:
+            json.dump(result, f, indent=2)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
