@@ -96,12 +96,12 @@ def norm3(x, y, z):
 
 
 @_jit
-def _clip_factor(m, vx, vy, vz):
-    """The factor that scales (vx, vy, vz) [m/s] down to the bound m (m <= 0: none)."""
-    if m > 0.0:
+def _clip_factor(max_speed, vx, vy, vz):
+    """The factor that scales (vx, vy, vz) [m/s] down to ``max_speed`` [m/s] (<= 0: none)."""
+    if max_speed > 0.0:
         r = math.sqrt(vx * vx + vy * vy + vz * vz)
-        if r > m:
-            return m / r
+        if r > max_speed:
+            return max_speed / r
     return 1.0
 
 
@@ -148,15 +148,15 @@ def desired_at(anchor, motion, before, clock, t, params, out):
     not change between the anchor time and the next field update), ``tau =
     t - t_a`` clipped to [0, h].
     """
-    m = params[2]
+    max_speed = params[2]
     va = np.empty(6)
-    presented(motion, before, clock, anchor[3], params[0], m, va)
+    presented(motion, before, clock, anchor[3], params[0], max_speed, va)
     tau = min(max(t - anchor[3], 0.0), params[1])
     t2 = 0.5 * tau
     wx = va[0] + t2 * va[3]
     wy = va[1] + t2 * va[4]
     wz = va[2] + t2 * va[5]
-    k = _clip_factor(m, wx, wy, wz)
+    k = _clip_factor(max_speed, wx, wy, wz)
     if k != 1.0:
         wx, wy, wz = k * wx, k * wy, k * wz
     out[0] = anchor[0] + tau * wx
@@ -234,32 +234,32 @@ def _reference_now(reference, anchor, p_d, separate, out):
 
 
 @_jit
-def leash_step(p, p_d, v_d, reference, anchor, memory, shrink, active, faulty, params, out):
+def leash_step(p, p_d, v_d, reference, anchor, ref_leash, shrink, active, faulty, params, out):
     """The leashes at an anchor time: ``out`` = [reference (3), anchor (3), reference leash,
     leash factor] for the measured tip p (finite) and the desired position and velocity
     ``p_d``, ``v_d`` presented now.
 
     While the last update was a fault (``faulty``) both points are the tip
-    and the leashes are kept. Under a speed bound m the leash's factor
-    follows ``1 - (|v_d| / m - knee) / (1 - knee)`` (clipped to [0, 1]) at a
+    and the leashes are kept. Under a speed bound (``max_speed``) the leash's factor
+    follows ``1 - (|v_d| / max_speed - knee) / (1 - knee)`` (clipped to [0, 1]) at a
     rate of at most ``h / knee_time``. The reference leash shrinks towards
     the leash at ``(reference_leash - leash) h / reference_memory`` per step
     while the tip is more than a leash off a reference that is not fully
     active (``active`` False), or the presented speed is above the knee, and
     grows back at that rate otherwise.
     """
-    h, m, leash, memory_max = params[1], params[2], params[3], params[4]
+    h, max_speed, leash, ref_leash_max = params[1], params[2], params[3], params[4]
     if faulty:
         for i in range(3):
             out[i] = p[i]
             out[3 + i] = p[i]
-        out[6], out[7] = memory, shrink
+        out[6], out[7] = ref_leash, shrink
         return
     target = 1.0
-    if m > 0.0:
+    if max_speed > 0.0:
         knee = params[6]
         speed = norm3(v_d[0], v_d[1], v_d[2])
-        excess = speed / m - knee
+        excess = speed / max_speed - knee
         target = min(1.0, max(0.0, 1.0 - excess / (1.0 - knee)))
         step = h / params[7]
         shrink = min(shrink + step, max(shrink - step, target))
@@ -269,20 +269,20 @@ def leash_step(p, p_d, v_d, reference, anchor, memory, shrink, active, faulty, p
         for i in range(3):
             out[i] = tmp[i]
             out[3 + i] = tmp[i]
-        out[6], out[7] = memory, shrink
+        out[6], out[7] = ref_leash, shrink
         return
     _reference_now(reference, anchor, p_d, True, tmp)
     off = (norm3(tmp[0] - p[0], tmp[1] - p[1], tmp[2] - p[2]) > leash and not active) or \
         target < 1.0
-    rate = (memory_max - leash) * h / params[5]
-    memory = max(leash, memory - rate) if off else min(memory_max, memory + rate)
+    rate = (ref_leash_max - leash) * h / params[5]
+    ref_leash = max(leash, ref_leash - rate) if off else min(ref_leash_max, ref_leash + rate)
     r = np.empty(3)
-    leashed(p[0], p[1], p[2], tmp[0], tmp[1], tmp[2], memory, r)
+    leashed(p[0], p[1], p[2], tmp[0], tmp[1], tmp[2], ref_leash, r)
     leashed(p[0], p[1], p[2], r[0], r[1], r[2], leash * shrink, tmp)
     for i in range(3):
         out[i] = r[i]
         out[3 + i] = tmp[i]
-    out[6], out[7] = memory, shrink
+    out[6], out[7] = ref_leash, shrink
 
 
 @_jit
@@ -345,23 +345,23 @@ def governor_step(p, p_ok, v, v_connected, t, initializing, tick, motion, before
     p_d = np.empty(3)
     desired_at(anchor, motion, before, clock, t, params, p_d)
     if p_ok:
-        memory, shrink = leashes[0], leashes[1]
+        ref_leash, shrink = leashes[0], leashes[1]
         out = np.empty(8)
         if leash > 0.0:
             va = np.empty(6)
             presented(motion, before, clock, t, params[0], params[2], va)
-            leash_step(p, p_d, va, reference, anchor, memory, shrink, activation[1] >= 1.0,
+            leash_step(p, p_d, va, reference, anchor, ref_leash, shrink, activation[1] >= 1.0,
                        faulty, params, out)
         else:
             for i in range(3):
                 out[i] = p[i]
                 out[3 + i] = p[i]
-            out[6], out[7] = memory, shrink
+            out[6], out[7] = ref_leash, shrink
         if first:                             # the field anchored on the tip
             for i in range(3):
                 out[i] = p[i]
                 out[3 + i] = p[i]
-            out[6] = memory
+            out[6] = ref_leash
             if initializing or h == params[0]:          # (no re-anchoring between updates)
                 out[7] = shrink
         for i in range(3):

@@ -164,7 +164,7 @@ class FieldSampler(LeafSystem):
     def __init__(self, field, params, *, p_WT_initial=None, gains=None,
                  activation="smoothstep", activation_full="auto"):
         super().__init__()
-        self._K = K = check_field(field)
+        self._n_components = K = check_field(field)
         if gains is not None and (not callable(getattr(gains, "gains", None)) or
                                   getattr(gains, "n_components", None) != K):
             raise _validate.InputError(
@@ -203,7 +203,7 @@ class FieldSampler(LeafSystem):
     @property
     def num_weights(self) -> int:
         """K, the size of the ``weights`` output."""
-        return self._K
+        return self._n_components
 
     def _Known(self, field):
         """``(field, fast, activation_full)`` of ``field``, recomputed when the field changes."""
@@ -211,9 +211,10 @@ class FieldSampler(LeafSystem):
         if known is None or known[0] is not field:
             if known is not None:
                 K = check_field(field)
-                if K != self._K:
+                if K != self._n_components:
                     raise _validate.InputError(
-                        f"field: the held field has {K} components, the sampler {self._K} "
+                        f"field: the held field has {K} components, the sampler "
+                        f"{self._n_components} "
                         "(its weights output has a fixed size)")
             fast = getattr(field, "velocity_acceleration_weights", None)
             full = full_sum(field) if self._auto_full else self._activation_full
@@ -236,7 +237,7 @@ class FieldSampler(LeafSystem):
         first = kernel.call("sampler_reference", p, self._governor_port.Eval(context), motion,
                             before, activation, clock, fault, t, self._vector, before_new, x)
         field, fast, full = self._Known(self._field_port.Eval(context).field)
-        result = _field_at(field, fast, self._K, x) if p_ok else None
+        result = _field_at(field, fast, self._n_components, x) if p_ok else None
         if result is None:
             x = p if p_ok else motion[:3]
             v_k = a_k = w = _NO_MOTION
@@ -247,6 +248,6 @@ class FieldSampler(LeafSystem):
         kernel.call("sampler_commit", x, v_k, a_k, w, result is not None, first, new_activation,
                     t, before_new, motion, before, activation, clock, fault, weights)
         if self._gains is not None:
-            K, D = self._gains.gains(weights)
-            state[6][:] = np.ravel(K)
-            state[7][:] = np.ravel(D)
+            K_trans, D_trans = self._gains.gains(weights)
+            state[6][:] = np.ravel(K_trans)
+            state[7][:] = np.ravel(D_trans)
