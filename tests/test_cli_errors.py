@@ -128,3 +128,17 @@ def test_the_examples_refuse_an_unwritable_out_in_one_line(example, extra, tmp_p
     assert exit_.value.code == 2
     _one_line_error(capsys, "cannot write in", "permission denied")
     assert not (tmp_path / "new").exists()
+
+
+@pytest.mark.parametrize("text, line, column", [
+    ("name: x\nskills:\n  - name: A\n   file: y\n", 4, 4),      # a wrong indentation
+    ("name: x\nduration: [1, 2\n", 3, 1),                       # an unclosed list
+    ("name: x\n\tduration: 2\n", 2, 1),                         # a tab
+])
+def test_a_yaml_syntax_error_is_one_line_with_file_line_and_column(tmp_path, capsys, text, line,
+                                                                    column):
+    path = tmp_path / "s.yaml"
+    path.write_text(text)
+    assert main(["run", str(path), "--out", str(tmp_path / "o")]) == 2
+    err = _one_line_error(capsys, f"{path}:{line}:{column}: scenario YAML syntax error")
+    assert "<unicode string>" not in err and "\n" not in err.strip()

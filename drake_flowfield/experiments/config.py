@@ -475,6 +475,18 @@ class ScenarioConfig:
             busy.append((t0, t1, f"pushes[{i}]"))
 
 
+def _yaml_syntax_message(path, err) -> str:
+    """One line for a YAML syntax error: ``FILE:LINE:COLUMN: scenario YAML syntax error: ...``.
+
+    ``err`` is a :class:`yaml.MarkedYAMLError`; its marks count from 0, the message
+    from 1, as editors do.
+    """
+    mark = err.problem_mark or err.context_mark
+    where = f"{path}:{mark.line + 1}:{mark.column + 1}" if mark is not None else str(path)
+    what = "; ".join(" ".join(str(part).split()) for part in (err.context, err.problem) if part)
+    return f"{where}: scenario YAML syntax error: {what or type(err).__name__}"
+
+
 def load_scenario(path) -> ScenarioConfig:
     """Load and validate a scenario YAML file.
 
@@ -483,9 +495,10 @@ def load_scenario(path) -> ScenarioConfig:
     FileNotFoundError
         If the file does not exist.
     InputError
-        For YAML syntax errors, unknown keys, values of the wrong type and
+        For YAML syntax errors (one line: file, line and column), unknown keys, values of the wrong type and
         invalid values, naming the file and the problem.
     """
+    import yaml
     from pydrake.common.yaml import yaml_load_typed
 
     path = Path(path)
@@ -497,6 +510,8 @@ def load_scenario(path) -> ScenarioConfig:
         raise InputError(f"{path}: not a text YAML file") from None
     try:
         scenario = yaml_load_typed(schema=ScenarioConfig, data=text)
+    except yaml.MarkedYAMLError as err:   # a syntax error: one line, with where it is
+        raise InputError(_yaml_syntax_message(path, err)) from None
     except Exception as err:  # Drake's loader raises RuntimeError, TypeError, ValueError, yaml errors
         message = " ".join(str(err).split())
         raise InputError(f"{path}: invalid scenario ({type(err).__name__}: {message[:300]})") from None
