@@ -159,7 +159,7 @@ def _demo_figures(out, cfg, fields, results, demos_by_skill, shown="gated"):
     fields_2d, demos_2d = _fields_2d()
     figures.plot_fields_2d(fields_2d, demos_2d, out / "fig2_fields_2d.png",
                            title="The handwritten letters A and B (package data, 2-D), "
-                                 "fitted with K = 8 each (the paper's fit)")
+                                 "K = 8 Gaussians per letter (the paper's fit), pooled")
     r = results[shown]
     title = run_title(cfg, shown)
     figures.plot_skills(fields[shown], demos_by_skill, out / "fig3_skills_weights.png",

@@ -18,8 +18,8 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.patches import Ellipse
 
-__all__ = ["plot_fields_2d", "plot_skills", "plot_tip_paths", "plot_tracking", "skill_colors",
-           "SCHEME_COLORS"]
+__all__ = ["components_label", "plot_fields_2d", "plot_skills", "plot_tip_paths",
+           "plot_tracking", "skill_colors", "SCHEME_COLORS"]
 
 SCHEME_COLORS = {"independent": "tab:blue", "gmm": "tab:red", "gated": "tab:green"}
 
@@ -87,7 +87,7 @@ def plot_fields_2d(fields: dict, demos: list, path, *, grid: int = 140, rollout_
             r = field.rollout(d[0], dt, rollout_steps)
             ax.plot(r[:, 0], r[:, 1], color="k", lw=1.4)
             ax.plot(*d[0], "o", color="k", ms=3)
-        ax.set_title(f"{name} weights, K = {field.n_components_}", fontsize=10,
+        ax.set_title(f"{name} weights, {components_label(field)}", fontsize=10,
                      color=SCHEME_COLORS.get(name, "k"))
         ax.set_xlim(lo[0], hi[0])
         ax.set_ylim(lo[1], hi[1])
@@ -103,6 +103,16 @@ def plot_fields_2d(fields: dict, demos: list, path, *, grid: int = 140, rollout_
                  "arrows: commanded velocity\n(length capped at the demonstrations' "
                  "95th-percentile speed)", fontsize=9)
     return _save(fig, path)
+
+
+def components_label(field) -> str:
+    """``"K = 8 (A) + 8 (B) = 16 pooled"`` for a field of several skills, ``"K = 8"`` for one."""
+    skill = np.asarray(getattr(field, "component_skill_", np.zeros(field.n_components_, int)))
+    names = list(getattr(field, "skill_names_", []))
+    if len(names) < 2:
+        return f"K = {field.n_components_}"
+    parts = " + ".join(f"{int(np.sum(skill == j))} ({n})" for j, n in enumerate(names))
+    return f"K = {parts} = {field.n_components_} pooled"
 
 
 def _front(p):
@@ -211,7 +221,9 @@ def plot_tip_paths(runs: dict, demos_by_skill: dict, path, *, release_points=Non
         Tip positions p_WT [m] per scheme.
     demos_by_skill : dict of str -> list of ndarray (T_i, 3)
     release_points : dict of str -> list of ndarray (3,), optional
-        Where the hand released the tip, per scheme (drawn as crosses).
+        Where the hand released the tip, per scheme (drawn as crosses; the legend names
+        the crosses only where there is one). The demonstrations are drawn above the
+        paths, which are translucent, so that neither hides the other.
     title : str
         What the figure shows (e.g. the scenario and the skills), above it.
     """
@@ -222,11 +234,11 @@ def plot_tip_paths(runs: dict, demos_by_skill: dict, path, *, release_points=Non
         for view, ax in ((_front, axes[0, j]), (_top, axes[1, j])):
             for demos in demos_by_skill.values():
                 for d in demos:
-                    ax.plot(*view(d).T, color="0.75", lw=0.6)
-            ax.plot(*view(p).T, color=color, lw=1.1)
-            ax.plot(*view(p[0]), "o", color=color)
+                    ax.plot(*view(d).T, color="0.55", lw=0.6, zorder=3)
+            ax.plot(*view(p).T, color=color, lw=1.4, alpha=0.6, zorder=2)
+            ax.plot(*view(p[0]), "o", color=color, zorder=4)
             for r in (release_points or {}).get(scheme, []):
-                ax.plot(*view(np.asarray(r)), "x", color="k", ms=9, mew=2)
+                ax.plot(*view(np.asarray(r)), "x", color="k", ms=9, mew=2, zorder=5)
             ax.set_aspect("equal")
         axes[0, j].set_title(f"{scheme} weights: front view")
         axes[1, j].set_title("top view")
@@ -234,9 +246,10 @@ def plot_tip_paths(runs: dict, demos_by_skill: dict, path, *, release_points=Non
         axes[0, j].set_ylabel("z [cm]")
         axes[1, j].set_xlabel("-y [cm]")
         axes[1, j].set_ylabel("x [cm]")
-    fig.suptitle((title + "\n" if title else "") +
-                 "Tip paths (grey: demonstrations; o: start; x: where the hand released the tip)",
-                 fontsize=10)
+    released = any(len(r) for r in (release_points or {}).values())
+    legend = "grey: demonstrations; o: start" + (
+        "; x: where the hand released the tip" if released else "")
+    fig.suptitle((title + "\n" if title else "") + f"Tip paths ({legend})", fontsize=10)
     return _save(fig, path)
 
 
