@@ -269,17 +269,47 @@ def cmd_bench(args, rest) -> int:
 
     _draw_to_files()
     try:
-        return lasa.main(rest)
+        return lasa.main(rest, command=["drake-flowfield", "bench", args.suite, *rest])
     except SystemExit as exit_:         # its --help (0) or a refused argument (2)
         return exit_.code if isinstance(exit_.code, int) else 2
+
+
+def _results_dir(args):
+    """``--results DIR``: a folder that exists (checked before any work), or None."""
+    if not getattr(args, "results", None):
+        return None
+    path = Path(args.results)
+    if not path.is_dir():
+        raise UserError(f"--results: {str(path)!r} is not a folder")
+    return path
+
+
+def _write_results(kind, data, args):
+    """Write ``<kind>.json`` and its page in ``--results DIR`` (drake_flowfield.results)."""
+    from drake_flowfield.results import write_results
+
+    _, page = write_results(kind, data, args.results, args.provenance)
+    print(f"wrote {page}")
+
+
+def _add_results_option(p):
+    p.add_argument("--results", metavar="DIR", default=None,
+                   help="also write the result record DIR/<kind>.json, with this command line, "
+                        "the version, the machine, its load and the date, and its page "
+                        "DIR/<kind>.md (e.g. docs/results)")
 
 
 def cmd_demo(args) -> int:
     from drake_flowfield.experiments.demo import main_demo
 
+    _results_dir(args)
     _draw_to_files()
-    return main_demo(_out_dir(args.out), jobs=args.jobs, quick=args.quick, html=args.html,
-                     tank=not args.no_tank, max_speed=args.max_speed)
+    summary = {}
+    status = main_demo(_out_dir(args.out), jobs=args.jobs, quick=args.quick, html=args.html,
+                       tank=not args.no_tank, max_speed=args.max_speed, summary=summary)
+    if args.results:
+        _write_results("demo", summary, args)
+    return status
 
 
 def cmd_run(args) -> int:
@@ -315,11 +345,16 @@ def cmd_robustness(args) -> int:
     if unknown or not kinds:
         raise UserError(f"--kinds: unknown {', '.join(unknown) or 'empty list'}; "
                         f"choose from {', '.join(KINDS)}")
+    _results_dir(args)
     _draw_to_files()
-    return main_robustness(args.skills, args.n, args.out, jobs=args.jobs,
-                           scheduler=args.scheduler, seed=args.seed, kinds=kinds,
-                           prepare_out=_out_dir,
-                           **({} if args.max_speed is None else {"max_speed": args.max_speed}))
+    record = {}
+    status = main_robustness(args.skills, args.n, args.out, jobs=args.jobs,
+                             scheduler=args.scheduler, seed=args.seed, kinds=kinds,
+                             prepare_out=_out_dir, record=record,
+                             **({} if args.max_speed is None else {"max_speed": args.max_speed}))
+    if args.results:
+        _write_results("robustness", record, args)
+    return status
 
 
 def _add_live_parser(sub):
@@ -387,6 +422,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--max-speed", type=float, default=None,
                    help="bound on the commanded tip speed [m/s] (default: the scenario's "
                         "0.25; 0: unbounded, as the paper ran it)")
+    _add_results_option(p)
 
     p = sub.add_parser("run", help="run one scenario described in YAML")
     p.add_argument("scenario", help="scenario YAML file (see examples/)")
@@ -468,6 +504,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--max-speed", type=float, default=None,
                    help="bound on the commanded tip speed [m/s] (default: 0.25, as scenarios "
                         "run it; 0: the field unbounded, as the paper ran it)")
+    _add_results_option(p)
 
     p = sub.add_parser("bench", help="benchmarks (lasa); bench --help", add_help=False)
     p.add_argument("suite", nargs="?", help="benchmark suite: lasa")
@@ -493,6 +530,10 @@ def main(argv=None) -> int:
             parser.error(f"unrecognized arguments: {' '.join(rest)}")
     except SystemExit as exit_:         # --help, --version (0) or a refused argument (2)
         return exit_.code if isinstance(exit_.code, int) else 2
+    if getattr(args, "results", None):      # before any work: the load it starts under
+        from drake_flowfield.results import Provenance
+
+        args.provenance = Provenance(["drake-flowfield", *argv])
     commands = {"learn": cmd_learn, "demo": cmd_demo, "run": cmd_run, "live": cmd_live,
                 "robustness": cmd_robustness,
                 "bench": lambda a: cmd_bench(a, rest)}

@@ -109,7 +109,7 @@ from drake_flowfield.learning.chain import auto_min_width
 from drake_flowfield.learning.flowfield import FlowField
 from drake_flowfield.learning.gmr import GMRField
 
-__all__ = ["evaluate_motion", "main", "run_lasa_benchmark"]
+__all__ = ["build_parser", "evaluate_motion", "main", "run_lasa_benchmark"]
 
 
 # ------------------------------------------------------------- evaluation
@@ -470,10 +470,11 @@ def run_lasa_benchmark(out_dir, motions=None, seeds=(0, 1, 2), quick: bool = Fal
                                      out_dir / "rollouts.png")
     motion_time = {n: float(sum(results[n, s]["time_s"] for s in seeds)) for n in names}
     return {"rows": rows, "paths": paths, "wall_time_s": wall, "motion_time_s": motion_time,
-            "summary": summary}
+            "summary": summary, "meta": meta}
 
 
-def _parse(argv):
+def build_parser():
+    """The parser of ``drake-flowfield bench lasa``."""
     p = OneLineArgumentParser(prog="drake-flowfield bench lasa",
                                 description="LASA handwriting benchmark of the flow-field schemes (free and "
                                             "chained local systems) and GMR.")
@@ -494,7 +495,15 @@ def _parse(argv):
                         "through drake-flowfield learn's own code path (--dim 2, the velocities' "
                         "smoothing chosen from the data), scored against the recorded "
                         "velocities; default methods chained-gated, K auto, split 4/3")
-    return p.parse_args(argv)
+    p.add_argument("--results", type=Path, metavar="DIR", default=None,
+                   help="also write the result record DIR/lasa.json, with this command line, "
+                        "the version, the machine, its load and the date, and its page "
+                        "DIR/lasa.md (e.g. docs/results)")
+    return p
+
+
+def _parse(argv):
+    return build_parser().parse_args(argv)
 
 
 def _listed(items):
@@ -502,8 +511,11 @@ def _listed(items):
     return None if not items else [m for item in items for m in item.split(",") if m]
 
 
-def main(argv: list[str] | None = None) -> int:
+def main(argv: list[str] | None = None, command=None) -> int:
     """Command-line entry: ``drake-flowfield bench lasa --out DIR [...]``.
+
+    ``command`` is the command line as typed, for the results record (default:
+    ``python -m drake_flowfield.bench.lasa`` and ``argv``).
 
     Returns
     -------
@@ -511,7 +523,15 @@ def main(argv: list[str] | None = None) -> int:
         0 on success, 2 on bad arguments or a missing data extra (one line
         ``drake-flowfield: error: ...``). Any other error propagates.
     """
+    from drake_flowfield.results import Provenance, write_results
+
+    argv = list(sys.argv[1:] if argv is None else argv)
     args = _parse(argv)
+    provenance = Provenance(command or ["python", "-m", "drake_flowfield.bench.lasa", *argv])
+    if args.results is not None and not args.results.is_dir():
+        print(f"drake-flowfield: error: --results: {str(args.results)!r} is not a folder",
+              file=sys.stderr)
+        return 2
     motions, methods, k_modes = _listed(args.motions), _listed(args.methods), _listed(args.k_modes)
     methods = [m.lower() for m in methods] if methods else methods      # case-insensitive
     k_modes = [m.lower() for m in k_modes] if k_modes else k_modes
@@ -539,6 +559,10 @@ def main(argv: list[str] | None = None) -> int:
         print(f"drake-flowfield: error: {err}", file=sys.stderr)
         return 2
     print(res["summary"])
+    if args.results is not None:
+        _, page = write_results("lasa", {"meta": res["meta"], "rows": res["rows"]}, args.results,
+                                provenance)
+        print(f"wrote {page}")
     print(f"wrote {', '.join(str(p) for p in res['paths'].values())} in {res['wall_time_s']:.0f} s")
     return 0
 

@@ -15,6 +15,7 @@ import csv
 import io
 import json
 import math
+import time
 from pathlib import Path
 
 import numpy as np
@@ -244,8 +245,11 @@ def write_results(out: Path, results, pooled: dict, meta: dict) -> dict:
 
 def main_robustness(skill_files, n: int, out, *, jobs: int = 2, scheduler: str = "",
                     seed: int = 0, kinds=R.KINDS, max_speed: float = R.DEFAULT_MAX_SPEED,
-                    prepare_out=Path) -> int:
+                    prepare_out=Path, record=None) -> int:
     """``drake-flowfield robustness SKILLS... --n N --out DIR``: run, print, write.
+
+    ``record`` (a dict), if given, is filled with what ``summary.json`` holds
+    (for the results page, :mod:`drake_flowfield.results`).
 
     Everything is checked (the skill files, ``n``, ``jobs``, the scheduler)
     before ``prepare_out(out)`` makes the output folder, so a bad command
@@ -262,6 +266,7 @@ def main_robustness(skill_files, n: int, out, *, jobs: int = 2, scheduler: str =
     pooled = R.pool_by_scheme(fields)
     cases = R.make_cases(pooled, n, seed, kinds, max_speed=max_speed)
     client = connect(scheduler) if scheduler else None
+    t0 = time.perf_counter()
     try:
         out = Path(prepare_out(out))
         results = run_campaign(cases, pooled, jobs=jobs, client=client)
@@ -270,8 +275,11 @@ def main_robustness(skill_files, n: int, out, *, jobs: int = 2, scheduler: str =
             client.close()
     meta = {"skill_files": [str(p) for p in skill_files], "n": n, "seed": seed,
             "max_speed_m_per_s": cases[0].max_speed if cases else max_speed,
-            "cases": len(cases), "scheduler": scheduler or f"{jobs} local processes"}
+            "cases": len(cases), "scheduler": scheduler or f"{jobs} local processes",
+            "wall_time_s": time.perf_counter() - t0}
     summary = write_results(out, results, pooled, meta)
+    if record is not None:
+        record.update({"meta": meta, "summary": summary})
     print(format_table(summary))
     failed = [r for r in results if not r.ok]
     print(f"{len(results) - len(failed)} of {len(results)} runs met their criteria; "

@@ -89,9 +89,10 @@ def _simulate_all(cfgs, per_scheme, demos_by_skill, out, progress, jobs):
 
 
 def main_demo(out: Path, jobs: int = 2, quick: bool = False, html: bool = False,
-              tank: bool = True, max_speed=None) -> int:
+              tank: bool = True, max_speed=None, summary=None) -> int:
     """``drake-flowfield demo --out DIR [--html] [--no-tank] [--max-speed V]``: everything,
-    for every scheme."""
+    for every scheme. ``summary`` (a dict), if given, is filled with what
+    ``summary.json`` holds (for the results page, :mod:`drake_flowfield.results`)."""
     from drake_flowfield.robot.diagram import MakeArmDiagram, write_graphviz
     from drake_flowfield.robot.systems import GraspSegment
 
@@ -112,8 +113,9 @@ def main_demo(out: Path, jobs: int = 2, quick: bool = False, html: bool = False,
              f"{', '.join(WEIGHTINGS)} weights")
     results, fields, walls, pushes = _simulate_all(cfgs, per_scheme, demos_by_skill, out,
                                                    progress, jobs)
-    summary = {c.weighting: {**M.scenario_metrics(c, results[c.weighting], demos_by_skill),
-                             **M.with_units(pushes[c.weighting])} for c in cfgs}
+    summary = {} if summary is None else summary
+    summary.update({c.weighting: {**M.scenario_metrics(c, results[c.weighting], demos_by_skill),
+                                  **M.with_units(pushes[c.weighting])} for c in cfgs})
     summary["_ratios"] = M.ratios(summary)
     summary["_info"] = {"wall_time_s": walls, "energy_tank": bool(tank),
                         "max_speed_m_per_s": base.max_speed,
