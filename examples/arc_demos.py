@@ -1,4 +1,5 @@
-"""Write five planar, slightly noisy demonstrations of an open arc, as a user would record them.
+"""Write five planar, slightly noisy demonstrations of an open arc, as a user would record them
+============================================================================================
 
     python examples/arc_demos.py --out arc.npz --sweep 270
     drake-flowfield learn arc.npz --out arc.json          # the defaults for kinesthetic data
@@ -19,7 +20,7 @@ from drake_flowfield.data.synthetic import arc_demonstrations
 
 
 def main(argv=None) -> Path:
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p = argparse.ArgumentParser(description=(__doc__ or "").partition("\n")[0])
     p.add_argument("--out", type=Path, required=True, help="demonstrations file (.npz) to write")
     p.add_argument("--sweep", type=float, default=270.0, help="swept angle [deg] (default 270)")
     p.add_argument("--n", type=int, default=5, help="number of demonstrations (default 5)")

@@ -1,4 +1,5 @@
-"""Compare the weighting schemes on your own demonstrations (learning core only, no Drake).
+"""Compare the weighting schemes on your own demonstrations (learning core only, no Drake)
+=======================================================================================
 
 For a demonstration file (``.npz`` or ``.csv``, any dimension d; see
 ``drake_flowfield.data.demos.load_demonstrations``), or a built-in letter
@@ -136,7 +137,7 @@ class _OneLineErrors(argparse.ArgumentParser):
 
 
 def main(argv=None) -> dict:
-    p = _OneLineErrors(description=__doc__.splitlines()[0])
+    p = _OneLineErrors(description=(__doc__ or "").partition("\n")[0])
     src = p.add_mutually_exclusive_group()
     src.add_argument("--demos", type=Path, help="your demonstrations (.npz or .csv)")
     src.add_argument("--letter", default="A", type=str.upper, choices=["A", "B"],

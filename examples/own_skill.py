@@ -1,4 +1,5 @@
-"""Your own skill on your own arm, in a diagram you compose (headless).
+"""Your own skill on your own arm, in a diagram you compose (headless)
+===================================================================
 
 1. Demonstrations: a file in the documented format (``.npz`` or ``.csv``, see
    ``drake_flowfield.load_demonstrations``), or, without one, five noisy
@@ -132,7 +133,7 @@ class _OneLineErrors(argparse.ArgumentParser):
 
 
 def main(argv=None) -> dict:
-    p = _OneLineErrors(description=__doc__.splitlines()[0])
+    p = _OneLineErrors(description=(__doc__ or "").partition("\n")[0])
     p.add_argument("--out", type=Path, required=True, help="output folder (created)")
     p.add_argument("--arm", type=str.lower, choices=sorted(ARMS), default="wam")
     p.add_argument("--model", help="any arm model file (URDF/SDFormat); overrides --arm")

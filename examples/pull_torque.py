@@ -1,4 +1,5 @@
-"""Torque smoothness in the demo's pull: the stop-and-switch run logged every 1 ms.
+"""Torque smoothness in the demo's pull: the stop-and-switch run logged every 1 ms
+===============================================================================
 
     python examples/pull_torque.py DEMO_DIR [--weightings independent gated gmm]
                                    [--max-speed 0] [--until 7.0] [--json FILE]
@@ -51,7 +52,7 @@ def pull_torque(demo_dir, weighting, max_speed=None, until=7.0) -> dict:
 
 
 def main(argv=None):
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p = argparse.ArgumentParser(description=(__doc__ or "").partition("\n")[0])
     p.add_argument("demo_dir")
     p.add_argument("--weightings", nargs="+", default=["independent", "gated", "gmm"])
     p.add_argument("--max-speed", type=float, default=None,

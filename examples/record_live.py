@@ -1,4 +1,5 @@
-"""Record a live run as an animated GIF (the README's examples/figures/live.gif).
+"""Record a live run as an animated GIF (the README's examples/figures/live.gif)
+=============================================================================
 
 Starts ``drake-flowfield live`` (the demo's letters, taught first) and plays the person
 from headless Chromium, as tests/test_browser.py does: while the arm draws A, grasp the
@@ -37,7 +38,7 @@ const row = label.closest('li');
 
 
 def main():
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser = argparse.ArgumentParser(description=(__doc__ or "").partition("\n")[0])
     parser.add_argument("--out", default="out_live", help="live's output folder")
     parser.add_argument("--gif", default="examples/figures/live.gif")
     parser.add_argument("--port", type=int, default=7350)
