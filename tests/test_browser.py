@@ -241,13 +241,18 @@ def _gamepad(driver, buttons, axes):
                           buttons, axes)
 
 
-def _open_controls(driver):
-    """Open Meshcat's control panel and give the page the keyboard (a click on the scene)."""
+def _focus_scene(driver):
+    """Give the page the keyboard (a click on the scene); the controls are already open."""
     from selenium.webdriver.common.action_chains import ActionChains
     from selenium.webdriver.common.by import By
 
-    ActionChains(driver).click(driver.find_element(By.CLASS_NAME, "close-button")) \
-        .click(driver.find_element(By.TAG_NAME, "canvas")).perform()
+    ActionChains(driver).click(driver.find_element(By.TAG_NAME, "canvas")).perform()
+
+
+def _page_text(driver, element_id) -> str:
+    return driver.execute_script(
+        "const e = document.getElementById(arguments[0]); return e ? e.textContent : '';",
+        element_id)
 
 
 def _at(log, t):
@@ -274,9 +279,10 @@ def test_live_in_a_browser_grasp_guide_release_disconnect_stop(browser, line_sce
     def step(what):
         print(f"[{time.monotonic() - t0:5.1f} s] {what}")
     try:
+        page = live.expect("Live page: open ", timeout=120).split("open ")[1].split()[0]
         live.expect("waiting for a browser", timeout=120)
         driver = browser()
-        driver.get(f"http://localhost:{live.port}")
+        driver.get(page)
         scene = _scene(driver, "demos", "regions", "hand", "target")
         step("scene")
         live.expect("running, paced to 1x real time")
@@ -284,9 +290,24 @@ def test_live_in_a_browser_grasp_guide_release_disconnect_stop(browser, line_sce
         assert scene["webgl"] and scene["arm_meshes"] >= 10 and scene["board_meshes"] >= 1
         assert scene["regions"] >= 5 and scene["demos"] == 1 and scene["triangles"] > 1000
         _assert_not_blank(driver.get_screenshot_as_png())
-        _open_controls(driver)
+        # The page explains itself: the controls open, the keys and the gamepad mapping on
+        # the page, the achieved realtime rate shown.
+        assert driver.execute_script("return viewer.gui.closed") is False
+        _wait("the target sliders in the open controls", lambda: driver.execute_script(
+            "return [...document.querySelectorAll('span.property-name')]"
+            ".some(s => s.textContent === 'hand x [m]' && s.offsetParent !== null)"))
+        shown_help = _page_text(driver, "live-help")
+        for words in ("S / W", "→ / ←", "↓ / ↑", "G or the button Grasp (G)",
+                      "R or the button Release (R)", "Gamepad: left stick", "button 0 grasps"):
+            assert words in shown_help, (words, shown_help)
+        _focus_scene(driver)
         step("controls")
         live.until(5.0)                                 # the arch is drawn; the arm rests
+        status = _wait("the achieved realtime rate on the page", lambda: (
+            s := _page_text(driver, "live-status")).startswith("running: t = ")
+            and "achieved realtime rate" in s and s)
+        shown_rate = float(status.split("achieved realtime rate ")[1].split()[0])
+        assert 0.0 < shown_rate <= 1.05, status
         # At rest at the end of the skill, in its region: the weights' sum shows 1.
         weights_name, speed_name = READOUTS["weights"][0], READOUTS["speed"][0]
         at_rest = _wait("the weights' sum shown", lambda: (
@@ -320,13 +341,18 @@ def test_live_in_a_browser_grasp_guide_release_disconnect_stop(browser, line_sce
         step("lost")
         # A new browser stops it.
         driver = browser()
-        driver.get(f"http://localhost:{live.port}")
+        driver.get(page)
         _scene(driver, "trail", "hand")
         _press(driver, "Stop")
         line = live.expect("Stop pressed")
         step("stop")
         live.expect("wrote")
         assert live.proc.wait(timeout=60) == 0
+        # The page says how the run ended and what was written, not "No connection".
+        ended = _wait("the end-of-run message", lambda: (
+            s := _page_text(driver, "status-message")).startswith("The run is over") and s)
+        assert "Stop pressed" in ended and "live_line_gated.npz" in ended, ended
+        assert "No connection" not in ended
     finally:
         live.close()
     text = "".join(live.lines)

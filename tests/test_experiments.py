@@ -156,7 +156,7 @@ def test_cli_user_errors_print_one_line(tmp_path, capsys, argv, message):
     ("gains:\n  free_space_damping: -5.0\n", "gains.free_space_damping must be >= 0"),
     ("gains:\n  tank_capacity: 0.0\n", "gains.tank_capacity must be > 0"),
     ("gains:\n  activation: sigmoid\n", "gains.activation: unknown activation function"),
-    ("name: [unclosed\n", "invalid scenario"),
+    ("name: [unclosed\n", "s.yaml:2:1: scenario YAML syntax error"),
 ])
 def test_scenario_yaml_errors_name_the_problem(tmp_path, yaml_text, message):
     from drake_flowfield.experiments.config import load_scenario

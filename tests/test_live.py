@@ -64,7 +64,7 @@ def test_a_port_in_use_is_one_line_and_exit_2(tmp_path, capsys):
     (None, "no file"),
     ("name: x\nweighting: nope\n", "unknown scheme"),
     ("skills: [{name: Z}]\n", "unknown skill"),
-    ("name: [unclosed\n", "invalid scenario"),
+    ("name: [unclosed\n", "s.yaml:2:1: scenario YAML syntax error"),
 ])
 def test_a_scenario_that_does_not_load_is_one_line_and_exit_2(tmp_path, capsys, text, message):
     path = tmp_path / "s.yaml"
@@ -150,3 +150,37 @@ def test_after_a_stall_the_pacing_does_not_catch_up(line_scenario, tmp_path):
     walls = [0.5 / rate for rate in rates[1:]]              # [s] per window
     assert 0.5 * len(walls) - sum(walls) <= MAX_LAG + 0.05
     assert result.realtime_rate <= 1.0
+
+
+def test_the_live_page_serves_meshcat_with_its_help_and_status():
+    """Without a browser: the page, its script and its status, from the server beside
+    Meshcat (tests/test_browser.py drives it in Chromium)."""
+    import json
+    import urllib.request
+
+    from drake_flowfield.experiments.live import open_meshcat
+    from drake_flowfield.robot.live import BUTTONS, SLIDERS
+    from drake_flowfield.robot.live_page import LivePage, help_lines
+
+    meshcat = open_meshcat(0)
+    page = LivePage(meshcat)
+    try:
+        html = urllib.request.urlopen(page.url).read().decode()
+        assert "viewer.gui.open();" in html and 'id="live-help"' in html
+        assert f'url = "ws://localhost:{meshcat.port()}/";' in html
+        for line in help_lines():
+            assert line.replace("'", "&#x27;") in html
+        keys = " ".join(help_lines())
+        for _, _, down, up in SLIDERS:
+            assert down.replace("Key", "") in keys or down.startswith("Arrow")
+        for name, _ in BUTTONS.values():
+            assert name in keys
+        assert len(urllib.request.urlopen(page.url + "/meshcat.js").read()) > 100_000
+        status = json.loads(urllib.request.urlopen(page.url + "/status").read())
+        assert status["state"] == "waiting"
+        page.update("running", sim_time=2.5, realtime_rate=0.97)
+        status = json.loads(urllib.request.urlopen(page.url + "/status").read())
+        assert (status["state"], status["sim_time"], status["realtime_rate"]) == \
+            ("running", 2.5, 0.97)
+    finally:
+        page.close()

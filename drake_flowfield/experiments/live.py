@@ -54,6 +54,9 @@ LIVE_EXTRA_KEYS = ("p_hand", "grasping")
 CHUNK = 0.1
 #: How often the achieved realtime rate is printed by default [simulated s].
 REPORT_PERIOD = 5.0
+#: How long the live page stays up after the run ends, so that a browser reads how it
+#: ended [s] (a few of its polls, :data:`~drake_flowfield.robot.live_page.POLL_PERIOD`).
+PAGE_LINGER = 1.5
 #: A lag behind real time [s] beyond which the pacing restarts from now (no catching up).
 MAX_LAG = 0.2
 #: The target sliders reach this far beyond the demonstrations [m].
@@ -223,7 +226,7 @@ class LiveResult:
 
 def run_live(loop: LiveLoop, *, realtime_rate=1.0, duration=None, wait=True,
              interrupted=lambda: False, report=print,
-             report_period=REPORT_PERIOD) -> LiveResult:
+             report_period=REPORT_PERIOD, status=None) -> LiveResult:
     """Run the live loop paced to real time until Stop, ``interrupted()`` or ``duration``.
 
     Parameters
@@ -242,6 +245,11 @@ def run_live(loop: LiveLoop, *, realtime_rate=1.0, duration=None, wait=True,
         every ``report_period``.
     report_period : float, default=REPORT_PERIOD
         [simulated s] (at the end of the first :data:`CHUNK` past it).
+    status : callable, optional
+        ``status(sim_time, realtime_rate)`` [s, -] after every chunk (the rate over the
+        last report window, 0 before the first), e.g. :meth:`LivePage.update
+        <drake_flowfield.robot.live_page.LivePage.update>`'s; Meshcat's own realtime
+        rate panel is given the same rate.
     """
     from pydrake.systems.analysis import Simulator
 
@@ -265,7 +273,7 @@ def run_live(loop: LiveLoop, *, realtime_rate=1.0, duration=None, wait=True,
     # (simulated, wall-clock) times [s] of the run's start, of the report window's start
     # and of the Simulator's pacing reference (its statistics' reset).
     start = window = pace = (context.get_time(), time.perf_counter())
-    lags = 0
+    lags, shown_rate = 0, 0.0
     t_end = np.inf if duration is None else context.get_time() + duration
     while reason is None:
         t = context.get_time()
@@ -286,10 +294,14 @@ def run_live(loop: LiveLoop, *, realtime_rate=1.0, duration=None, wait=True,
             reason = "duration"
         if t - window[0] >= report_period - 1e-9:
             now = time.perf_counter()
-            report(f"t = {t:7.1f} s, realtime rate {(t - window[0]) / (now - window[1]):.2f} "
+            shown_rate = (t - window[0]) / max(now - window[1], 1e-9)
+            report(f"t = {t:7.1f} s, realtime rate {shown_rate:.2f} "
                    f"(last {t - window[0]:.1f} s)" + (f", {lags} lags of more than "
                                                       f"{MAX_LAG:g} s forgotten" if lags else ""))
             window, lags = (t, now), 0
+            loop.meshcat.SetRealtimeRate(shown_rate)
+        if status is not None:
+            status(t, shown_rate)
     rate = (context.get_time() - start[0]) / max(time.perf_counter() - start[1], 1e-9)
     return LiveResult(logs=read_logs(loop.built, context), reason=reason,
                       sim_time=context.get_time(), realtime_rate=rate)
@@ -334,19 +346,25 @@ def main_live(cfg: ScenarioConfig, out: Path, meshcat=None, *, duration=None, wa
               torque_period=None, report_period=REPORT_PERIOD) -> int:
     """``drake-flowfield live [SCENARIO.yaml]``: see the module's docstring and the README.
 
+    The page to open is a :class:`~drake_flowfield.robot.live_page.LivePage` beside
+    ``meshcat`` (its address printed): Meshcat's page with the controls open, the keys
+    and the gamepad mapping, the achieved realtime rate and, at the end, how the run
+    ended and what was written.
+
     ``meshcat`` defaults to :func:`open_meshcat`'s; ``cfg`` is made live by
     :func:`live_scenario` (with ``weighting`` and ``torque_period``); the other
     keywords are :func:`run_live`'s (``report_period`` too), ``html`` (write a replay) and
     ``open_browser``.
     """
-    from drake_flowfield.experiments.runs import write_replay, write_run
     from drake_flowfield.experiments.teaching import teach_and_learn
+    from drake_flowfield.robot.live_page import LivePage
 
     progress = Progress()
     cfg = live_scenario(cfg, weighting=weighting, torque_period=torque_period)
     meshcat = open_meshcat() if meshcat is None else meshcat
-    url = meshcat.web_url()
-    progress(f"Meshcat: open {url} in a browser")
+    page = LivePage(meshcat)
+    url = page.url
+    progress(f"Live page: open {url} in a browser (Meshcat's own page: {meshcat.web_url()})")
     if open_browser:
         import webbrowser
 
@@ -363,18 +381,37 @@ def main_live(cfg: ScenarioConfig, out: Path, meshcat=None, *, duration=None, wa
              f"plant step {cfg.time_step * 1e3:g} ms")
     progress(f"ready at {url}: sliders and keys move the hand's target (S/W: x, arrows: y "
              "and z), G grasps, R releases, Stop ends; Ctrl-C here ends too")
+    try:
+        return _run_and_write(cfg, out, meshcat, page, loop, demos_by_skill, progress, html,
+                              realtime_rate=realtime_rate, duration=duration, wait=wait,
+                              report_period=report_period)
+    finally:
+        page.close()
+
+
+def _run_and_write(cfg, out, meshcat, page, loop, demos_by_skill, progress, html, **run):
+    """Run, tell the page how the run ended and what was written, write the run file."""
+    from drake_flowfield.experiments.runs import write_replay, write_run
+
+    page.update("waiting", "waiting for a browser to connect (the simulation starts then)")
     with _Interrupts() as interrupts:
-        result = run_live(loop, realtime_rate=realtime_rate, duration=duration, wait=wait,
-                          interrupted=lambda: interrupts.flag, report=progress,
-                          report_period=report_period)
+        result = run_live(loop, interrupted=lambda: interrupts.flag, report=progress,
+                          status=lambda t, rate: page.update(
+                              "running", sim_time=t, realtime_rate=rate), **run)
     how = {"stop": "Stop pressed", "interrupt": "interrupted", "duration": "duration reached"}
-    progress(f"{how[result.reason]} at t = {result.sim_time:.2f} s; achieved realtime rate "
+    ended = (f"{how[result.reason]} at t = {result.sim_time:.2f} s; achieved realtime rate "
              f"{result.realtime_rate:.2f} over the run")
+    progress(ended)
     logs = result.logs
     if len(logs["t"]) == 0:
         progress("nothing was simulated; no run file written")
+        page.update("ended", f"The run is over: {ended}. Nothing was simulated; no run file "
+                             "was written.", result.sim_time, result.realtime_rate)
+        time.sleep(PAGE_LINGER)
         return 0
     path = write_run(out, cfg, logs, extra=LIVE_EXTRA_KEYS)
+    page.update("ended", f"The run is over: {ended}. Its file: {path}. You can close this "
+                         "page.", result.sim_time, result.realtime_rate)
     progress(f"wrote {path}")
     progress(_summary(logs))
     if html:
@@ -382,4 +419,5 @@ def main_live(cfg: ScenarioConfig, out: Path, meshcat=None, *, duration=None, wa
                               cfg.weighting)
         progress(f"wrote {replay}")
     meshcat.DeleteAddedControls()
+    time.sleep(PAGE_LINGER)         # the page reads the end of the run before it goes
     return 0
