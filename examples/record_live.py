@@ -71,8 +71,10 @@ def main():
             print(line, end="", flush=True)
             lines.put(line)
     threading.Thread(target=read, daemon=True).start()
-    while "waiting for a browser" not in lines.get(timeout=300):
-        pass
+    page = None                 # the live page's address, as live prints it
+    while "waiting for a browser" not in (line := lines.get(timeout=300)):
+        if "Live page: open " in line:
+            page = line.split("open ")[1].split()[0]
     started = []                # when the simulation started (wall clock) [s]
     b_start = FlowField.load(Path(args.out) / "skill_B_gated.json").start_points_[0]
 
@@ -104,12 +106,12 @@ def main():
                               name, round(float(value), 3))
 
     try:
-        driver.get(f"http://localhost:{args.port}")
+        driver.get(page)
         while "running" not in lines.get(timeout=60):
             pass
         started.append(time.monotonic())
-        ActionChains(driver).click(driver.find_element(By.CLASS_NAME, "close-button")) \
-            .click(driver.find_element(By.TAG_NAME, "canvas")).perform()
+        # (the page opens with its controls open) the keyboard to the scene:
+        ActionChains(driver).click(driver.find_element(By.TAG_NAME, "canvas")).perform()
         shoot(3.5)                                   # the arm draws A
         keys("g")
         keys("s" * 40 + Keys.ARROW_UP * 20)          # pull 20 cm back, 10 cm up
