@@ -371,7 +371,7 @@ def _add_live_parser(sub):
     p.add_argument("scenario", nargs="?", default="",
                    help="scenario YAML file (its skills, weighting, gains, periods; its grasps "
                         "and pushes are left out). Default: the demo's letters A and B, "
-                        "taught in simulation first (about 45 s), gated weights")
+                        "taught in simulation first, gated weights")
     p.add_argument("--out", default="live",
                    help="output folder (created): the run file live_<scenario>_<weighting>.npz, "
                         "the taught skills (default: ./live)")

@@ -19,9 +19,8 @@ the settings are :class:`~drake_flowfield.bench.lasa_protocol.Protocol`):
   ``Simulation.m`` of the SEDS package (fixed step, Euler). A rollout
   stops early, at the first sample where the commanded speed falls below
   ``stop_speed_fraction`` (1 %) of the mean demonstration speed of the
-  training data (0.1 to 0.3 mm/s on LASA): there it has converged (a field
-  converging at a rate of 1/s is then 0.1 to 0.3 mm from its attractor), or
-  stalled (moving less than 3 mm per 10 s). Rollouts are integrated for all start points at once;
+  training data: there it has converged (a field converging at a rate of
+  1/s is then within 1 % of a second's travel of its attractor), or stalled. Rollouts are integrated for all start points at once;
 * methods (:data:`~drake_flowfield.bench.lasa_protocol.METHODS`): the
   paper's free local systems under independent, gmm and gated weights,
   GMR, and the chained fit (``FlowField(K, weighting, dynamics="chained",

@@ -161,16 +161,15 @@ def letter_to_board(demos, board: BoardFrame, *, height: float = 0.19,
     profile is the largest of the demonstrations' own profiles at that phase,
     so that every demonstration lifts the pen for the same strokes and at the
     same places, whatever the writer's speed along the way. (A fraction of the
-    samples instead puts a slow writer's lift elsewhere on the letter: 5 cm
-    below the apex of A for the package's first demonstration.)
+    samples instead would put a slow writer's lift elsewhere on the letter.)
 
     Where a writer stops (A's apex), a lift placed by arc length would be
     near-instant in time; with ``dt`` given, each demonstration's lift is
     raised to the smallest profile above it whose speed is at most
     ``max_lift_speed`` (the pen starts up earlier and comes down later), then
     smoothed over ``LIFT_SMOOTHING`` samples, which rounds the corners where
-    a lift reaches its plateau (on the package's letters, 5 cm lifts, up to
-    4 mm lower there than without the limit).
+    a lift reaches its plateau (the lift is a little lower there than without
+    the limit).
 
     Parameters
     ----------

@@ -68,8 +68,8 @@ def letters_field(n_per_letter: int = 9, weighting: str = "independent", n_demos
     field : FlowField
         The paper's fit (free local systems) on the human handwriting of the
         package (first ``n_demos`` demonstrations per letter), mapped to 3-D pen
-        paths [m] on the board with the former pen lifts (3 cm, never bridged:
-        the field the benchmarks have always timed), slowed down 4 times.
+        paths [m] on the board with 3 cm pen lifts, never bridged (the field the
+        performance benchmarks time), slowed down 4 times.
     p_start_W : ndarray, shape (3,)
         Mean start point of A's paths, world frame [m].
     """
