@@ -89,9 +89,10 @@ class PydrakeSystem(SphinxDirective):
                 row += name
             row += _port_cell((outs[i][0] + " →", outs[i][1]) if i < len(outs) else None)
             body += row
+        noted = any(note for _, note in ins + outs)
         caption = nodes.paragraph(text=f"{block['name']}: {len(ins)} input and {len(outs)} "
-                                       "output ports (a note in parentheses: the port exists "
-                                       "only so).")
+                                       "output ports" + ("; a note in parentheses: the port "
+                                                         "exists only so." if noted else "."))
         return [table, caption]
 
 
