@@ -120,6 +120,7 @@ TESTS = ("python3.11 -m venv .venv && . .venv/bin/activate && pip install -e '.[
 
 def test_the_readme_is_short_and_opens_with_the_two_commands():
     assert len(README.splitlines()) <= 250
+    assert README.count("![") == 1               # what it is, with one picture
     first, second = _blocks("bash")[:2]
     assert [line for line in first.splitlines() if not line.startswith("#")] == [MAIN_JOB]
     assert [line for line in second.splitlines() if not line.startswith("#")] == [TESTS]
