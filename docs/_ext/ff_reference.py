@@ -149,13 +149,27 @@ def _defined_here(module, name) -> bool:
     return re.search(rf"^{re.escape(name)}\s*[:=]", source, re.M) is not None
 
 
+def _private_home(module, name) -> bool:
+    """Whether ``name`` of ``module`` is defined in a private module (``drake_flowfield._x``)."""
+    home = getattr(getattr(module, name, None), "__module__", None) or ""
+    return home.startswith("drake_flowfield.") and any(
+        part.startswith("_") for part in home.split(".")[1:])
+
+
 def api_pages() -> dict:
-    """``{relative path: reST}`` of the API reference."""
-    pages, index = {}, []
+    """``{relative path: reST}`` of the API reference. A public name defined in a private
+    module (e.g. ``InputError``) is documented in the first public module that exports it."""
+    pages, index, adopted = {}, [], set()
     for name in public_modules():
         module = importlib.import_module(name)
         exported = list(getattr(module, "__all__", []))
-        own = [n for n in exported if _defined_here(module, n)]
+        own = []
+        for n in exported:
+            if _defined_here(module, n):
+                own.append(n)
+            elif _private_home(module, n) and id(getattr(module, n)) not in adopted:
+                adopted.add(id(getattr(module, n)))
+                own.append(n)
         others = [n for n in exported if n not in own]
         title = f"``{name}``"
         lines = [title, "=" * len(title), "", f".. automodule:: {name}"]
@@ -174,9 +188,14 @@ def api_pages() -> dict:
 
 
 def _home(module, name) -> str:
+    """The documented path of ``module.name``: where it is defined."""
     obj = getattr(module, name)
-    home = getattr(obj, "__module__", None) or module.__name__
-    return f"{home}.{getattr(obj, '__qualname__', name)}" if home else name
+    home = getattr(obj, "__module__", None)
+    if home is None:                    # data: the public module whose source assigns it
+        home = next((m for m in public_modules() if m != module.__name__
+                     and getattr(importlib.import_module(m), name, None) is obj
+                     and _defined_here(importlib.import_module(m), name)), module.__name__)
+    return f"{home}.{getattr(obj, '__qualname__', name)}"
 
 
 def generate(app):
