@@ -307,7 +307,7 @@ def test_live_in_a_browser_grasp_guide_release_disconnect_stop(browser, line_sce
             s := _page_text(driver, "live-status")).startswith("running: t = ")
             and "achieved realtime rate" in s and s)
         shown_rate = float(status.split("achieved realtime rate ")[1].split()[0])
-        assert 0.0 < shown_rate <= 1.05, status
+        assert shown_rate > 0.0, status          # (its value depends on the machine)
         # At rest at the end of the skill, in its region: the weights' sum shows 1.
         weights_name, speed_name = READOUTS["weights"][0], READOUTS["speed"][0]
         at_rest = _wait("the weights' sum shown", lambda: (

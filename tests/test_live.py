@@ -182,5 +182,10 @@ def test_the_live_page_serves_meshcat_with_its_help_and_status():
         status = json.loads(urllib.request.urlopen(page.url + "/status").read())
         assert (status["state"], status["sim_time"], status["realtime_rate"]) == \
             ("running", 2.5, 0.97)
+        # The end: the page stays up until a browser has read it.
+        page.update("ended", "The run is over: Stop pressed.")
+        assert not page.wait_read(0.01)
+        status = json.loads(urllib.request.urlopen(page.url + "/status").read())
+        assert status["state"] == "ended" and page.wait_read(0.01)
     finally:
         page.close()

@@ -54,9 +54,9 @@ LIVE_EXTRA_KEYS = ("p_hand", "grasping")
 CHUNK = 0.1
 #: How often the achieved realtime rate is printed by default [simulated s].
 REPORT_PERIOD = 5.0
-#: How long the live page stays up after the run ends, so that a browser reads how it
-#: ended [s] (a few of its polls, :data:`~drake_flowfield.robot.live_page.POLL_PERIOD`).
-PAGE_LINGER = 1.5
+#: At most this long [s] the live page stays up after the run ends, until a connected
+#: browser has read how it ended (:meth:`~drake_flowfield.robot.live_page.LivePage.wait_read`).
+PAGE_LINGER = 10.0
 #: A lag behind real time [s] beyond which the pacing restarts from now (no catching up).
 MAX_LAG = 0.2
 #: The target sliders reach this far beyond the demonstrations [m].
@@ -407,7 +407,7 @@ def _run_and_write(cfg, out, meshcat, page, loop, demos_by_skill, progress, html
         progress("nothing was simulated; no run file written")
         page.update("ended", f"The run is over: {ended}. Nothing was simulated; no run file "
                              "was written.", result.sim_time, result.realtime_rate)
-        time.sleep(PAGE_LINGER)
+        _let_the_page_read(meshcat, page)
         return 0
     path = write_run(out, cfg, logs, extra=LIVE_EXTRA_KEYS)
     page.update("ended", f"The run is over: {ended}. Its file: {path}. You can close this "
@@ -419,5 +419,11 @@ def _run_and_write(cfg, out, meshcat, page, loop, demos_by_skill, progress, html
                               cfg.weighting)
         progress(f"wrote {replay}")
     meshcat.DeleteAddedControls()
-    time.sleep(PAGE_LINGER)         # the page reads the end of the run before it goes
+    _let_the_page_read(meshcat, page)
     return 0
+
+
+def _let_the_page_read(meshcat, page):
+    """Keep the page up until a connected browser has read how the run ended."""
+    if meshcat.GetNumActiveConnections() > 0:
+        page.wait_read(PAGE_LINGER)

@@ -148,6 +148,7 @@ class LivePage:
         self._status = {"state": "waiting", "message": "waiting for the simulation to start",
                         "sim_time": 0.0, "realtime_rate": 0.0}
         self._lock = threading.Lock()
+        self._ended_read = threading.Event()
         page = self
 
         class Handler(BaseHTTPRequestHandler):
@@ -161,6 +162,7 @@ class LivePage:
                 elif self.path.split("?")[0] == "/status":
                     with page._lock:
                         body = json.dumps(page._status).encode()
+                        ended = page._status["state"] == "ended"
                     kind = "application/json"
                 else:
                     self.send_error(404)
@@ -171,6 +173,8 @@ class LivePage:
                 self.send_header("Content-Length", str(len(body)))
                 self.end_headers()
                 self.wfile.write(body)
+                if self.path.split("?")[0] == "/status" and ended:
+                    page._ended_read.set()
 
             def log_message(self, *args):      # quiet: the command prints what matters
                 pass
@@ -202,6 +206,12 @@ class LivePage:
         with self._lock:
             self._status = {"state": state, "message": message, "sim_time": float(sim_time),
                             "realtime_rate": float(realtime_rate)}
+
+    def wait_read(self, timeout: float) -> bool:
+        """Wait until a browser has read the ``ended`` status, at most ``timeout`` [s];
+        whether one has (a page polls every :data:`POLL_PERIOD`, slower while a
+        software renderer keeps it busy)."""
+        return self._ended_read.wait(timeout)
 
     def close(self):
         self._server.shutdown()
