@@ -119,8 +119,8 @@ def presented(motion, before, clock, t, period, max_speed, out):
     tau = min(max(t - clock[0], 0.0), period)
     u = tau / period
     # 1 - S(u), the smoothstep's polynomial unbounded: just below u = 1 it rounds above 1
-    # by a unit in the last place, and the golden logs were recorded so (bounding it moves
-    # a gated drag run by 0.04 mm: tests/test_golden.py).
+    # by a unit in the last place, and the golden logs (tests/test_golden.py) were recorded
+    # so; bounding it changes a gated drag run beyond their tolerance.
     b = 1.0 - u * u * u * (10.0 + u * (-15.0 + 6.0 * u))
     d = np.zeros(6)
     if clock[4] != 0.0:

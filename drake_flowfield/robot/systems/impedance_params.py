@@ -88,17 +88,14 @@ class FreeSpace:
     Attributes
     ----------
     damping : float, default=15.0
-        Free-space translational damping [N s/m] (>= 0). With the friction, a
-        10 N push moves the WAM's tip at 0.39-0.51 m/s 0.3 s after it starts,
-        depending on the direction (its task inertia, 1.7-5 kg), and it
-        coasts 5-8 cm after a 0.5 s push.
+        Free-space translational damping [N s/m] (>= 0): light enough that a
+        hand moves the arm freely outside the regions (docs/method.md,
+        section 11).
     friction : float, default=1.0
-        Smooth Coulomb-like friction [N] (>= 0): at most 1 N while the tip
-        moves, a damping ``friction / friction_speed`` (200 N s/m) as it
-        comes to rest. It stops a coasting tip within a second in the heavy
-        directions of the arm, which a damping alone of at most 25 N s/m
-        cannot (it leaves 2 mm/s after 1 s along a 5 kg direction); the
-        simulated WAM has no joint friction of its own.
+        Smooth Coulomb-like friction [N] (>= 0): at most ``friction`` while
+        the tip moves, a damping ``friction / friction_speed`` as it comes to
+        rest, so a coasting tip stops, in the heavy directions of the arm
+        too (the simulated WAM has no joint friction of its own).
     friction_speed : float, default=0.005
         Speed [m/s] (> 0) below which the friction acts as a damping.
     """
@@ -154,9 +151,9 @@ class EnergyTank:
     Attributes
     ----------
     capacity : float, default=2.0
-        [J], > 0: the most the controller can inject net at any time. 2 J is
-        the kinetic energy of the WAM's tip (task inertia about 3 kg) at
-        1.15 m/s; a skill that moves at 0.25 m/s needs about 0.1 J to start.
+        [J], > 0: the most the controller can inject net at any time (the
+        kinetic energy ``Lambda |v|^2 / 2`` of the tip at the fastest speed it
+        may reach from rest).
     initial : float, optional
         Initial level [J], in [0, capacity]; default the capacity.
     level_band : float, default=0.5
