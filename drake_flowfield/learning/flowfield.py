@@ -55,6 +55,7 @@ from threadpoolctl import threadpool_limits
 from drake_flowfield import _validate
 from drake_flowfield._validate import InputError
 from drake_flowfield.learning import chain, fitting, model_file
+from drake_flowfield.learning import refine as _refine
 from drake_flowfield.learning import union as _union
 from drake_flowfield.learning.evaluation import MAX_ABS_COORD, FieldEvaluationMixin
 from drake_flowfield.learning.mixture import (check_mixture_params, component_candidates,
@@ -408,6 +409,69 @@ class FlowField(FieldEvaluationMixin, BaseEstimator):
         self.lookahead_ = float(lookahead)
         self.min_width_ = float(min_width)
         self._prepare()
+
+    def refine(self, X, t, *, radius=3.0, margin=0.05, passes=4, tol=5e-4):
+        """Correct the skill by a hand's path: replace the stretch it covers (in place).
+
+        The incremental refinement of docs/method.md, section 12
+        (:func:`~drake_flowfield.learning.refine.refine_field`): the
+        components within ``radius`` Mahalanobis units of the corrected
+        samples, along the stretch of the skill's own path that the samples
+        cover (tapered over ``margin`` of the arc beyond each end), are moved
+        and turned with the path; every other component is left bit for bit;
+        K, the scheme and c are kept. Like scikit-learn's ``partial_fit`` it
+        updates this field and returns it: copy a field that drives a
+        diagram first (``copy.deepcopy(field).refine(X, t)``).
+
+        Parameters
+        ----------
+        X : array, shape (N, d)
+            The tip positions recorded while the hand guided the tip, in time
+            order [units of the field: m on the robot], N >= 5.
+        t : array, shape (N,)
+            Their times [s], strictly increasing.
+        radius : float, default=3.0
+        margin : float, default=0.05
+        passes : int, default=4
+            The replacement is repeated, each pass measuring the
+            displacement from the path the field now draws, until the path
+            is within ``tol`` [units of X] of the hand's or after this many
+            passes (a fixed point: the skill's own path through the hand's).
+        tol : float, default=5e-4
+
+        Returns
+        -------
+        self : FlowField
+            With ``corrections_`` (list of dict) extended by what was done:
+            the skill, the arc fractions corrected, the largest and mean
+            displacement [m], the components updated.
+
+        Raises
+        ------
+        InputError
+            Bad ``X`` or ``t``; :class:`~drake_flowfield.learning.refine.PullNotCorrection`
+            (an InputError) if the path leaves the skill's region (the field
+            is then unchanged).
+        """
+        self._check_fitted()
+        passes = _validate.integer(passes, "passes", 1)
+        tol = _validate.positive_finite(tol, "tol")
+        first = None
+        for n in range(passes):
+            arrays, step = _refine.refine_field(self, X, t, radius=radius, margin=margin,
+                                                paths=n == 0)
+            first = step if first is None else first
+            if n and step["max_shift"] <= tol:
+                break
+            for name, value in arrays.items():
+                setattr(self, name, value)
+            self._prepare()
+            first.setdefault("components_all", set()).update(step["components"])
+        first["passes"] = n + 1
+        first["residual"] = step["max_shift"]
+        first["components"] = sorted(first.pop("components_all"))
+        self.corrections_ = list(getattr(self, "corrections_", [])) + [first]
+        return self
 
     def c_criterion(self, c, X):
         """The corrected eq. (5): ``L(c) = sum_i (sum_k exp(-r_ik^2 / (2c)) - 1)^2``.
