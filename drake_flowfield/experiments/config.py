@@ -23,6 +23,9 @@ from drake_flowfield.learning.activation import ACTIVATIONS
 from drake_flowfield.learning.flowfield import WEIGHTINGS
 from drake_flowfield.learning.safety import DEFAULT_MAX_ACCELERATION, DEFAULT_MAX_SPEED
 
+#: How a grasp's hand moves between its waypoints (GraspSegment's interpolation).
+INTERPOLATIONS = ("min_jerk", "spline")
+
 __all__ = ["ArmSpec", "SkillConfig", "GraspConfig", "PushConfig", "GainsConfig", "TeachingConfig",
            "ScenarioConfig", "load_scenario", "parse_target", "push_direction",
            "BUILTIN_SKILLS", "PUSH_DIRECTIONS"]
@@ -180,6 +183,14 @@ class GraspConfig:
       length (``A@0`` is A's start point, ``A@1`` its end). For a skill given
       as a file, the path through its start point, its component means and
       its end point stands for the demonstrations.
+
+    With ``refine: true`` the grasp is a correction (the paper's incremental
+    refinement, docs/method.md, section 12): the tip's path while the hand
+    holds it is recorded, and at the release the skill whose region it stayed
+    in is refined by it (:meth:`drake_flowfield.FlowField.refine`) and the run
+    goes on with the refined field; a path that leaves the region is a pull
+    and changes nothing. ``run`` writes each refined skill as
+    ``<skill>_refined.json``.
     """
 
     t_start: float = 0.0
@@ -190,6 +201,10 @@ class GraspConfig:
     stiffness: float = 500.0
     damping: float = 30.0
     max_force: float = 0.0
+    # How the hand moves between waypoints: min_jerk (at rest at each) | spline (through
+    # them, at rest at the first and last only; GraspSegment's interpolation).
+    interpolation: str = "min_jerk"
+    refine: bool = False
 
 
 @dc.dataclass
@@ -363,10 +378,17 @@ class ScenarioConfig:
                                      "(optionally with @fraction, e.g. 'A@0.5')")
             if not wp.size and not g.to:
                 raise InputError(f"{where}: give waypoints or to:")
+            choice(g.interpolation, f"{where}: interpolation", INTERPOLATIONS,
+                   "interpolation")
             for name in ("stiffness", "damping", "max_force"):
                 v = getattr(g, name)
                 if not (math.isfinite(v) and v >= 0):
                     raise InputError(f"{where}: {name} must be >= 0, got {v}")
+        refining = sorted((g.t_start, g.t_end, i) for i, g in enumerate(self.grasps) if g.refine)
+        for (a0, b0, i0), (a1, _, i1) in zip(refining, refining[1:]):
+            if a1 < b0:
+                raise InputError(f"{source}: grasps[{i1}]: overlaps grasps[{i0}]; two "
+                                 "corrections cannot run at once")
         self._validate_pushes(source)
         for name, v in dc.asdict(self.gains).items():
             if isinstance(v, (bool, str)):

@@ -24,6 +24,7 @@ from drake_flowfield.learning.flowfield import FlowField
 
 __all__ = ["RUN_KEYS", "away_point", "path_point", "human_segments", "controller_options",
            "source_options", "scenario_diagram", "run_scenario", "free_space_push", "write_run",
+           "refine_windows", "refined_skills",
            "check_scenario_reach",
            "write_replay", "main_run"]
 
@@ -101,7 +102,7 @@ def human_segments(cfg: ScenarioConfig, demos_by_skill):
             np.linspace(g.t_start, t_move, len(wp))
         segs.append(GraspSegment(g.t_start, g.t_end, wp, times=times, K_h=g.stiffness,
                                  D_h=g.damping, f_max=g.max_force or None,
-                                 from_tip=g.from_tip))
+                                 from_tip=g.from_tip, interpolation=g.interpolation))
     for push in cfg.pushes:
         segs.append(PushSegment(push.t_start, push.t_end, push.force_W(), ramp=push.ramp))
     return sorted(segs, key=lambda seg: seg.t_start)
@@ -196,12 +197,45 @@ def scenario_diagram(cfg: ScenarioConfig, skills: dict, demos_by_skill: dict, *,
                                 D_default=g.D_trans)
     segments = human_segments(cfg, demos_by_skill) if live_hand is None else ()
     model, tip_frame = cfg.arm.resolved()
-    built = MakeArmDiagram(commanded, model, tip_frame, q0=q0, with_board=cfg.arm.board,
-                           segments=segments, time_step=cfg.time_step,
-                           field_period=cfg.field_period, controller=controller,
-                           log_period=LOG_PERIOD, covariance_gains=gains, live_hand=live_hand,
-                           source=source_options(cfg), max_speed=cfg.max_speed or 0.0)
-    return built, field, q0
+    options = dict(q0=q0, with_board=cfg.arm.board, segments=segments,
+                   time_step=cfg.time_step, field_period=cfg.field_period,
+                   controller=controller, log_period=LOG_PERIOD, covariance_gains=gains,
+                   live_hand=live_hand, source=source_options(cfg),
+                   max_speed=cfg.max_speed or 0.0)
+    windows = refine_windows(cfg) if live_hand is None else []
+    if not windows:
+        return MakeArmDiagram(commanded, model, tip_frame, **options), field, q0
+    return _correctable_diagram(commanded, model, tip_frame, windows, options), field, q0
+
+
+def refine_windows(cfg: ScenarioConfig) -> list:
+    """The ``(t_start, t_end)`` [s] of the scenario's refining grasps (``refine: true``)."""
+    return [(g.t_start, g.t_end) for g in cfg.grasps if g.refine]
+
+
+def _correctable_diagram(commanded, model, tip_frame, windows, options):
+    """:func:`~drake_flowfield.robot.diagram.MakeArmDiagram`'s diagram with a
+    :class:`~drake_flowfield.robot.systems.refiner.CorrectableFlowFieldCommand` as its
+    source (the same keywords, mapped as MakeArmDiagram maps them)."""
+    from functools import partial
+
+    from drake_flowfield.robot.diagram import BuildArmDiagram
+    from drake_flowfield.robot.diagram_config import (ArmConfig, ArmDiagramConfig,
+                                                      ControlConfig, HumanConfig)
+    from drake_flowfield.robot.systems.refiner import CorrectableFlowFieldCommand
+
+    o = options
+    config = ArmDiagramConfig(
+        arm=ArmConfig(model=model, tip_frame=tip_frame, time_step=o["time_step"], q0=o["q0"],
+                      with_board=o["with_board"]),
+        control=ControlConfig(field_period=o["field_period"], source=dict(o["source"]),
+                              controller=dict(o["controller"]),
+                              covariance_gains=o["covariance_gains"],
+                              max_speed=o["max_speed"]),
+        human=HumanConfig(segments=tuple(o["segments"])),
+        log_period=o["log_period"])
+    return BuildArmDiagram(config, commanded,
+                           source_factory=partial(CorrectableFlowFieldCommand, windows=windows))
 
 
 def run_scenario(cfg: ScenarioConfig, skills: dict, demos_by_skill: dict, *,
@@ -229,19 +263,38 @@ def run_scenario(cfg: ScenarioConfig, skills: dict, demos_by_skill: dict, *,
     """
     from drake_flowfield.robot.diagram import simulate
 
+    from drake_flowfield.robot.diagram import initial_context
+    from drake_flowfield.robot.systems.refiner import flow_field_of
+
     built, field, _ = scenario_diagram(cfg, skills, demos_by_skill)
+    refiner = getattr(built.systems.get("source"), "refiner", None)
+    context = None if refiner is None else initial_context(built)
     if show_progress:
         from drake_flowfield.experiments._jobs import progress_bar
 
         bar = progress_bar(cfg.duration, f"simulating {cfg.name}", "s")
         bar.bar_format = "{l_bar}{bar}| {n:.1f}/{total:.1f} s simulated [{elapsed}<{remaining}]"
-        logs = simulate(built, cfg.duration, on_advance=lambda t: bar.update(t - bar.n))
+        logs = simulate(built, cfg.duration, context=context,
+                        on_advance=lambda t: bar.update(t - bar.n))
         bar.close()
     else:
-        logs = simulate(built, cfg.duration)
+        logs = simulate(built, cfg.duration, context=context)
     if "grasping" not in logs:
         logs["grasping"] = np.zeros((len(logs["t"]), 1))
+    if refiner is not None:
+        logs["corrections"] = refiner.corrections(context)
+        logs["refined_field"] = flow_field_of(refiner.held_field(context))
     return logs, field, built
+
+
+def refined_skills(cfg: ScenarioConfig, skills: dict, logs) -> dict:
+    """Each skill a run corrected, refined (name -> FlowField), from its logs'
+    ``refined_field`` (:func:`run_scenario`); empty for a run without a correction."""
+    from drake_flowfield.learning.refine import refined_skill
+
+    corrected = {c["skill"] for c in logs.get("corrections", ()) if c["kind"] == "correction"}
+    return {s.name: refined_skill(logs["refined_field"], skills[s.name], s.name)
+            for s in cfg.skills if s.name in corrected}
 
 
 #: The free-space push of :func:`free_space_push`: force [N], duration [s], direction.
@@ -356,6 +409,10 @@ def main_run(cfg: ScenarioConfig, out: Path, html: bool = False) -> int:
                                   show_progress=True)
     path = write_run(out, cfg, logs)
     summary = M.scenario_metrics(cfg, logs, demos_by_skill, field=field)
+    if "corrections" in logs:
+        summary["corrections"] = logs["corrections"]
+        for name, skill in refined_skills(cfg, per_scheme[cfg.weighting], logs).items():
+            progress(f"wrote {skill.save(out / f'{name}_refined.json')}")
     atomic_write_text(out / f"summary_{cfg.name}_{cfg.weighting}.json",
                       json.dumps(summary, indent=1))
     progress(f"wrote {path}")

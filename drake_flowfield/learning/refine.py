@@ -18,8 +18,11 @@ The law, for a fitted :class:`~drake_flowfield.learning.flowfield.FlowField`:
    the skill's start point (Euler, :data:`ROLLOUT_STEP`), ``s`` its arc length:
    what the skill draws untouched, which the correction replaces.
 3. **Phase.** Each sample ``x_j`` gets the arc coordinate ``s_j`` of its
-   nearest point on ``P``, tracked forward (within :data:`TRACK_WINDOW`
-   lookahead distances of the previous sample's, never backwards). The
+   nearest point on ``P``, tracked forward (within :data:`TRACK_WINDOW` of
+   the arc ahead of the previous sample's, never backwards). Samples at
+   either end where the tip hardly advances along the path (a hand that
+   holds it still before letting go: below :data:`STILL_FRACTION` of the
+   median rate) are left out. The
    corrected stretch is ``[s_a, s_b] = [s_0, s_n-1]``, and the displacement
    ``delta(s) = x_j - P(s_j)`` interpolated in ``s``, tapered to zero over
    ``margin`` (5 %) of the arc beyond each end by a quintic smoothstep.
@@ -56,15 +59,23 @@ import numpy as np
 from drake_flowfield import _validate
 from drake_flowfield._validate import InputError
 
-__all__ = ["MIN_SAMPLES", "PullNotCorrection", "Correction", "correction_in_region",
+__all__ = ["MIN_SAMPLES", "PullNotCorrection", "Correction", "correction_in_region", "refined_skill",
            "own_path", "refine_field"]
 
 #: Fewest corrected samples a refinement accepts.
 MIN_SAMPLES = 5
 #: Step [s] of the rollout that gives a skill's own path.
 ROLLOUT_STEP = 0.01
-#: The tracked phase of the next sample is searched within this many lookahead distances.
-TRACK_WINDOW = 1.5
+#: The tracked phase of the next sample is searched within this fraction of the skill's arc.
+TRACK_WINDOW = 0.06
+#: Half the arc [fraction of the skill's] over which the path's tangent is taken.
+TANGENT_SPAN = 0.01
+#: Samples at either end of a correction where the tip advances along the path slower than
+#: this fraction of the median rate (a hand holding it still) are left out.
+STILL_FRACTION = 0.25
+#: The fraction of ``margin`` over which the displacement is tapered off beyond each end (the
+#: rest leaves the tip time to settle back onto the path).
+TAPER = 1.0
 
 
 class PullNotCorrection(InputError):
@@ -192,6 +203,16 @@ def _rotation(a, b):
     return np.eye(3) + vx + vx @ vx / (1.0 + c)
 
 
+def _moving_span(phase, t):
+    """The samples between the first and the last at which the tracked phase advances at
+    least :data:`STILL_FRACTION` of its median rate: a slice (a hand that holds the tip still
+    at either end of a correction does not draw the path there)."""
+    rate = np.gradient(phase, t) if len(t) > 1 else np.zeros(len(t))
+    median = float(np.median(rate))
+    fast = np.flatnonzero(rate >= STILL_FRACTION * median) if median > 0 else np.arange(0)
+    return slice(int(fast[0]), int(fast[-1]) + 1) if fast.size else slice(0, 0)
+
+
 def refine_field(field, X, t, *, radius=3.0, margin=0.05, paths=True):
     """The refined arrays of ``field`` for the corrected tip path ``X`` at times ``t``.
 
@@ -253,15 +274,20 @@ def refine_field(field, X, t, *, radius=3.0, margin=0.05, paths=True):
     if not total > 0:
         raise InputError(f"field: skill {field.skill_names_[skill]!r} does not move from its "
                          "start; it cannot be refined")
-    lookahead = field.lookahead_ if math.isfinite(field.lookahead_) else 0.05 * total
-    window = TRACK_WINDOW * lookahead
+    window = TRACK_WINDOW * total
     phase = _track(P, s, X, window)
+    moving = _moving_span(phase, t)
+    if moving.stop - moving.start < MIN_SAMPLES:
+        raise InputError(f"X: the tip moves along the skill's path at only "
+                         f"{moving.stop - moving.start} of the {X.shape[0]} samples; a "
+                         f"correction needs at least {MIN_SAMPLES}")
+    X, t, phase = X[moving], t[moving], phase[moving]
     delta = X - _at(P, s, phase)                                  # (N, d)
     s_a, s_b = float(phase[0]), float(phase[-1])
     if not s_b > s_a:
         raise InputError("X: the correction does not advance along the skill's path "
                          f"(it stays at {s_a / total:.3f} of its arc)")
-    m = max(margin * total, 1e-12)
+    m = max(TAPER * margin * total, 1e-12)
     keep = np.concatenate([[True], np.diff(phase) > 0])
     ps, ds = phase[keep], delta[keep]
 
@@ -275,7 +301,7 @@ def refine_field(field, X, t, *, radius=3.0, margin=0.05, paths=True):
 
     def tangent(q, h=None):
         """Old and new unit-free tangents (n, d) at arc coordinates q."""
-        h = 0.25 * lookahead if h is None else h
+        h = TANGENT_SPAN * total if h is None else h
         lo, hi = np.clip(q - h, 0.0, total), np.clip(q + h, 0.0, total)
         old = _at(P, s, hi) - _at(P, s, lo)
         new = old + shift(hi) - shift(lo)
@@ -306,7 +332,7 @@ def refine_field(field, X, t, *, radius=3.0, margin=0.05, paths=True):
             cov[k] = 0.5 * (cov[k] + cov[k].T)
             if np.all(np.isfinite(attractors[k])):
                 s_star = _nearest_on_path(P, s, attractors[k], comp_phase[k],
-                                          comp_phase[k] + 2.0 * window)
+                                          comp_phase[k] + window)
                 attractors[k] = attractors[k] + shift([s_star])[0]
                 b[k] = -A_new @ attractors[k]
             else:
@@ -326,3 +352,41 @@ def refine_field(field, X, t, *, radius=3.0, margin=0.05, paths=True):
     arrays = dict(means_=means, covariances_=cov, A_=A, b_=b, attractors_=attractors,
                   reference_paths_=reference, demonstration_paths_=demos)
     return arrays, correction
+
+
+def refined_skill(pooled, skill_field, name):
+    """One skill of a refined union, as a new field: ``skill_field`` (the skill as it was
+    pooled, a fitted FlowField of one skill) with the components, local systems and paths
+    that ``pooled`` now has for the skill ``name``, and its corrections (``corrections_``).
+
+    Parameters
+    ----------
+    pooled : FlowField
+        A union (:meth:`FlowField.union`) that holds the skill, refined.
+    skill_field : FlowField
+        The skill before it was pooled (its K components, in the union's order).
+    name : str
+        The skill's name in ``pooled.skill_names_``.
+
+    Returns
+    -------
+    FlowField
+    """
+    import copy
+
+    if name not in pooled.skill_names_:
+        raise InputError(f"name: {name!r} is not a skill of the field ({pooled.skill_names_})")
+    i = pooled.skill_names_.index(name)
+    mask = pooled.component_skill_ == i
+    if int(mask.sum()) != skill_field.n_components_:
+        raise InputError(f"skill_field: has {skill_field.n_components_} components; skill "
+                         f"{name!r} of the field has {int(mask.sum())}")
+    out = copy.deepcopy(skill_field)
+    for attr in ("means_", "covariances_", "A_", "b_", "attractors_"):
+        setattr(out, attr, np.array(getattr(pooled, attr)[mask], dtype=float))
+    out.reference_paths_ = np.array(pooled.reference_paths_[i:i + 1], dtype=float)
+    out.demonstration_paths_ = [np.array(pooled.demonstration_paths_[i], dtype=float)]
+    out.corrections_ = [dict(c) for c in getattr(pooled, "corrections_", [])
+                        if c.get("skill") == name]
+    out._prepare()
+    return out
