@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import io
 from pathlib import Path
 
 import numpy as np
@@ -44,3 +45,28 @@ def distances(A, B):
 
 def skill(name):
     return FlowField.load(GOLDEN / f"skill_{name}_gated.json")
+
+
+def refine_scenario(refine=True, duration=8.0, grasps=True, skill_file=None):
+    """examples/refine_B.yaml on the golden B skill (or ``skill_file``): the lower bowl guided
+    2 cm outward from 4 to 6 s (``refine`` as given; no grasp with ``grasps=False``)."""
+    from drake_flowfield.experiments.config import SkillConfig, load_scenario
+
+    cfg = load_scenario(Path(__file__).parents[1] / "examples" / "refine_B.yaml")
+    cfg.skills = [SkillConfig("B", str(skill_file or GOLDEN / "skill_B_gated.json"))]
+    cfg.duration = duration
+    cfg.grasps = cfg.grasps if grasps else []
+    for g in cfg.grasps:
+        g.refine = refine
+    return cfg.validate("refine_B")
+
+
+def run(cfg, tmp_path):
+    """run_scenario of ``cfg`` (file skills only): (logs, skills)."""
+    from drake_flowfield.experiments._jobs import Progress
+    from drake_flowfield.experiments.runs import run_scenario
+    from drake_flowfield.experiments.teaching import teach_and_learn
+
+    demos, per_scheme = teach_and_learn(cfg, tmp_path, Progress(io.StringIO()), jobs=1)
+    logs, _, _ = run_scenario(cfg, per_scheme[cfg.weighting], demos)
+    return logs, per_scheme[cfg.weighting]

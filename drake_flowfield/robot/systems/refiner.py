@@ -149,7 +149,7 @@ class SkillRefiner(LeafSystem):
         held = context.get_abstract_state(int(self._held)).get_value()
         log = context.get_abstract_state(int(self._log)).get_value()
         t_start, t_end = self._windows[i]
-        entry = {"t": [t_start, t_end], "samples": count}
+        entry = {"t": [t_start, t_end], "recorded": count}
         try:
             new = refined_field(held.field, rows[:, 1:], rows[:, 0])
         except PullNotCorrection as err:
