@@ -9,7 +9,7 @@ import pytest
 
 from drake_flowfield._validate import InputError
 from drake_flowfield.learning.refine import PullNotCorrection, own_path
-from tests.refine_cases import bulge, distances, skill
+from refine_cases import bulge, distances, skill
 
 # B's lower bowl (a quarter of the arc, 2 cm outward from the bowl's centre); A's right leg.
 CASES = {"B": dict(arc=(0.62, 0.88), centre=[0.0, -0.155, 0.40]),

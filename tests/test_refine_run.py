@@ -19,7 +19,7 @@ from pydrake.trajectories import PiecewisePolynomial
 from drake_flowfield import FlowField
 from drake_flowfield.experiments.runs import refined_skills
 from drake_flowfield.robot.systems.refiner import SkillRefiner
-from tests.refine_cases import bulge, distances, refine_scenario, run, skill
+from refine_cases import bulge, distances, refine_scenario, run, skill
 
 T_START, T_END = 4.0, 6.0          # [s] the grasp of examples/refine_B.yaml
 

@@ -6,7 +6,8 @@ so does a clone of the initial context, and a clone taken midway and run on.
 The loop here has every stateful part: the field's source with covariance
 gains (variable gains into the controller), a scripted hand that grasps the
 tip, sensor noise, a NaN in the measured state and a skipped field update.
-Two diagrams only (Python LeafSystems are not freed in Drake 1.51).
+And a run whose skill is refined by a correction while it runs (its field in the
+refiner's state). Three diagrams only (Python LeafSystems are not freed in Drake 1.51).
 """
 
 import numpy as np
@@ -114,3 +115,67 @@ def test_context_cloned_midway_runs_on_identically(faulty_loop):
     after = first["t"] > t_mid
     np.testing.assert_array_equal(rest["t"], first["t"][after])
     _assert_same({key: value[after] for key, value in first.items()}, rest)
+
+
+# ------------------------------------------------------- a skill refined while it runs
+REFINED_DURATION = 6.3      # [s] past the release of the correction at 6 s
+
+
+@pytest.fixture(scope="module")
+def refined_loop(tmp_path_factory):
+    """examples/refine_B.yaml on the golden B: a correction from 4 to 6 s (a third diagram)."""
+    import io
+
+    from drake_flowfield.experiments._jobs import Progress
+    from drake_flowfield.experiments.runs import scenario_diagram
+    from drake_flowfield.experiments.teaching import teach_and_learn
+    from refine_cases import refine_scenario
+
+    cfg = refine_scenario(True, duration=REFINED_DURATION)
+    demos, per_scheme = teach_and_learn(cfg, tmp_path_factory.mktemp("refined"),
+                                        Progress(io.StringIO()), jobs=1)
+    built, _, _ = scenario_diagram(cfg, per_scheme[cfg.weighting], demos)
+    return built
+
+
+def _refined_state(built, context):
+    refiner = built.systems["source"].refiner
+    field = refiner.held_field(context).field
+    return refiner.corrections(context), {name: getattr(field, name) for name in
+                                          ("means_", "covariances_", "A_", "b_")}
+
+
+def _assert_same_refinement(a, b):
+    assert a[0] == b[0] and a[0][0]["kind"] == "correction"
+    for name in a[1]:
+        np.testing.assert_array_equal(a[1][name], b[1][name], err_msg=name)
+
+
+def test_a_refined_run_replays_after_a_reset_and_from_a_clone(refined_loop):
+    built = refined_loop
+    initial = initial_context(built)
+    simulator = Simulator(built.diagram, initial.Clone())
+    context = simulator.get_mutable_context()
+    runs, states = [], []
+    for _ in range(2):
+        context.SetTimeStateAndParametersFrom(initial)
+        for logger in built.loggers.values():
+            logger.FindMutableLog(context).Clear()
+        simulator.Initialize()
+        simulator.AdvanceTo(REFINED_DURATION)
+        runs.append(read_logs(built, context))
+        states.append(_refined_state(built, context))
+    _assert_same(runs[0], runs[1])
+    _assert_same_refinement(states[0], states[1])
+    original = built.systems["source"].refiner.held_field(initial).field
+    assert np.abs(states[0][1]["means_"] - original.means_).max() > 0.01   # (it was refined)
+    # A clone taken midway through the correction (the record in its discrete state) runs
+    # on to the same release, the same refined field and the same logs.
+    simulator = Simulator(built.diagram, initial_context(built))
+    simulator.Initialize()
+    simulator.AdvanceTo(5.0005)
+    midway = simulator.get_context().Clone()
+    rest = simulate(built, REFINED_DURATION - midway.get_time(), context=midway)
+    after = runs[0]["t"] > 5.0005
+    _assert_same({key: value[after] for key, value in runs[0].items()}, rest)
+    _assert_same_refinement(states[0], _refined_state(built, midway))
