@@ -10,6 +10,9 @@ Subcommands:
 - ``learn DEMOS --out SKILL``: fit a skill from a demonstration file (by default
   the chained fit, K automatic, the velocities' smoothing chosen from the data;
   ``learn --help``).
+- ``refine SKILL.json SCENARIO.yaml RUN.npz --out NEW.json``: the skill
+  corrected by the refining grasps (``refine: true``) of a recorded run
+  (docs/method.md, section 12).
 - ``bench lasa --out DIR``: the LASA handwriting benchmark.
 
 Exit status: 0 on success; 2 for a user error, which prints one line
@@ -306,6 +309,19 @@ def cmd_live(args) -> int:
                      torque_period=args.torque_period, report_period=args.report_period)
 
 
+def cmd_refine(args) -> int:
+    from drake_flowfield.experiments.refining import main_refine
+
+    out = Path(args.out)
+    if out.suffix != ".json":
+        raise UserError(f"--out: expected a .json skill file, got {args.out!r}")
+    if out.resolve() == Path(args.skill).resolve():
+        raise UserError("--out: would overwrite the original skill; give another file")
+    if not out.parent.is_dir():
+        raise UserError(f"--out: no folder {str(out.parent)!r}")
+    return main_refine(Path(args.skill), Path(args.scenario), Path(args.run), out)
+
+
 def cmd_robustness(args) -> int:
     from drake_flowfield.experiments.campaign import main_robustness
     from drake_flowfield.experiments.robustness import KINDS
@@ -469,6 +485,14 @@ def build_parser() -> argparse.ArgumentParser:
                    help="bound on the commanded tip speed [m/s] (default: 0.25, as scenarios "
                         "run it; 0: the field unbounded, as the paper ran it)")
 
+    p = sub.add_parser(
+        "refine", help="correct a skill by the refining grasps (refine: true) of a recorded run")
+    p.add_argument("skill", help="skill file (.json) to correct (not changed)")
+    p.add_argument("scenario", help="the run's scenario (its grasps with refine: true; if "
+                                    "none, every grasp the run file records)")
+    p.add_argument("run", help="run file (.npz) of drake-flowfield run")
+    p.add_argument("--out", required=True, help="the corrected skill (.json)")
+
     p = sub.add_parser("bench", help="benchmarks (lasa); bench --help", add_help=False)
     p.add_argument("suite", nargs="?", help="benchmark suite: lasa")
     return parser
@@ -494,7 +518,7 @@ def main(argv=None) -> int:
     except SystemExit as exit_:         # --help, --version (0) or a refused argument (2)
         return exit_.code if isinstance(exit_.code, int) else 2
     commands = {"learn": cmd_learn, "demo": cmd_demo, "run": cmd_run, "live": cmd_live,
-                "robustness": cmd_robustness,
+                "robustness": cmd_robustness, "refine": cmd_refine,
                 "bench": lambda a: cmd_bench(a, rest)}
     status = 1
     try:
