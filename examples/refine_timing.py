@@ -5,6 +5,7 @@ its lower bowl (tests/refine_cases.py's hand path, 159 samples at 10 ms).
 """
 
 import copy
+import os
 import sys
 import time
 from pathlib import Path
@@ -20,12 +21,14 @@ path = sys.argv[1] if len(sys.argv) > 1 else GOLDEN / "skill_B_gated.json"
 field = FlowField.load(path)
 X, t = bulge(field, arc=(0.62, 0.88), centre=[0.0, -0.155, 0.40])
 copy.deepcopy(field).refine(X, t)                      # the kernels compiled once
-times = []
+times, cpu = [], []
 for _ in range(5):
     work = copy.deepcopy(field)
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     work.refine(X, t)
     times.append(time.perf_counter() - t0)
+    cpu.append(time.process_time() - c0)
 c = work.corrections_[0]
 print(f"refine: {len(X)} samples, {len(c['components'])} of {field.n_components_} components, "
-      f"{c['passes']} passes: median {np.median(times):.3f} s, max {max(times):.3f} s")
+      f"{c['passes']} passes: wall median {np.median(times):.3f} s, max {max(times):.3f} s; "
+      f"CPU median {np.median(cpu):.3f} s (os.getloadavg: {os.getloadavg()[0]:.1f})")

@@ -56,8 +56,9 @@ import math
 
 import numpy as np
 
-from drake_flowfield import _validate
+from drake_flowfield import _numba, _validate
 from drake_flowfield._validate import InputError
+from drake_flowfield.learning._field_kernel import field_point
 
 __all__ = ["MIN_SAMPLES", "PullNotCorrection", "Correction", "correction_in_region", "refined_skill",
            "own_path", "refine_field"]
@@ -127,13 +128,14 @@ def own_path(field, skill: int, *, n_max=None):
     duration = float(field.durations_[skill])
     if n_max is None:
         n_max = int(2.0 * (duration if math.isfinite(duration) else 20.0) / ROLLOUT_STEP) + 1
-    fast = field.velocity_acceleration_weights
+    field.velocity_acceleration_weights(x)            # (checks the field once)
+    args = field._kernel_arguments
     out = np.empty((n_max + 1, x.size))
     out[0] = x
     peak, m = 0.0, n_max
     for i in range(n_max):
-        v = fast(x)[0]
-        speed = float(np.linalg.norm(v))
+        v = _numba.call(field_point, x, x, True, *args)[0]
+        speed = math.sqrt(float(v @ v))
         peak = max(peak, speed)
         if i > 10 and speed < 1e-3 * peak:
             m = i
