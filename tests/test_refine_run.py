@@ -132,3 +132,29 @@ def test_a_refining_grasp_that_leaves_the_region_is_a_pull():
     (c,) = refiner.corrections(context)
     assert c["kind"] == "pull" and "a pull, not a correction" in c["message"]
     assert refiner.held_field(context) is field
+
+
+def test_the_refiner_can_take_the_grasp_from_an_input():
+    """(For a live hand: a Correct button makes the next grasp a correction.)"""
+    X, t = bulge(skill("B"), arc=(0.62, 0.88), centre=[0.0, -0.155, 0.40])
+    t = t + 1.0
+    field = skill("B")
+    builder = DiagramBuilder()
+    path = builder.AddSystem(TrajectorySource(PiecewisePolynomial.FirstOrderHold(t, X.T)))
+    on = np.array([[0.0, 1.0, 1.0, 0.0, 0.0]])
+    flag = builder.AddSystem(TrajectorySource(PiecewisePolynomial.ZeroOrderHold(
+        [0.0, 1.0, t[-1] - 0.1, t[-1] - 0.05, t[-1] + 1.0], on)))
+    refiner = builder.AddSystem(SkillRefiner(field, period=0.01, refining_input=True))
+    builder.Connect(path.get_output_port(), refiner.GetInputPort("p_WT"))
+    builder.Connect(flag.get_output_port(), refiner.GetInputPort("refining"))
+    simulator = Simulator(builder.Build())
+    simulator.AdvanceTo(t[-1])
+    context = simulator.get_context()
+    (c,) = refiner.corrections(context)
+    assert c["kind"] == "correction" and c["t"][0] == pytest.approx(1.0)
+    assert c["t"][1] == pytest.approx(t[-1] - 0.05, abs=0.011)     # the fall, seen at once
+    n = c["recorded"]
+    assert abs(n - round((t[-1] - 1.05) / 0.01)) <= 1
+    direct = copy.deepcopy(field).refine(X[:n], t[:n])
+    np.testing.assert_allclose(refiner.held_field(context).means_, direct.means_, rtol=0,
+                               atol=1e-12)

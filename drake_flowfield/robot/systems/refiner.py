@@ -62,12 +62,15 @@ class SkillRefiner(LeafSystem):
         name: SkillRefiner
         input_ports:
         - p_WT
+        - refining (refining_input=True)
         output_ports:
         - field
 
-    Every ``period`` inside a refining grasp ``[t_start, t_end)`` the tip
-    position is appended to a record (discrete state of fixed size). At
-    ``t_end`` (the release) an unrestricted update refines the field by the
+    Every ``period`` inside a refining grasp ``[t_start, t_end)`` (given as
+    ``windows``, or, with ``refining_input``, while the input ``refining`` is
+    above 0.5) the tip position is appended to a record (discrete state of
+    fixed size). At the release (``t_end``, or the first sample after the
+    input falls) an unrestricted update refines the field by the
     record (:func:`refined_field`; a path that leaves the skill's region is a
     pull and leaves the field as it is), stores the new
     :class:`HeldField` and what was done in the abstract state, and empties
@@ -76,6 +79,8 @@ class SkillRefiner(LeafSystem):
     Input ports
     -----------
     p_WT : (3,) measured tip position, world frame [m].
+    refining : (1,) with ``refining_input``: 1 while a correcting grasp holds the tip
+        (e.g. a live hand's grasp after the Correct button), else 0.
 
     Output ports
     ------------
@@ -90,27 +95,44 @@ class SkillRefiner(LeafSystem):
         The refining grasps' ``(t_start, t_end)`` [s], not overlapping.
     period : float, default=0.01
         Sample period of the record [s].
+    refining_input : bool, default=False
+        The grasps come from the ``refining`` input instead of ``windows``.
+    max_duration : float, default=30.0
+        With ``refining_input``: the longest correction recorded [s] (the
+        record's size); beyond it the tip is no longer recorded.
     """
 
-    def __init__(self, field, windows, period=0.01):
+    def __init__(self, field, windows=(), period=0.01, *, refining_input=False,
+                 max_duration=30.0):
         super().__init__()
         self._period = _validate.positive_finite(period, "period")
         windows = sorted(_validate.time_interval(a, b, f"windows[{i}]")
                          for i, (a, b) in enumerate(windows))
+        if refining_input and windows:
+            raise _validate.InputError("windows: give the refining grasps' times or "
+                                       "refining_input=True, not both")
         for (a0, b0), (a1, _) in zip(windows, windows[1:]):
             if a1 < b0:
                 raise _validate.InputError(f"windows: [{a0:g}, {b0:g}) and [{a1:g}, ...) overlap")
         self._windows = tuple(windows)
-        n = max([math.ceil((b - a) / self._period) + 2 for a, b in windows] or [1])
+        longest = _validate.positive_finite(max_duration, "max_duration") if refining_input \
+            else max([b - a for a, b in windows] or [0.0])
+        n = math.ceil(longest / self._period) + 2
         self._max_samples = n
         self._p_port = self.DeclareVectorInputPort("p_WT", 3)
+        self._refining_port = self.DeclareVectorInputPort("refining", 1) if refining_input \
+            else None
         self._samples = self.DeclareDiscreteState(np.zeros(4 * n))      # rows [t, x, y, z]
         self._count = self.DeclareDiscreteState(1)
+        self._was = self.DeclareDiscreteState(np.array([0.0, np.nan]))   # on, since [s]
         self._held = self.DeclareAbstractState(AbstractValue.Make(HeldField(field)))
         self._log = self.DeclareAbstractState(AbstractValue.Make(()))
         self.DeclareStateOutputPort("field", self._held)
-        if windows:
+        if windows or refining_input:
             self.DeclarePeriodicDiscreteUpdateEvent(self._period, 0.0, self.Record)
+        if refining_input:
+            # The release is the input's fall, seen at the next sample.
+            self.DeclarePeriodicUnrestrictedUpdateEvent(self._period, 0.0, self.WatchRelease)
         for i, (_, t_end) in enumerate(windows):
             # A one-shot event at the release (the period is beyond any simulation).
             self.DeclarePeriodicUnrestrictedUpdateEvent(
@@ -121,13 +143,21 @@ class SkillRefiner(LeafSystem):
         """The refining grasps' ``(t_start, t_end)`` [s]."""
         return self._windows
 
-    def _in_window(self, t):
+    def _in_window(self, context):
+        if self._refining_port is not None:
+            return bool(self._refining_port.Eval(context)[0] > 0.5)
+        t = context.get_time()
         return any(a <= t < b for a, b in self._windows)
 
     def Record(self, context, discrete_state):
         """Append ``[t, p_WT]`` to the record inside a refining grasp."""
         t = context.get_time()
-        if not self._in_window(t):
+        on = self._in_window(context)
+        if self._refining_port is not None:
+            was = context.get_discrete_state(self._was).get_value()
+            since = (was[1] if was[0] > 0.5 else t) if on else np.nan
+            discrete_state.get_mutable_vector(self._was).SetFromVector([float(on), since])
+        if not on:
             return
         count = int(context.get_discrete_state(self._count).GetAtIndex(0))
         if count >= self._max_samples:
@@ -141,6 +171,13 @@ class SkillRefiner(LeafSystem):
             row.SetAtIndex(4 * count + 1 + j, p[j])
         discrete_state.get_mutable_vector(self._count).SetAtIndex(0, count + 1)
 
+    def WatchRelease(self, context, state):
+        """With the ``refining`` input: at its fall, the release (:meth:`Release`)."""
+        was = context.get_discrete_state(self._was).get_value()
+        if was[0] > 0.5 and not self._refining_port.Eval(context)[0] > 0.5:
+            self.Release(context, state, None)
+            state.get_mutable_discrete_state(self._was).SetFromVector([0.0, np.nan])
+
     def Release(self, context, state, i):
         """At a refining grasp's release: refine the field by the record (or say it was a
         pull), and empty the record."""
@@ -148,7 +185,11 @@ class SkillRefiner(LeafSystem):
         rows = context.get_discrete_state(self._samples).get_value()[:4 * count].reshape(-1, 4)
         held = context.get_abstract_state(int(self._held)).get_value()
         log = context.get_abstract_state(int(self._log)).get_value()
-        t_start, t_end = self._windows[i]
+        if i is None:
+            t_start = float(context.get_discrete_state(self._was).GetAtIndex(1))
+            t_end = context.get_time()
+        else:
+            t_start, t_end = self._windows[i]
         entry = {"t": [t_start, t_end], "recorded": count}
         try:
             new = refined_field(held.field, rows[:, 1:], rows[:, 0])
