@@ -82,3 +82,15 @@ def test_the_controller_and_the_tip_declare_what_they_document():
                                  ImpedanceController, TipStateSource])
 def test_every_block_names_its_system(cls):
     assert f"name: {cls.__name__}" in cls.__doc__
+
+
+def test_the_refiner_declares_what_it_documents():
+    from drake_flowfield.robot.systems.refiner import SkillRefiner
+
+    field = _field()
+    assert "name: SkillRefiner" in SkillRefiner.__doc__
+    inputs, outputs = documented(SkillRefiner)
+    for system, given in ((SkillRefiner(field, [(1.0, 2.0)]), ()),
+                          (SkillRefiner(field, refining_input=True), ("refining_input=True",))):
+        want_in = {name for name, cond in inputs.items() if cond is None or cond in given}
+        assert declared(system) == (want_in, set(outputs))
