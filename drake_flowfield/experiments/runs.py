@@ -411,6 +411,11 @@ def main_run(cfg: ScenarioConfig, out: Path, html: bool = False) -> int:
     summary = M.scenario_metrics(cfg, logs, demos_by_skill, field=field)
     if "corrections" in logs:
         summary["corrections"] = logs["corrections"]
+        for c in logs["corrections"]:
+            what = (f"corrected {c['skill']} over {c['arc'][0]:.3f}-{c['arc'][1]:.3f} of its "
+                    f"arc, by up to {1e3 * c['max_shift']:.1f} mm"
+                    if c["kind"] == "correction" else c["message"])
+            progress(f"grasp {c['t'][0]:g}-{c['t'][1]:g} s: {what}")
         for name, skill in refined_skills(cfg, per_scheme[cfg.weighting], logs).items():
             progress(f"wrote {skill.save(out / f'{name}_refined.json')}")
     atomic_write_text(out / f"summary_{cfg.name}_{cfg.weighting}.json",
