@@ -93,7 +93,8 @@ def test_a_path_that_leaves_the_region_is_a_pull():
 
 @pytest.mark.parametrize("bad, match", [
     (lambda X, t: (X[:4], t[:4]), "at least 5 samples"),
-    (lambda X, t: (np.where(np.arange(len(X))[:, None] == 3, np.nan, X), t), "X: .*NaN|X: .*finite"),
+    (lambda X, t: (np.where(np.arange(len(X))[:, None] == 3, np.nan, X), t),
+     "X: .*NaN|X: .*finite"),
     (lambda X, t: (X[:, :2], t), "X: .*3"),
     (lambda X, t: (X, t[::-1]), "t: sample times must be finite and strictly increasing"),
     (lambda X, t: (X, t[:-1]), "t: expected"),

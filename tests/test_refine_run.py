@@ -46,7 +46,8 @@ def test_the_release_refines_the_skill(runs):
     logs = runs["refined"]
     (c,) = logs["corrections"]
     assert c["kind"] == "correction" and c["skill"] == "B"
-    assert c["arc"][0] == pytest.approx(0.62, abs=0.02) and c["arc"][1] == pytest.approx(0.89, abs=0.02)
+    assert c["arc"][0] == pytest.approx(0.62, abs=0.02)
+    assert c["arc"][1] == pytest.approx(0.89, abs=0.02)
     assert 0.015 < c["max_shift"] < 0.022                      # [m] about 2 cm outward
     assert c["t"] == [T_START, T_END] and c["recorded"] == 200     # every 10 ms of the grasp
     assert 150 < c["samples"] < 200          # less where the hand holds the tip still

@@ -60,8 +60,8 @@ from drake_flowfield import _numba, _validate
 from drake_flowfield._validate import InputError
 from drake_flowfield.learning._field_kernel import field_point
 
-__all__ = ["MIN_SAMPLES", "PullNotCorrection", "Correction", "correction_in_region", "refined_skill",
-           "own_path", "refine_field"]
+__all__ = ["MIN_SAMPLES", "PullNotCorrection", "Correction", "own_path", "refine_field",
+           "refined_skill"]
 
 #: Fewest corrected samples a refinement accepts.
 MIN_SAMPLES = 5
@@ -96,12 +96,6 @@ class Correction(dict):
 def _smoothstep(u):
     u = np.clip(u, 0.0, 1.0)
     return u * u * u * (u * (6.0 * u - 15.0) + 10.0)
-
-
-def correction_in_region(field, X) -> np.ndarray:
-    """Whether each sample (N, d) lies within the outer gate radius of some component: (N,) bool."""
-    r = field.mahalanobis(X)
-    return np.min(r, axis=1) <= float(field.gate_radii_[1])
 
 
 def own_path(field, skill: int, *, n_max=None):
