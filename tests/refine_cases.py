@@ -1,0 +1,72 @@
+"""Hand paths that correct a skill: a stretch of its own path pushed outward (tests, examples)."""
+
+from __future__ import annotations
+
+import io
+from pathlib import Path
+
+import numpy as np
+
+from drake_flowfield import FlowField
+from drake_flowfield.learning.refine import own_path
+
+GOLDEN = Path(__file__).parent / "golden"
+
+
+def smoothstep(u):
+    u = np.clip(u, 0.0, 1.0)
+    return u * u * u * (u * (6.0 * u - 15.0) + 10.0)
+
+
+def bulge(field, arc=(0.62, 0.88), height=0.02, centre=None, ramp=0.4, skill=0, period=0.01,
+          direction=None):
+    """The skill's own path over the arc fractions ``arc``, pushed ``height`` [m] outward
+    from ``centre`` in the board plane (y, z of W; away from the stretch's mean by default),
+    or along ``direction`` (3,), rising and falling over ``ramp`` of the stretch each side.
+    Returns (X (N, 3), t (N,))."""
+    P, s = own_path(field, skill)
+    S = s[-1]
+    sel = (s >= arc[0] * S) & (s <= arc[1] * S)
+    X = P[sel].copy()
+    u = (s[sel] - arc[0] * S) / ((arc[1] - arc[0]) * S)
+    c = X.mean(axis=0) if centre is None else np.asarray(centre, dtype=float)
+    out = X[:, 1:] - c[1:]
+    out /= np.linalg.norm(out, axis=1, keepdims=True)
+    if direction is not None:
+        out[:] = np.asarray(direction, dtype=float)[1:] / np.linalg.norm(direction)
+    X[:, 1:] += (height * smoothstep(u / ramp) * smoothstep((1.0 - u) / ramp))[:, None] * out
+    return X, np.arange(len(X)) * period
+
+
+def distances(A, B):
+    """For each point of A (N, d), the distance [m] to the polyline's nearest vertex in B."""
+    return np.array([np.min(np.linalg.norm(B - a, axis=1)) for a in A])
+
+
+def skill(name):
+    return FlowField.load(GOLDEN / f"skill_{name}_gated.json")
+
+
+def refine_scenario(refine=True, duration=8.0, grasps=True, skill_file=None):
+    """examples/refine_B.yaml on the golden B skill (or ``skill_file``): the lower bowl guided
+    2 cm outward from 4 to 6 s (``refine`` as given; no grasp with ``grasps=False``)."""
+    from drake_flowfield.experiments.config import SkillConfig, load_scenario
+
+    cfg = load_scenario(Path(__file__).parents[1] / "examples" / "refine_B.yaml")
+    cfg.skills = [SkillConfig("B", str(skill_file or GOLDEN / "skill_B_gated.json"))]
+    cfg.duration = duration
+    cfg.grasps = cfg.grasps if grasps else []
+    for g in cfg.grasps:
+        g.refine = refine
+    return cfg.validate("refine_B")
+
+
+def run(cfg, tmp_path):
+    """run_scenario of ``cfg`` (file skills only): (logs, skills)."""
+    from drake_flowfield.experiments._jobs import Progress
+    from drake_flowfield.experiments.runs import run_scenario
+    from drake_flowfield.experiments.teaching import teach_and_learn
+
+    demos, per_scheme = teach_and_learn(cfg, tmp_path, Progress(io.StringIO()), jobs=1)
+    logs, _, _ = run_scenario(cfg, per_scheme[cfg.weighting], demos)
+    return logs, per_scheme[cfg.weighting]
