@@ -85,7 +85,9 @@ def test_untouched_the_refined_skill_draws_the_correction_and_elsewhere_the_orig
     refined, before, after = runs["refined"], runs["before"], runs["after"]
     hand = refined["p_WT"][_window(refined, T_START, T_END)]
     d = distances(hand, after["p_WT"][::2])
-    assert d.mean() < 2e-3 and d.max() < 4e-3                  # [m] (measured 1.4, 3.6 mm)
+    # A regression guard on what the method reaches now, not the issue's bound (the test
+    # below, expected to fail: 3.6 mm at the ramp back down to the letter).
+    assert d.mean() < 2e-3 and d.max() < 4e-3                  # [m]
     p = before["p_WT"]
     s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(p, axis=0), axis=1))])
     u = s / s[-1]
@@ -93,6 +95,14 @@ def test_untouched_the_refined_skill_draws_the_correction_and_elsewhere_the_orig
     elsewhere = (u < a - 0.05) | (u > b + 0.05)
     assert distances(p[elsewhere][::2], after["p_WT"]).max() < 1e-3     # [m]
     assert distances(p[~elsewhere][::2], after["p_WT"]).max() > 0.01    # (it did change)
+
+
+@pytest.mark.xfail(strict=True, reason="issue 26 open: the untouched refined B leaves the "
+                   "recorded correction by 3.6 mm at the ramp back down to the letter")
+def test_untouched_the_refined_skill_follows_the_correction_within_3_mm(runs):
+    refined, after = runs["refined"], runs["after"]
+    hand = refined["p_WT"][_window(refined, T_START, T_END)]
+    assert distances(hand, after["p_WT"][::2]).max() < 3e-3    # [m]
 
 
 def _refiner_run(points, times, windows):
