@@ -1,5 +1,8 @@
-"""Wall time of one refinement (FlowField.refine) on the demo's B: the 2 cm correction of
-its lower bowl (tests/refine_cases.py's hand path, 159 samples at 10 ms).
+"""Wall time of one refinement (FlowField.refine)
+===============================================
+
+One refinement of the demo's B: the 2 cm correction of its lower bowl
+(tests/refine_cases.py's hand path, 159 samples at 10 ms).
 
     python examples/refine_timing.py [SKILL.json]     # default: tests/golden/skill_B_gated.json
 """

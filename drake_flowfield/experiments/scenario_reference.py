@@ -69,6 +69,11 @@ KEYS = {
     "grasps[].stiffness": ("N/m", "the hand's spring"),
     "grasps[].damping": ("N s/m", "the hand's damper"),
     "grasps[].max_force": ("N", "bound on the hand's force; 0: none"),
+    "grasps[].interpolation": ("", "how the hand moves between waypoints: `min_jerk` (at "
+                               "rest at each) or `spline` (a C2 path through all)"),
+    "grasps[].refine": ("", "the grasp is a correction: the skill it guides the tip in is "
+                        "refined by the tip's path at the release (docs/method.md, "
+                        "section 12)"),
     "pushes[].t_start": ("s", "when the push starts"),
     "pushes[].t_end": ("s", "when it ends (the interval is [t_start, t_end))"),
     "pushes[].force": ("N", "the force [fx, fy, fz] in the world frame (or `direction` and "
