@@ -208,3 +208,4 @@ def test_the_breakdown_times_every_part_of_the_step():
     assert parts["n"] == 20
     assert all(parts[name] > 0.0 for name in PARTS)
     assert parts["total"] >= max(parts[name] for name in PARTS)
+    assert parts["drake_calls"] > 0.0

@@ -15,6 +15,10 @@ caches of the parts before it filled, as in a simulation):
   tank, the state).
 
 The sum is the step the benchmark times, plus what the separate timers cost.
+``drake_calls`` (not in the sum) is what Drake's own calls of the step cost alone, on a
+plant context of their own: setting the state, then ``CalcMassMatrix``, ``CalcBiasTerm``,
+``CalcGravityGeneralizedForces``, the tip's pose, ``CalcJacobianSpatialVelocity``,
+``CalcBiasSpatialAcceleration``, ``CalcPointsPositions`` and the tip's spatial velocity.
 """
 
 from __future__ import annotations
@@ -25,6 +29,7 @@ import json
 import time
 
 import numpy as np
+from pydrake.multibody.tree import JacobianWrtVariable
 
 from drake_flowfield._validate import integer
 
@@ -56,6 +61,20 @@ def control_step_parts(n_steps: int = 3000, seed: int = 0) -> dict:
              (controller.GetOutputPort("v_WT"), ctrl_ctx)]
     reads = [(governor.GetOutputPort("desired_WT"), governor_ctx),
              (governor.GetOutputPort("activation"), governor_ctx)]
+    frame, world = controller.tip_frame, plant.world_frame()
+    own = plant.CreateDefaultContext()
+    kV, p_TT = JacobianWrtVariable.kV, np.zeros(3)
+
+    def drake_calls(x):
+        plant.SetPositionsAndVelocities(own, instance, x)
+        plant.CalcMassMatrix(own)
+        plant.CalcBiasTerm(own)
+        plant.CalcGravityGeneralizedForces(own)
+        frame.CalcPoseInWorld(own).GetAsMatrix34()
+        plant.CalcJacobianSpatialVelocity(own, kV, frame, p_TT, world, world)
+        plant.CalcBiasSpatialAcceleration(own, kV, frame, p_TT, world, world).get_coeffs()
+        plant.CalcPointsPositions(own, frame, p_TT, world)
+        frame.CalcSpatialVelocityInWorld(own).translational()
     rng = np.random.default_rng(seed)
     nq = plant.num_positions(instance)
     warm = 200
@@ -63,12 +82,13 @@ def control_step_parts(n_steps: int = 3000, seed: int = 0) -> dict:
     dv = 0.1 * rng.standard_normal((warm + n_steps, nq))
     clock = time.perf_counter_ns
     times = np.empty((warm + n_steps, len(PARTS)))
+    calls = np.empty(warm + n_steps)
     gc_was = gc.isenabled()
     gc.disable()
     try:
         for i in range(warm + n_steps):
-            plant.SetPositionsAndVelocities(plant_ctx, instance, np.concatenate([q0 + dq[i],
-                                                                                 dv[i]]))
+            x = np.concatenate([q0 + dq[i], dv[i]])
+            plant.SetPositionsAndVelocities(plant_ctx, instance, x)
             t = [clock()]
             for port, ctx in ports:
                 port.Eval(ctx)
@@ -84,12 +104,16 @@ def control_step_parts(n_steps: int = 3000, seed: int = 0) -> dict:
             controller.EvalUniquePeriodicDiscreteUpdate(ctrl_ctx)
             t.append(clock())
             times[i] = np.diff(t) * 1e-3
+            t0 = clock()
+            drake_calls(x)
+            calls[i] = (clock() - t0) * 1e-3
     finally:
         if gc_was:
             gc.enable()
     times = times[warm:]
     out = {name: float(np.median(times[:, k])) for k, name in enumerate(PARTS)}
     out["total"] = float(np.median(times.sum(axis=1)))
+    out["drake_calls"] = float(np.median(calls[warm:]))
     out["n"] = n_steps
     return out
 
@@ -107,7 +131,7 @@ def main(argv=None) -> int:
 
     result = control_step_parts(args.steps)
     result["machine"] = dict(_machine(), load_average=list(os.getloadavg()))
-    for name in PARTS + ("total",):
+    for name in PARTS + ("total", "drake_calls"):
         print(f"{name:<12} {result[name]:8.1f} us")
     print(f"({result['n']} steps; load average {result['machine'].get('load_average')})")
     if args.json:
