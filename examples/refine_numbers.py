@@ -1,5 +1,5 @@
 """The measured numbers of incremental refinement (docs/method.md, section 12)
-==========================================================================
+===========================================================================
 
 The learning core's rollouts of the refined golden A and B, and four runs on the
 WAM of ``examples/refine_B.yaml`` (refined, the same grasp with ``refine: false``,
