@@ -43,20 +43,13 @@ def control_step_parts(n_steps: int = 3000, seed: int = 0) -> dict:
     """Median wall time [us] of each of :data:`PARTS` over ``n_steps`` steps (after 200
     untimed), the states drawn as :func:`~drake_flowfield.bench.perf.bench_control_step`
     draws them; also ``total`` (the median of the steps' sums) and ``n``."""
-    from drake_flowfield.bench.perf import _drawing_setup
-    from drake_flowfield.robot.diagram import MakeArmDiagram
+    from drake_flowfield.bench.perf import control_step_setup
 
     n_steps = integer(n_steps, "n_steps", 1)
-    field, _, q0 = _drawing_setup(None, None, None)
-    built = MakeArmDiagram(field, q0=q0, controller=dict(period=1e-3), log_period=0.01,
-                           max_speed=0.0)
+    built, q0, (plant_ctx, sampler_ctx, governor_ctx, ctrl_ctx) = control_step_setup()
     plant, instance = built.plant, built.instance
-    source, controller = built.systems["source"], built.systems["controller"]
-    sampler, governor = source.sampler, source.governor
-    root = built.diagram.CreateDefaultContext()
-    contexts = [s.GetMyMutableContextFromRoot(root)
-                for s in (plant, sampler, governor, controller)]
-    plant_ctx, sampler_ctx, governor_ctx, ctrl_ctx = contexts
+    controller = built.systems["controller"]
+    sampler, governor = built.systems["source"].sampler, built.systems["source"].governor
     ports = [(controller.GetOutputPort("p_WT"), ctrl_ctx),
              (controller.GetOutputPort("v_WT"), ctrl_ctx)]
     reads = [(governor.GetOutputPort("desired_WT"), governor_ctx),

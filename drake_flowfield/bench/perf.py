@@ -75,6 +75,7 @@ from drake_flowfield.experiments.letters import letters_field
 
 __all__ = [
     "bench_control_step",
+    "control_step_setup",
     "bench_closed_loop",
     "bench_field",
     "bench_fit",
@@ -112,6 +113,22 @@ def _drawing_setup(field, p_start_W, q0):
     return field, p_start_W, q0
 
 
+def control_step_setup(field=None, p_start_W=None, q0=None):
+    """The diagram the control-step benchmarks time: ``(built, q0, contexts)``, with the
+    contexts of the plant, the FieldSampler, the ReferenceGovernor and the controller in
+    one root context (the field as given, default :func:`letters_field`, unbounded:
+    ``max_speed=0``, as the benchmark has always timed it; 1 ms torque loop)."""
+    from drake_flowfield.robot.diagram import MakeArmDiagram
+
+    field, p_start_W, q0 = _drawing_setup(field, p_start_W, q0)
+    built = MakeArmDiagram(field, q0=q0, controller=dict(period=1e-3), log_period=0.01,
+                           max_speed=0.0)
+    source = built.systems["source"]
+    root = built.diagram.CreateDefaultContext()
+    systems = (built.plant, source.sampler, source.governor, built.systems["controller"])
+    return built, q0, tuple(s.GetMyMutableContextFromRoot(root) for s in systems)
+
+
 def bench_control_step(n_steps: int = 10_000, field=None, p_start_W=None, q0=None, *,
                        repeats: int = 3, seed: int = 0) -> dict:
     """Benchmark 1: one field update, one governor step and one ImpedanceController update.
@@ -132,22 +149,13 @@ def bench_control_step(n_steps: int = 10_000, field=None, p_start_W=None, q0=Non
         over all steps [us], ``n``, ``repeats`` and ``tau_checksum`` (sum of
         |u| over all steps [N m], a guard against timing a no-op).
     """
-    from drake_flowfield.robot.diagram import MakeArmDiagram
-
     n_steps = integer(n_steps, "n_steps", 1)
     repeats = integer(repeats, "repeats", 1)
-    field, p_start_W, q0 = _drawing_setup(field, p_start_W, q0)
-    # The field as given, unbounded (max_speed=0), as the benchmark has always timed it.
-    built = MakeArmDiagram(field, q0=q0, controller=dict(period=1e-3), log_period=0.01,
-                           max_speed=0.0)
+    built, q0, (plant_ctx, sampler_ctx, governor_ctx, ctrl_ctx) = \
+        control_step_setup(field, p_start_W, q0)
     plant, instance = built.plant, built.instance
-    source, controller = built.systems["source"], built.systems["controller"]
-    sampler, governor = source.sampler, source.governor
-    root = built.diagram.CreateDefaultContext()
-    plant_ctx = plant.GetMyMutableContextFromRoot(root)
-    sampler_ctx = sampler.GetMyMutableContextFromRoot(root)
-    governor_ctx = governor.GetMyMutableContextFromRoot(root)
-    ctrl_ctx = controller.GetMyMutableContextFromRoot(root)
+    controller = built.systems["controller"]
+    sampler, governor = built.systems["source"].sampler, built.systems["source"].governor
 
     def source_update():
         """One field update and one governor step, each stored in its system's state."""

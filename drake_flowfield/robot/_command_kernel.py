@@ -18,12 +18,10 @@ sampler's ports, in this order):
   [m/s] and acceleration ``a_k`` [m/s^2] at the last field update;
 - ``before`` (6): the velocity and acceleration presented just before the
   last update (the new motion is blended in from them);
-- ``activation`` (2): the activation of the update before the last, and of
-  the last [-];
-- ``clock`` (5): the last update's time ``t_k`` [s], 1 once updated, 1 if
-  it was a first one (anchored on the tip), the fault flag before it, 1 if
-  the new motion is blended in from ``before`` (not after a first or a
-  faulty update);
+- ``activation_pair`` (2): the activations of the update before the last and of the last;
+- ``clock`` (5): the last update's time ``t_k`` [s], 1 once updated, 1 if it was a
+  first one (anchored on the tip), the fault flag before it, 1 if the new motion is
+  blended in from ``before`` (not after a first or a faulty update);
 - ``fault`` (1): 1 while the last update was faulty;
 - ``reference`` (3): the reference's anchor [m]; ``anchor`` (4): the
   position anchor [m] and its time [s]; ``leashes`` (2): the reference leash
@@ -44,13 +42,15 @@ from drake_flowfield._numba import register_warmup
 from drake_flowfield.robot._law_kernel import _smoothstep
 from drake_flowfield.robot.command_params import CommandParams, DragParams, LeashParams
 
-__all__ = ["CommandParams", "DragParams", "LeashParams", "SAMPLE", "call", "command_at",
-           "command_part", "activation_part", "desired_at", "drag", "governor_step", "governor_step_on_sample",
-           "leash_step", "leashed", "norm3", "presented", "sampler_commit",
-           "sampler_reference"]
+__all__ = ["CommandParams", "DragParams", "LeashParams", "SAMPLE", "activation_part", "call",
+           "command_at", "command_part", "desired_at", "drag", "governor_step",
+           "governor_step_on_sample", "leash_step", "leashed", "norm3", "presented",
+           "sampler_commit", "sampler_reference"]
 
 #: The sampler's arrays the governor reads, stacked in its ``sample`` input: name, size.
-SAMPLE = (("motion", 9), ("before", 6), ("activation", 2), ("clock", 5), ("fault", 1))
+SAMPLE = (("motion", 9), ("before", 6), ("activation_pair", 2), ("clock", 5), ("fault", 1))
+# Where each but the first starts, and the end (compile-time constants of the kernels).
+_BEFORE, _ACTIVATION, _CLOCK, _FAULT, _END = (int(a) for a in np.cumsum([n for _, n in SAMPLE]))
 
 
 # ------------------------------------------------------------------ laws
@@ -199,10 +199,18 @@ def _activation_now(activation, clock, t, period):
 
 
 @_jit
+def _split(sample):
+    """The views ``motion, before, activation, clock, fault`` of a stacked :data:`SAMPLE`."""
+    return (sample[0:_BEFORE], sample[_BEFORE:_ACTIVATION], sample[_ACTIVATION:_CLOCK],
+            sample[_CLOCK:_FAULT], sample[_FAULT:_END])
+
+
+@_jit
 def activation_part(sample, t, params, out):
     """``out[0]`` = the activation of :func:`command_at` at time t [s] (``sample`` (23,) as
     in :func:`command_part`), without the rest of the command."""
-    out[0] = _activation_now(sample[15:17], sample[17:22], t, params[0])
+    _, _, activation, clock, _ = _split(sample)
+    out[0] = _activation_now(activation, clock, t, params[0])
 
 
 @_jit
@@ -394,8 +402,8 @@ def command_part(anchor, reference, sample, t, params, first, out):
     """``out`` (n,) = the part ``[first, first + n)`` of :func:`command_at` at time t [s],
     the sampler's arrays read from ``sample`` (23,) (:data:`SAMPLE`)."""
     full = np.empty(13)
-    command_at(anchor, reference, sample[0:9], sample[9:15], sample[15:17], sample[17:22],
-               sample[22:23], t, params, full)
+    motion, before, activation, clock, fault = _split(sample)
+    command_at(anchor, reference, motion, before, activation, clock, fault, t, params, full)
     for i in range(out.shape[0]):
         out[i] = full[first + i]
 
@@ -406,9 +414,9 @@ def governor_step_on_sample(p, v, v_connected, t, initializing, tick, sample, re
     """:func:`governor_step` with the sampler's arrays read from ``sample`` (23,) and the
     tip ``p`` checked here (finite or not)."""
     p_ok = math.isfinite(p[0]) and math.isfinite(p[1]) and math.isfinite(p[2])
-    governor_step(p, p_ok, v, v_connected, t, initializing, tick, sample[0:9], sample[9:15],
-                  sample[15:17], sample[17:22], sample[22:23], reference, anchor, leashes,
-                  drag_, params)
+    motion, before, activation, clock, fault = _split(sample)
+    governor_step(p, p_ok, v, v_connected, t, initializing, tick, motion, before, activation,
+                  clock, fault, reference, anchor, leashes, drag_, params)
 
 
 @_jit
@@ -479,14 +487,13 @@ def _warmup():
     params = CommandParams(0.01, 0.001, 0.25).vector()
     governor_step(z(3), True, z(3), True, 0.0, False, True, z(9), z(6), np.ones(2), z(5),
                   z(1), z(3), z(4), np.array([0.015, 1.0]), z(3), params)
-    out = z(8)
-    leash_step(z(3), z(3), z(6), z(3), z(4), 0.015, 1.0, True, False, params, out)
+    leash_step(z(3), z(3), z(6), z(3), z(4), 0.015, 1.0, True, False, params, z(8))
     presented(z(9), z(6), z(5), 0.0, 0.01, 0.0, z(6))
     desired_at(z(4), z(9), z(6), z(5), 0.0, params, z(3))
     command_at(z(4), z(3), z(9), z(6), np.ones(2), z(5), z(1), 0.0, params, z(13))
-    command_part(z(4), z(3), z(23), 0.0, params, 0, z(9))
-    activation_part(z(23), 0.0, params, z(1))
-    governor_step_on_sample(z(3), z(3), True, 0.0, False, True, z(23), z(3), z(4),
+    command_part(z(4), z(3), z(_END), 0.0, params, 0, z(9))
+    activation_part(z(_END), 0.0, params, z(1))
+    governor_step_on_sample(z(3), z(3), True, 0.0, False, True, z(_END), z(3), z(4),
                             np.array([0.015, 1.0]), z(3), params)
     sampler_reference(z(3), z(9), z(9), z(6), np.ones(2), z(5), z(1), 0.0, params, z(6), z(3))
     sampler_commit(z(3), z(3), z(3), z(4), True, True, 1.0, 0.0, z(6), z(9), z(6), z(2), z(5),

@@ -11,8 +11,7 @@ from drake_flowfield.robot import _command_kernel as kernel
 __all__ = ["ReferenceGovernor", "SAMPLE_SIZES", "GOVERNOR_STATE"]
 
 #: The sampler's groups the governor reads, in the order of its ``sample`` input.
-SAMPLE_SIZES = tuple(("activation_pair" if name == "activation" else name, n)
-                     for name, n in kernel.SAMPLE)
+SAMPLE_SIZES = kernel.SAMPLE
 #: The governor's groups the sampler reads, in the order of its ``governor_state`` input.
 GOVERNOR_STATE = (("reference", 3), ("anchor", 4), ("leashes", 2))
 _ZERO3 = np.zeros(3)
