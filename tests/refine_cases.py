@@ -47,18 +47,25 @@ def skill(name):
     return FlowField.load(GOLDEN / f"skill_{name}_gated.json")
 
 
-def refine_scenario(refine=True, duration=8.0, grasps=True, skill_file=None):
-    """examples/refine_B.yaml on the golden B skill (or ``skill_file``): the lower bowl guided
-    2 cm outward from 4 to 6 s (``refine`` as given; no grasp with ``grasps=False``)."""
+#: The shipped corrections on the arm: skill -> (scenario, grasp's t_start, t_end [s], the
+#: untouched run's duration [s]).
+ARM_CASES = {"B": ("refine_B.yaml", 4.0, 6.0, 8.0), "A": ("refine_A.yaml", 0.44, 1.68, 9.0)}
+
+
+def refine_scenario(refine=True, duration=None, grasps=True, skill_file=None, name="B"):
+    """examples/refine_<name>.yaml (:data:`ARM_CASES`) on the golden skill (or
+    ``skill_file``): B's lower bowl guided 2 cm outward from 4 to 6 s, or A's left leg 2 cm
+    across from 0.44 to 1.68 s (``refine`` as given; no grasp with ``grasps=False``)."""
     from drake_flowfield.experiments.config import SkillConfig, load_scenario
 
-    cfg = load_scenario(Path(__file__).parents[1] / "examples" / "refine_B.yaml")
-    cfg.skills = [SkillConfig("B", str(skill_file or GOLDEN / "skill_B_gated.json"))]
-    cfg.duration = duration
+    scenario, _, _, default_duration = ARM_CASES[name]
+    cfg = load_scenario(Path(__file__).parents[1] / "examples" / scenario)
+    cfg.skills = [SkillConfig(name, str(skill_file or GOLDEN / f"skill_{name}_gated.json"))]
+    cfg.duration = default_duration if duration is None else duration
     cfg.grasps = cfg.grasps if grasps else []
     for g in cfg.grasps:
         g.refine = refine
-    return cfg.validate("refine_B")
+    return cfg.validate(f"refine_{name}")
 
 
 def run(cfg, tmp_path):

@@ -34,7 +34,9 @@ def _stretch_masks(field, arc, margin=0.05):
 def test_the_refined_skill_draws_the_hand_path(refined):
     name, field, new, X, _ = refined
     P2, _ = own_path(new, 0)
-    assert distances(X, P2).max() < 3e-3                     # [m]
+    # The hand's path is drawn: 0.85 mm (B) and 1.13 mm (A) at most, measured.
+    assert distances(X, P2).max() < 1.5e-3                   # [m]
+    assert new.corrections_[0]["residual"] == pytest.approx(distances(X, P2).max(), abs=5e-4)
     assert new.corrections_[0]["skill"] == name
     a, b = new.corrections_[0]["arc"]
     assert abs(a - CASES[name]["arc"][0]) < 0.01 and abs(b - CASES[name]["arc"][1]) < 0.01
@@ -68,6 +70,34 @@ def test_every_local_system_still_contracts_at_its_rate(refined):
     assert np.all(sym(new.A_)[field.weights(field.means_).sum(0) > 0].max(axis=1) < 0)
 
 
+def test_the_offsets_give_the_target_velocity_along_the_corrected_path(monkeypatch):
+    """fit_offsets: the field's velocity along the target path, before and after the fit."""
+    from drake_flowfield.learning import refine
+
+    field = skill("B")
+    X, t = bulge(field, **CASES["B"])
+    seen = {}
+    fit = refine.fit_offsets
+
+    def spy(f, update, target, **kw):
+        seen.update(target=target, before=f.velocity(target.points), b=f.b_.copy(),
+                    attractors=f.attractors_.copy(), update=list(update))
+        return fit(f, update, target, **kw)
+
+    monkeypatch.setattr(refine, "fit_offsets", spy)
+    new = copy.deepcopy(field).refine(X, t)
+    target = seen["target"]
+    speed = np.linalg.norm(target.velocities, axis=1)
+    error = lambda V: np.median(np.linalg.norm(V - target.velocities, axis=1) / speed)  # noqa
+    # Measured: the median relative error 0.153 before the fit, 0.037 after.
+    assert error(seen["before"]) > 0.1 and error(new.velocity(target.points)) < 0.06
+    untouched = np.setdiff1d(np.arange(field.n_components_), seen["update"])
+    np.testing.assert_array_equal(new.b_[untouched], seen["b"][untouched])
+    # The attractor and offset of each refitted chained system stay consistent.
+    np.testing.assert_allclose(np.einsum("kij,kj->ki", new.A_, new.attractors_), -new.b_,
+                               rtol=0, atol=1e-12)
+
+
 def test_a_second_correction_moves_the_stretch_closer_to_the_second_hand():
     field = skill("B")
     X1, t = bulge(field, height=0.02, **CASES["B"])
@@ -77,7 +107,7 @@ def test_a_second_correction_moves_the_stretch_closer_to_the_second_hand():
     twice = copy.deepcopy(once).refine(X2, t2)
     P2, _ = own_path(twice, 0)
     before, after = distances(X2, P1).max(), distances(X2, P2).max()
-    assert after < 3e-3 and after < 0.5 * before
+    assert after < 1.5e-3 and after < 0.2 * before           # [m] (0.73 mm from 10.2 mm)
     assert len(twice.corrections_) == 2
 
 

@@ -1,8 +1,9 @@
 """A refining grasp in a scenario: the skill refined at the release, the run going on with it.
 
-Four runs of B (about 6 s each): the correction of examples/refine_B.yaml (the
-lower bowl guided 2 cm outward), the same grasp as a plain pull, and B
-untouched, before and after the refinement. And the SkillRefiner alone.
+For each shipped correction (examples/refine_B.yaml: B's lower bowl guided 2 cm
+outward; examples/refine_A.yaml: A's left leg guided 2 cm across), four runs
+(about 6-9 s each): the correction, the same grasp as a plain pull, and the
+skill untouched, before and after the refinement. And the SkillRefiner alone.
 """
 
 from __future__ import annotations
@@ -19,22 +20,26 @@ from pydrake.trajectories import PiecewisePolynomial
 from drake_flowfield import FlowField
 from drake_flowfield.experiments.runs import refined_skills
 from drake_flowfield.robot.systems.refiner import SkillRefiner
-from refine_cases import bulge, distances, refine_scenario, run, skill
+from refine_cases import ARM_CASES, bulge, distances, refine_scenario, run, skill
 
-T_START, T_END = 4.0, 6.0          # [s] the grasp of examples/refine_B.yaml
+#: What each correction records: the corrected arc fractions, the largest shift [m].
+EXPECTED = {"B": dict(arc=(0.62, 0.89), shift=(0.015, 0.022)),
+            "A": dict(arc=(0.05, 0.285), shift=(0.015, 0.022))}
 
 
-@pytest.fixture(scope="module")
-def runs(tmp_path_factory):
-    tmp = tmp_path_factory.mktemp("refine_run")
-    refined, skills = run(refine_scenario(True), tmp)
-    pulled, _ = run(refine_scenario(False), tmp)
-    new = refined_skills(refine_scenario(True), skills, refined)["B"]
-    path = new.save(tmp / "B_refined.json")
-    before, _ = run(refine_scenario(grasps=False, duration=8.0), tmp)
-    after, _ = run(refine_scenario(grasps=False, duration=8.0, skill_file=path), tmp)
-    return dict(refined=refined, pulled=pulled, before=before, after=after, skill=new,
-                original=skills["B"], path=path)
+@pytest.fixture(scope="module", params=sorted(ARM_CASES))
+def runs(request, tmp_path_factory):
+    name = request.param
+    tmp = tmp_path_factory.mktemp(f"refine_run_{name}")
+    refined, skills = run(refine_scenario(True, name=name), tmp)
+    pulled, _ = run(refine_scenario(False, name=name), tmp)
+    new = refined_skills(refine_scenario(True, name=name), skills, refined)[name]
+    path = new.save(tmp / f"{name}_refined.json")
+    before, _ = run(refine_scenario(grasps=False, name=name), tmp)
+    after, _ = run(refine_scenario(grasps=False, skill_file=path, name=name), tmp)
+    _, t_start, t_end, _ = ARM_CASES[name]
+    return dict(name=name, refined=refined, pulled=pulled, before=before, after=after,
+                skill=new, original=skills[name], path=path, t_start=t_start, t_end=t_end)
 
 
 def _window(logs, t0, t1):
@@ -43,66 +48,62 @@ def _window(logs, t0, t1):
 
 
 def test_the_release_refines_the_skill(runs):
-    logs = runs["refined"]
+    logs, name, t0, t1 = runs["refined"], runs["name"], runs["t_start"], runs["t_end"]
     (c,) = logs["corrections"]
-    assert c["kind"] == "correction" and c["skill"] == "B"
-    assert c["arc"][0] == pytest.approx(0.62, abs=0.02)
-    assert c["arc"][1] == pytest.approx(0.89, abs=0.02)
-    assert 0.015 < c["max_shift"] < 0.022                      # [m] about 2 cm outward
-    assert c["t"] == [T_START, T_END] and c["recorded"] == 200     # every 10 ms of the grasp
-    assert 150 < c["samples"] < 200          # less where the hand holds the tip still
+    assert c["kind"] == "correction" and c["skill"] == name
+    assert c["arc"][0] == pytest.approx(EXPECTED[name]["arc"][0], abs=0.02)
+    assert c["arc"][1] == pytest.approx(EXPECTED[name]["arc"][1], abs=0.02)
+    lo, hi = EXPECTED[name]["shift"]
+    assert lo < c["max_shift"] < hi                            # [m] about 2 cm
+    recorded = round((t1 - t0) / 0.01)
+    assert c["t"] == [t0, t1] and abs(c["recorded"] - recorded) <= 1     # every 10 ms
+    # Fewer where the hand holds the tip still (B: 181 of 200; A: all 124).
+    assert 0.75 * c["recorded"] < c["samples"] <= c["recorded"]
     assert "corrections" not in runs["pulled"]                 # (a plain grasp: today's loop)
     new, old = runs["skill"], runs["original"]
     assert new.n_components_ == old.n_components_
-    far = old.mahalanobis(logs["p_WT"][_window(logs, T_START, T_END)]).min(axis=0) > 3.0
+    far = old.mahalanobis(logs["p_WT"][_window(logs, t0, t1)]).min(axis=0) > 3.0
     assert 0 < far.sum() < old.n_components_
-    for name in ("means_", "covariances_", "A_", "b_", "attractors_"):
-        np.testing.assert_allclose(getattr(new, name)[far], getattr(old, name)[far], rtol=0,
+    for attr in ("means_", "covariances_", "A_", "b_", "attractors_"):
+        np.testing.assert_allclose(getattr(new, attr)[far], getattr(old, attr)[far], rtol=0,
                                    atol=1e-12)
     assert np.abs(new.means_ - old.means_).max() > 0.01
     np.testing.assert_array_equal(FlowField.load(runs["path"]).means_, new.means_)
 
 
 def test_the_run_goes_on_without_a_stop_and_finishes(runs):
-    refined, pulled = runs["refined"], runs["pulled"]
+    refined, pulled, t1 = runs["refined"], runs["pulled"], runs["t_end"]
 
     def step(logs):        # the largest torque step [N m] around the release
         jump = np.abs(np.diff(logs["tau"], axis=0)).max(axis=1)
-        return jump[_window(logs, T_END - 0.05, T_END + 0.15)[1:]].max()
+        return jump[_window(logs, t1 - 0.05, t1 + 0.15)[1:]].max()
 
     assert step(refined) <= step(pulled)
     speed = np.linalg.norm(refined["v_WT"], axis=1)
-    # The hand held the tip still before letting go; released, it moves on at once, until
-    # it nears B's end.
-    on_the_way = _window(refined, T_END + 0.03, np.inf) & (
+    # Released, it moves on at once, until it nears the skill's end.
+    on_the_way = _window(refined, t1 + 0.03, np.inf) & (
         np.linalg.norm(refined["p_WT"] - refined["p_WT"][-1], axis=1) > 0.01)
     assert on_the_way.sum() > 30 and speed[on_the_way].min() > 0.02     # [m/s]
     assert speed[-1] < 1e-3
-    assert np.linalg.norm(refined["p_WT"][-1] - runs["before"]["p_WT"][-1]) < 1e-3  # B's end
+    assert np.linalg.norm(refined["p_WT"][-1] - runs["before"]["p_WT"][-1]) < 1e-3  # its end
 
 
 def test_untouched_the_refined_skill_draws_the_correction_and_elsewhere_the_original(runs):
     refined, before, after = runs["refined"], runs["before"], runs["after"]
-    hand = refined["p_WT"][_window(refined, T_START, T_END)]
+    hand = refined["p_WT"][_window(refined, runs["t_start"], runs["t_end"])]
     d = distances(hand, after["p_WT"][::2])
-    # A regression guard on what the method reaches now, not the issue's bound (the test
-    # below, expected to fail: 3.6 mm at the ramp back down to the letter).
-    assert d.mean() < 2e-3 and d.max() < 4e-3                  # [m]
+    # The issue's bound: within 3 mm of the tip's whole recorded path (measured: B 2.38 mm,
+    # where the hand holds the tip still before letting go, 1.68 mm where it guides it;
+    # A 2.00 mm).
+    assert d.max() < 3e-3 and d.mean() < 1e-3                  # [m]
     p = before["p_WT"]
     s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(p, axis=0), axis=1))])
     u = s / s[-1]
     a, b = refined["corrections"][0]["arc"]
     elsewhere = (u < a - 0.05) | (u > b + 0.05)
+    # Measured: B 0.77 mm, A 0.30 mm.
     assert distances(p[elsewhere][::2], after["p_WT"]).max() < 1e-3     # [m]
     assert distances(p[~elsewhere][::2], after["p_WT"]).max() > 0.01    # (it did change)
-
-
-@pytest.mark.xfail(strict=True, reason="issue 26 open: the untouched refined B leaves the "
-                   "recorded correction by 3.6 mm at the ramp back down to the letter")
-def test_untouched_the_refined_skill_follows_the_correction_within_3_mm(runs):
-    refined, after = runs["refined"], runs["after"]
-    hand = refined["p_WT"][_window(refined, T_START, T_END)]
-    assert distances(hand, after["p_WT"][::2]).max() < 3e-3    # [m]
 
 
 def _refiner_run(points, times, windows):

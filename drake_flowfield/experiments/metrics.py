@@ -86,7 +86,8 @@ def skill_runs(cfg, t):
 
     The start skill (``start_skill``, else the first) runs from 0; a grasp ``to:`` a skill
     releases that skill at its end; every stretch ends where the next grasp starts, or at
-    the end of the run.
+    the end of the run. A correcting grasp (``refine: true``) does not end it: the skill
+    goes on, refined, from its release.
     """
     names = [s.name for s in cfg.skills]
     starts = [(0.0, cfg.start_skill or names[0])]
@@ -98,7 +99,8 @@ def skill_runs(cfg, t):
     end = float(np.asarray(t).reshape(-1)[-1])
     out = {}
     for t_from, skill in sorted(starts):
-        t_to = min([g.t_start for g in cfg.grasps if g.t_start > t_from] + [end])
+        t_to = min([g.t_start for g in cfg.grasps if g.t_start > t_from and not g.refine]
+                   + [end])
         out[skill] = (t_from, float(t_to))
     return out
 

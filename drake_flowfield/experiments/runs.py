@@ -408,7 +408,10 @@ def main_run(cfg: ScenarioConfig, out: Path, html: bool = False) -> int:
     logs, field, _ = run_scenario(cfg, per_scheme[cfg.weighting], demos_by_skill,
                                   show_progress=True)
     path = write_run(out, cfg, logs)
-    summary = M.scenario_metrics(cfg, logs, demos_by_skill, field=field)
+    # A corrected skill is measured against its refined field (its demonstrations moved
+    # with the correction).
+    summary = M.scenario_metrics(cfg, logs, demos_by_skill,
+                                 field=logs.get("refined_field", field))
     if "corrections" in logs:
         summary["corrections"] = logs["corrections"]
         for c in logs["corrections"]:

@@ -436,7 +436,10 @@ class FlowField(FieldEvaluationMixin, BaseEstimator):
             The replacement is repeated, each pass measuring the
             displacement from the path the field now draws, until the path
             is within ``tol`` [units of X] of the hand's or after this many
-            passes (a fixed point: the skill's own path through the hand's).
+            passes; then the updated components' offsets ``b_k`` are fitted
+            so that the field's velocity along the corrected path is the
+            original speed along its new tangent
+            (:func:`~drake_flowfield.learning.refine.fit_offsets`).
         tol : float, default=5e-4
 
         Returns
@@ -444,7 +447,9 @@ class FlowField(FieldEvaluationMixin, BaseEstimator):
         self : FlowField
             With ``corrections_`` (list of dict) extended by what was done:
             the skill, the arc fractions corrected, the largest and mean
-            displacement [m], the components updated.
+            displacement [m], the components updated, the passes and the
+            ``residual`` [m] (the largest distance of a corrected sample from
+            the path the refined field draws).
 
         Raises
         ------
@@ -456,20 +461,8 @@ class FlowField(FieldEvaluationMixin, BaseEstimator):
         self._check_fitted()
         passes = _validate.integer(passes, "passes", 1)
         tol = _validate.positive_finite(tol, "tol")
-        first = None
-        for n in range(passes):
-            arrays, step = _refine.refine_field(self, X, t, radius=radius, margin=margin,
-                                                paths=n == 0)
-            first = step if first is None else first
-            if n and step["max_shift"] <= tol:
-                break
-            for name, value in arrays.items():
-                setattr(self, name, value)
-            self._prepare()
-            first.setdefault("components_all", set()).update(step["components"])
-        first["passes"] = n + 1
-        first["residual"] = step["max_shift"]
-        first["components"] = sorted(first.pop("components_all"))
+        first = _refine.refine_in_place(self, X, t, radius=radius, margin=margin,
+                                        passes=passes, tol=tol)
         self.corrections_ = list(getattr(self, "corrections_", [])) + [first]
         return self
 

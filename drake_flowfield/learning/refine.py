@@ -39,7 +39,18 @@ The law, for a fitted :class:`~drake_flowfield.learning.flowfield.FlowField`:
    A'_k mu'_k``. ``A_k + A_k^T`` keeps its eigenvalues, so each chained
    system still contracts at the rate it had (docs/method.md, section 10),
    towards an attractor that is still ahead along the (new) path.
-5. **Summaries.** The skill's mean path and demonstrations
+5. **Passes, then the offsets.** Steps 3-4 are repeated (``passes``), each
+   measuring the displacement from the path the refined field now draws.
+   Moving an attractor shapes the flow only through the blend of the
+   weights, so these passes alone stall millimetres short of the hand's
+   path where it bends. Last, :func:`fit_offsets` fits the updated
+   components' offsets ``b_k`` (the means, covariances and ``A_k`` held):
+   the velocity ``sum_k h_k(x) (A_k x + b_k)`` is linear in them, so one
+   ridge least-squares solve makes the field's velocity along the target
+   path (the original path displaced, the taper included) the original
+   speed along the new tangent. The attractors follow, ``x*_k = -A_k^-1 b_k``,
+   except one at the skill's end, which is kept.
+6. **Summaries.** The skill's mean path and demonstrations
    (``reference_paths_``, ``demonstration_paths_``) are moved by ``delta`` at
    their phases, so "the point at half the arc" is on the corrected path.
 
@@ -53,6 +64,7 @@ numpy only.
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 
@@ -60,8 +72,8 @@ from drake_flowfield import _numba, _validate
 from drake_flowfield._validate import InputError
 from drake_flowfield.learning._field_kernel import field_point
 
-__all__ = ["MIN_SAMPLES", "PullNotCorrection", "Correction", "own_path", "refine_field",
-           "refined_skill"]
+__all__ = ["MIN_SAMPLES", "PullNotCorrection", "Correction", "Target", "own_path",
+           "refine_field", "fit_offsets", "refine_in_place", "residual", "refined_skill"]
 
 #: Fewest corrected samples a refinement accepts.
 MIN_SAMPLES = 5
@@ -77,6 +89,10 @@ STILL_FRACTION = 0.25
 #: The fraction of ``margin`` over which the displacement is tapered off beyond each end (the
 #: rest leaves the tip time to settle back onto the path).
 TAPER = 1.0
+#: Spacing of the target path's points [fraction of the skill's arc] (:func:`fit_offsets`).
+TARGET_STEP = 0.002
+#: The ridge weight of :func:`fit_offsets`, relative to the mean of the weights' Gram diagonal.
+REGULARIZATION = 1e-2
 
 
 class PullNotCorrection(InputError):
@@ -249,6 +265,9 @@ def refine_field(field, X, t, *, radius=3.0, margin=0.05, paths=True):
         ``reference_paths_``, ``demonstration_paths_`` (new arrays; the
         components not updated are equal bit for bit).
     correction : Correction
+    target : Target
+        The path the refined field is to draw: the original displaced, with
+        the original speed (for :func:`fit_offsets`).
 
     Raises
     ------
@@ -358,7 +377,103 @@ def refine_field(field, X, t, *, radius=3.0, margin=0.05, paths=True):
                             t=[float(t[0]), float(t[-1])])
     arrays = dict(means_=means, covariances_=cov, A_=A, b_=b, attractors_=attractors,
                   reference_paths_=reference, demonstration_paths_=demos)
-    return arrays, correction
+    q = np.linspace(max(s_a - m, 0.0), min(s_b + m, total),
+                    max(int(math.ceil((min(s_b + m, total) - max(s_a - m, 0.0))
+                                      / (TARGET_STEP * total))), 2) + 1)
+    Y = _at(P, s, q) + shift(q)
+    tangents = np.gradient(Y, q, axis=0)
+    tangents /= np.maximum(np.linalg.norm(tangents, axis=1, keepdims=True), 1e-300)
+    speed = np.linalg.norm(field.velocity(_at(P, s, q)), axis=1)
+    target = Target(points=Y, velocities=speed[:, None] * tangents, skill=skill, samples=X)
+    return arrays, correction, target
+
+
+class Target(NamedTuple):
+    """The path a refined skill is to draw over its corrected stretch and margins."""
+
+    #: (n, d) [units of X]: the original path displaced (tapered beyond the stretch's ends).
+    points: np.ndarray
+    #: (n, d) [units of X per s]: the original speed along the new path's tangent.
+    velocities: np.ndarray
+    #: The skill's index in ``skill_names_``.
+    skill: int
+    #: (N, d): the corrected samples the stretch is made of (the still ends left out).
+    samples: np.ndarray
+
+
+def residual(field, target):
+    """The largest distance [units of X] of ``target.samples`` from the path the field draws
+    from the skill's start (:func:`own_path`)."""
+    P, s = own_path(field, target.skill)
+    Q = _at(P, s, _track(P, s, target.samples, TRACK_WINDOW * float(s[-1])))
+    return float(np.max(np.linalg.norm(target.samples - Q, axis=1)))
+
+
+def refine_in_place(field, X, t, *, radius=3.0, margin=0.05, passes=4, tol=5e-4):
+    """:meth:`FlowField.refine <drake_flowfield.learning.flowfield.FlowField.refine>`'s work
+    on ``field`` (changed in place): ``passes`` of :func:`refine_field`, each measured from
+    the path the field then draws, until its displacement is within ``tol``, then
+    :func:`fit_offsets` along the first pass's target. Returns the :class:`Correction`
+    (of the first pass, with ``components`` of every pass, ``passes`` and ``residual``)."""
+    first = target = None
+    updated = set()
+    for n in range(passes):
+        arrays, step, target_n = refine_field(field, X, t, radius=radius, margin=margin,
+                                              paths=n == 0)
+        first, target = (step, target_n) if first is None else (first, target)
+        if n and step["max_shift"] <= tol:
+            break
+        for name, value in arrays.items():
+            setattr(field, name, value)
+        field._prepare()
+        updated.update(step["components"])
+    field.b_, field.attractors_ = fit_offsets(field, sorted(updated), target)
+    field._prepare()
+    first["passes"] = n + 1
+    first["components"] = sorted(updated)
+    first["residual"] = residual(field, target)
+    return first
+
+
+def fit_offsets(field, update, target, *, regularization=REGULARIZATION):
+    """The offsets ``b_k`` (and attractors) of the components ``update`` that make the field's
+    velocity along ``target.points`` the ``target.velocities``, in least squares.
+
+    The velocity ``v(x) = sum_k h_k(x) A_k (x - x*_k)`` is linear in the attractors
+    ``x*_k = -A_k^-1 b_k``, and the weights ``h_k`` do not depend on them, so with the
+    means, covariances and ``A_k`` held, the attractors' change ``dx_k`` solves the ridge
+    problem ``min sum_j ||sum_k h_k(y_j) A_k dx_k + V*_j - v(y_j)||^2 + lam sum_k ||dx_k||^2``
+    (``lam = regularization`` times the mean diagonal of the normal matrix): the smallest
+    moves of the attractors that give the target velocities. A component whose attractor is
+    the skill's end point keeps it (the chain still ends where the skill does); a free local
+    system (no attractor) is fitted the same way about ``-A_k^-1 b_k``.
+
+    Returns
+    -------
+    b, attractors : ndarray, shapes (K, d)
+        New arrays; the components not in ``update`` are equal bit for bit.
+    """
+    b = np.array(field.b_, dtype=float)
+    attractors = np.array(field.attractors_, dtype=float)
+    end = np.asarray(field.end_points_[target.skill], dtype=float)
+    free = [int(k) for k in update
+            if not (np.all(np.isfinite(attractors[k])) and np.all(np.isfinite(end))
+                    and np.allclose(attractors[k], end, rtol=0.0, atol=1e-12))]
+    if not free:
+        return b, attractors
+    d = field.dim_
+    H = field.weights(target.points)[:, free]                          # (n, U)
+    # The velocity's change at y_j is -sum_k h_jk A_k dx_k: rows (n d), columns (U d).
+    G = -np.einsum("nk,kij->nikj", H, field.A_[free]).reshape(H.shape[0] * d, len(free) * d)
+    rhs = (target.velocities - field.velocity(target.points)).reshape(-1)
+    normal = G.T @ G
+    lam = regularization * max(float(np.trace(normal)), 1e-300) / normal.shape[0]
+    dx = np.linalg.solve(normal + lam * np.eye(normal.shape[0]), G.T @ rhs).reshape(-1, d)
+    for n, k in enumerate(free):
+        b[k] = b[k] - field.A_[k] @ dx[n]
+        if np.all(np.isfinite(attractors[k])):
+            attractors[k] = attractors[k] + dx[n]
+    return b, attractors
 
 
 def refined_skill(pooled, skill_field, name):
