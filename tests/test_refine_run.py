@@ -92,16 +92,16 @@ def test_untouched_the_refined_skill_draws_the_correction_and_elsewhere_the_orig
     refined, before, after = runs["refined"], runs["before"], runs["after"]
     hand = refined["p_WT"][_window(refined, runs["t_start"], runs["t_end"])]
     d = distances(hand, after["p_WT"][::2])
-    # The bound: within 3 mm of the tip's whole recorded path (measured: B 2.38 mm,
-    # where the hand holds the tip still before letting go, 1.68 mm where it guides it;
-    # A 2.00 mm).
+    # The bound: within 3 mm of the tip's whole recorded path (measured by
+    # examples/refine_numbers.py: B 2.17 mm, where the hand holds the tip still before
+    # letting go, 1.78 mm where it guides it; A 2.09 mm).
     assert d.max() < 3e-3 and d.mean() < 1e-3                  # [m]
     p = before["p_WT"]
     s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(p, axis=0), axis=1))])
     u = s / s[-1]
     a, b = refined["corrections"][0]["arc"]
     elsewhere = (u < a - 0.05) | (u > b + 0.05)
-    # Measured: B 0.77 mm, A 0.30 mm.
+    # Measured: B 0.68 mm, A 0.31 mm.
     assert distances(p[elsewhere][::2], after["p_WT"]).max() < 1e-3     # [m]
     assert distances(p[~elsewhere][::2], after["p_WT"]).max() > 0.01    # (it did change)
 

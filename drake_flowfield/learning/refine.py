@@ -176,13 +176,10 @@ def _track(P, s, points, window, start=None):
     """Tracked arc coordinates (n,) of ``points`` on P: each within ``window`` ahead of the
     previous one's and never behind it; the first the global nearest (or near ``start``)."""
     points = np.asarray(points, dtype=float)
-    a, ab = P[:-1], np.diff(P, axis=0)                               # (M, d) segments
-    L2 = np.einsum("ij,ij->i", ab, ab)
-    u = np.clip(np.einsum("nmj,mj->nm", points[:, None, :] - a[None], ab)
-                / np.where(L2 > 0, L2, 1.0), 0.0, 1.0)               # (n, M)
-    arc = s[:-1][None] + u * np.diff(s)[None]
-    gap = points[:, None, :] - a[None] - u[:, :, None] * ab[None]
-    d2 = np.einsum("nmj,nmj->nm", gap, gap)
+    a_all, ab_all = P[:-1], np.diff(P, axis=0)                       # (M, d) segments
+    L2 = np.einsum("ij,ij->i", ab_all, ab_all)
+    L2 = np.where(L2 > 0, L2, 1.0)
+    ds = np.diff(s)
     out = np.empty(len(points))
     prev = None
     for j in range(len(points)):
@@ -192,8 +189,11 @@ def _track(P, s, points, window, start=None):
             lo, hi = prev - 0.25 * window, prev + window
         i0 = max(int(np.searchsorted(s, lo, side="right")) - 1, 0)
         i1 = max(min(int(np.searchsorted(s, hi, side="left")), len(P) - 1), i0 + 1)
-        k = i0 + int(np.argmin(d2[j, i0:i1]))
-        phase = float(np.clip(arc[j, k], lo, hi))
+        x, ab = points[j] - a_all[i0:i1], ab_all[i0:i1]                # only the window's
+        u = np.clip(np.einsum("ij,ij->i", x, ab) / L2[i0:i1], 0.0, 1.0)
+        gap = x - u[:, None] * ab
+        k = int(np.argmin(np.einsum("ij,ij->i", gap, gap)))
+        phase = float(np.clip(s[i0 + k] + u[k] * ds[i0 + k], lo, hi))
         prev = phase if prev is None else max(phase, prev)
         out[j] = prev
     return out
