@@ -152,6 +152,27 @@ def test_under_a_speed_bound_the_leashes_shrink_only_above_the_knee():
             - 1e-12
 
 
+class _AlmostFull(ConstantField):
+    """A constant field whose one weight is 1 - 3e-5: activation 1 - 2.7e-13, as normalised
+    weights that sum to 1 within rounding give (a few units in the last place below 1)."""
+
+    n_components_ = 1
+
+    def weights(self, x):
+        return np.array([1.0 - 3e-5])
+
+
+def test_an_activation_one_within_rounding_is_fully_active():
+    from drake_flowfield.learning.activation import activation
+    from drake_flowfield.robot._command_kernel import FULLY_ACTIVE
+
+    assert FULLY_ACTIVE <= activation(_AlmostFull(_V).weights(_P)) < 1.0
+    _, _, r, _ = _held(_AlmostFull(_V), 1200)
+    # As inside a region (the test above), not as at its edge (below: back to 3 mm in 1 s).
+    assert np.all(r[170:] >= REFERENCE_LEASH - 1e-12)
+    assert np.all(r[170:] <= REFERENCE_LEASH + 0.1e-3 + 1e-12)
+
+
 def test_at_a_regions_edge_a_held_tip_has_the_reference_back_within_the_reference_memory():
     """Half active (a hand guiding the tip in, or holding it at the edge): once the
     reference is more than the leash off the tip (30 ms), its leash shrinks from 15 mm at

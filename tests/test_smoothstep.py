@@ -79,3 +79,18 @@ def test_every_user_takes_it_from_here():
         phi, dphi = min_jerk(u)
         assert abs(phi - smoothstep(u)) <= 4e-15 and abs(dphi - smoothstep_slope(u)) <= 4e-14
         assert activation.activation([0.5 * u, 0.5 * u]) == smoothstep(u)
+
+
+def test_libm_exp_and_tanh_round_as_the_c_library_on_every_cpu():
+    """drake_flowfield._libm: bit for bit math.exp and math.tanh (numpy's own float64 exp and
+    tanh round differently on CPUs with AVX-512)."""
+    import math
+
+    from drake_flowfield import _libm
+
+    x = np.random.default_rng(0).uniform(-40.0, 5.0, 20000).reshape(100, 200)
+    e, t = _libm.exp(x), _libm.tanh(x / 4.0)
+    assert e.shape == t.shape == x.shape
+    np.testing.assert_array_equal(e.ravel(), [math.exp(v) for v in x.ravel()])
+    np.testing.assert_array_equal(t.ravel(), [math.tanh(v) for v in (x / 4.0).ravel()])
+    assert _libm.exp(np.array(0.5)).shape == () and _libm.exp([[0.0]])[0, 0] == 1.0

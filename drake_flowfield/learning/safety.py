@@ -37,6 +37,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.optimize import minimize
 
+from drake_flowfield import _libm
 from drake_flowfield._validate import InputError, box, fraction, integer, positive_finite
 
 __all__ = ["BoundedField", "max_commanded_speed", "saturate", "speed_report"]
@@ -70,7 +71,7 @@ def saturate(r, limit: float, knee: float):
     a = knee * limit
     w = limit - a
     over = r > a
-    t = np.tanh(np.where(over, (r - a) / w, 0.0))
+    t = _libm.tanh(np.where(over, (r - a) / w, 0.0))   # (the C library's rounding)
     s = np.where(over, a + w * t, r)
     ds = np.where(over, 1.0 - t * t, 1.0)
     return s, ds

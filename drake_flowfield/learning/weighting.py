@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from drake_flowfield import _libm
 from drake_flowfield._smoothstep import smoothstep_array
 from drake_flowfield._validate import InputError
 
@@ -126,10 +127,10 @@ def weights_and_parts(r2, weighting, inv_c, half_log_det, gate_r2):
         gate (N, 1), ``ds_k/d(r2_k)`` and ``1 - s_k`` (gated).
     """
     if weighting == "independent":
-        return np.exp(-0.5 * r2 * inv_c), None
+        return _libm.exp(-0.5 * r2 * inv_c), None
     logp = -0.5 * r2 - half_log_det
     logp -= logp.max(axis=-1, keepdims=True)
-    hg = np.exp(logp)
+    hg = _libm.exp(logp)
     hg /= hg.sum(axis=-1, keepdims=True)
     if weighting == "gmm":
         return hg, hg

@@ -6,10 +6,9 @@ every field update: the presentation of the sampled motion (the held
 velocity advancing with the held acceleration, blended into it from what was
 presented before), the speed clip, eq. (7) from the position anchor, the
 leash of the anchor and the reference leash with its memory and its speed
-knee, and the drag of the reference by the tip. Plain Python over floats and
-float arrays that numba compiles (:mod:`drake_flowfield._numba`);
-:func:`call` runs the compiled version, or the same functions' pure-Python
-``py_func`` where numba is off or fails. No Drake import.
+knee, and the drag of the reference by the tip. Plain Python over floats and float
+arrays that numba compiles (:mod:`drake_flowfield._numba`); :func:`call` runs the compiled
+version, or the same functions' ``py_func`` where numba is off or fails. No Drake import.
 
 The arrays, all float64 and 1-D (the systems' state groups and the
 sampler's ports, in this order):
@@ -51,6 +50,8 @@ __all__ = ["CommandParams", "DragParams", "LeashParams", "SAMPLE", "activation_p
 SAMPLE = (("motion", 9), ("before", 6), ("activation_pair", 2), ("clock", 5), ("fault", 1))
 # Where each but the first starts, and the end (compile-time constants of the kernels).
 _BEFORE, _ACTIVATION, _CLOCK, _FAULT, _END = (int(a) for a in np.cumsum([n for _, n in SAMPLE]))
+#: A reference is fully active from here: normalised weights sum to 1 only within rounding.
+FULLY_ACTIVE = 1.0 - 1e-12
 
 
 # ------------------------------------------------------------------ laws
@@ -192,8 +193,7 @@ def command_at(anchor, reference, motion, before, activation, clock, fault, t, p
 
 @_jit
 def _activation_now(activation, clock, t, period):
-    """The activation at time t [s], interpolated over the field period from the update
-    before the last's to the last's."""
+    """The activation at time t [s], interpolated over the field period from the last two."""
     tau = min(max(t - clock[0], 0.0), period)
     return activation[0] + (tau / period) * (activation[1] - activation[0])
 
@@ -358,8 +358,8 @@ def governor_step(p, p_ok, v, v_connected, t, initializing, tick, motion, before
         if leash > 0.0:
             va = np.empty(6)
             presented(motion, before, clock, t, params[0], params[2], va)
-            leash_step(p, p_d, va, reference, anchor, ref_leash, shrink, activation[1] >= 1.0,
-                       faulty, params, out)
+            leash_step(p, p_d, va, reference, anchor, ref_leash, shrink,
+                       activation[1] >= FULLY_ACTIVE, faulty, params, out)
         else:
             for i in range(3):
                 out[i] = p[i]
@@ -440,7 +440,7 @@ def sampler_reference(p, governor, motion, before, activation, clock, fault, t, 
         desired_at(anchor, motion, before, clock, t, params, p_d)
         out = np.empty(8)
         leash_step(p, p_d, before_out, governor[0:3], anchor, governor[7], governor[8],
-                   activation[1] >= 1.0, fault[0] != 0.0, params, out)
+                   activation[1] >= FULLY_ACTIVE, fault[0] != 0.0, params, out)
         for i in range(3):
             x_out[i] = out[i]
     return first
