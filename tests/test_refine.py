@@ -111,6 +111,21 @@ def test_a_second_correction_moves_the_stretch_closer_to_the_second_hand():
     assert len(twice.corrections_) == 2
 
 
+def test_a_hand_that_holds_the_tip_still_for_most_of_the_grasp_still_corrects():
+    """(A person in live grasps, waits, guides, waits: the median rate is a hold's 0.)"""
+    field = skill("B")
+    X, t = bulge(field, **CASES["B"])
+    hold = 2 * len(X)
+    Xh = np.vstack([np.repeat(X[:1], hold, axis=0), X, np.repeat(X[-1:], hold, axis=0)])
+    th = np.arange(len(Xh)) * 0.01
+    once = copy.deepcopy(field).refine(Xh, th)
+    plain = copy.deepcopy(field).refine(X, t)
+    c = once.corrections_[0]
+    assert c["samples"] <= len(X) + 2 and c["arc"] == pytest.approx(
+        plain.corrections_[0]["arc"], abs=0.01)
+    np.testing.assert_allclose(once.means_, plain.means_, rtol=0, atol=1e-3)
+
+
 def test_a_path_that_leaves_the_region_is_a_pull():
     field = skill("B")
     X, t = bulge(field, height=0.10, **CASES["B"])

@@ -22,7 +22,8 @@ The law, for a fitted :class:`~drake_flowfield.learning.flowfield.FlowField`:
    the arc ahead of the previous sample's, never backwards). Samples at
    either end where the tip hardly advances along the path (a hand that
    holds it still before letting go: below :data:`STILL_FRACTION` of the
-   median rate) are left out. The
+   median rate, or of the 90th percentile where it holds it still for most of
+   the grasp) are left out. The
    corrected stretch is ``[s_a, s_b] = [s_0, s_n-1]``, and the displacement
    ``delta(s) = x_j - P(s_j)`` interpolated in ``s``, tapered to zero over
    ``margin`` (5 %) of the arc beyond each end by a quintic smoothstep.
@@ -231,7 +232,10 @@ def _moving_span(phase, t):
     least :data:`STILL_FRACTION` of its median rate: a slice (a hand that holds the tip still
     at either end of a correction does not draw the path there)."""
     rate = np.gradient(phase, t) if len(t) > 1 else np.zeros(len(t))
+    # The typical rate of the guided stretch: the median, or, where the hand holds the tip
+    # still for most of the grasp (the median a hold's 0), the 90th percentile.
     median = float(np.median(rate))
+    median = median if median > 0 else float(np.percentile(rate, 90))
     fast = np.flatnonzero(rate >= STILL_FRACTION * median) if median > 0 else np.arange(0)
     return slice(int(fast[0]), int(fast[-1]) + 1) if fast.size else slice(0, 0)
 
