@@ -228,6 +228,8 @@ def _AddLogsAndExports(builder, built: ArmDiagram, log_period):
                 ("scene_graph.query", built.scene_graph.get_query_output_port())]
     if source is not None:
         unlogged.append(("source.desired_WT", source.GetOutputPort("desired_WT")))
+        if source.HasOutputPort("corrections"):           # a CorrectableFlowFieldCommand's
+            unlogged.append(("source.corrections", source.GetOutputPort("corrections")))
     for export, port in unlogged:
         builder.ExportOutput(port, export)
         exported.append(export)
@@ -278,6 +280,9 @@ def BuildArmDiagram(config: ArmDiagramConfig = None, field=None, *,
         measurement(builder, plant.get_state_output_port())
     systems = _AddControl(builder, {"plant": plant, "instance": instance, "frame": frame},
                           config.control, field, measured, source_factory)
+    if "source" in systems and systems["source"].HasInputPort("refining"):
+        # A source that refines its field at the release of a correcting grasp it is told of.
+        builder.ExportInput(systems["source"].GetInputPort("refining"), "source.refining")
     segments = list(config.human.segments)
     hand_frame = config.human.frame if config.human.frame is not None else frame
     if config.human.live is not None:

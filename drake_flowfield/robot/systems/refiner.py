@@ -11,12 +11,15 @@ run with its corrections. :class:`CorrectableFlowFieldCommand` is the
 :class:`~drake_flowfield.robot.systems.FlowFieldCommand` whose ``field``
 input the refiner feeds::
 
-                 +--------------+ field   +--------------------+
-    p_WT --+---->| SkillRefiner |-------->|                    |--> desired_WT, ...
-           |     +--------------+         | FlowFieldCommand   |    (every output of
-           +----------------------------->| (field_input=True) |     FlowFieldCommand)
-    v_WT ---------------------------------->|                    |
-                                          +--------------------+
+                   +--------------+ field   +--------------------+
+    p_WT ----+---->| SkillRefiner |-------->|                    |--> desired_WT, ...
+             |  +->|              |--+      | FlowFieldCommand   |    (every output of
+             |  |  +--------------+  |      | (field_input=True) |     FlowFieldCommand)
+             +--|------------------|------->|                    |
+    v_WT -------|------------------|------->|                    |
+                |                  |        +--------------------+
+    refining ---+   (with          +--> corrections
+                    refining_input=True)
 """
 
 from __future__ import annotations
@@ -65,6 +68,7 @@ class SkillRefiner(LeafSystem):
         - refining (refining_input=True)
         output_ports:
         - field
+        - corrections
 
     Every ``period`` inside a refining grasp ``[t_start, t_end)`` (given as
     ``windows``, or, with ``refining_input``, while the input ``refining`` is
@@ -85,6 +89,8 @@ class SkillRefiner(LeafSystem):
     Output ports
     ------------
     field : (abstract) :class:`HeldField`, for a FlowFieldCommand's ``field`` input.
+    corrections : (abstract) tuple of dict, what each release did so far (as
+        :meth:`corrections` lists them), e.g. for a display.
 
     Parameters
     ----------
@@ -128,6 +134,7 @@ class SkillRefiner(LeafSystem):
         self._held = self.DeclareAbstractState(AbstractValue.Make(HeldField(field)))
         self._log = self.DeclareAbstractState(AbstractValue.Make(()))
         self.DeclareStateOutputPort("field", self._held)
+        self.DeclareStateOutputPort("corrections", self._log)
         if windows or refining_input:
             self.DeclarePeriodicDiscreteUpdateEvent(self._period, 0.0, self.Record)
         if refining_input:
@@ -220,28 +227,35 @@ class SkillRefiner(LeafSystem):
 class CorrectableFlowFieldCommand(Diagram):
     """A :class:`FlowFieldCommand` whose field a :class:`SkillRefiner` serves and refines.
 
-    Same inputs (``p_WT``, ``v_WT``) and outputs as the FlowFieldCommand
-    (see the module's sketch). Parameters: those of FlowFieldCommand, plus
-    ``windows``, the refining grasps' ``(t_start, t_end)`` [s] (the refiner
-    samples the tip every field period).
+    The FlowFieldCommand's inputs (``p_WT``, ``v_WT``) and outputs (see the
+    module's sketch), the refiner's ``corrections`` output and, with
+    ``refining_input``, its ``refining`` input. Parameters: those of
+    FlowFieldCommand, plus ``windows``, the refining grasps' ``(t_start,
+    t_end)`` [s], or ``refining_input=True``: the grasps come from the input
+    ``refining`` (1 while a correcting grasp holds the tip; a live hand's
+    grasp after Correct). The refiner samples the tip every field period.
     """
 
-    def __init__(self, field, period=0.01, *, windows, **kwargs):
+    def __init__(self, field, period=0.01, *, windows=(), refining_input=False, **kwargs):
         Diagram.__init__(self)
         builder = DiagramBuilder()
         self._command = builder.AddSystem(FlowFieldCommand(field, period, field_input=True,
                                                            **kwargs))
         self._command.set_name("flow_field_command")
-        self._refiner = builder.AddSystem(SkillRefiner(field, windows, period))
+        self._refiner = builder.AddSystem(SkillRefiner(field, windows, period,
+                                                       refining_input=refining_input))
         self._refiner.set_name("skill_refiner")
         builder.Connect(self._refiner.GetOutputPort("field"),
                         self._command.GetInputPort("field"))
         builder.ExportInput(self._command.GetInputPort("p_WT"), "p_WT")
         builder.ConnectInput("p_WT", self._refiner.GetInputPort("p_WT"))
         builder.ExportInput(self._command.GetInputPort("v_WT"), "v_WT")
+        if refining_input:
+            builder.ExportInput(self._refiner.GetInputPort("refining"), "refining")
         for i in range(self._command.num_output_ports()):
             port = self._command.get_output_port(i)
             builder.ExportOutput(port, port.get_name())
+        builder.ExportOutput(self._refiner.GetOutputPort("corrections"), "corrections")
         builder.BuildInto(self)
 
     @property
