@@ -1,8 +1,8 @@
 """A person in the loop through Meshcat: the hand's controls and what is drawn live.
 
 :class:`MeshcatHandTeleop` reads the browser's controls (three sliders for
-the hand's target, with keys; Grasp, Release and Stop buttons; a gamepad
-where one is connected) and watches the browser's connection: with no
+the hand's target, with keys; Grasp, Release, Correct and Stop buttons; a
+gamepad where one is connected) and watches the browser's connection: with no
 browser connected the hand lets go. Its ``command`` output drives a
 :class:`~drake_flowfield.robot.systems.LiveHand`. :class:`LiveDisplay` draws
 the hand, its target and the tip's trail and shows the weights' sum and the
@@ -37,16 +37,18 @@ SLIDERS = (("hand x [m]", 0, "KeyS", "KeyW"),
            ("hand z [m]", 2, "ArrowDown", "ArrowUp"))
 #: The buttons: (name, key).
 BUTTONS = {"grasp": ("Grasp (G)", "KeyG"), "release": ("Release (R)", "KeyR"),
-           "stop": ("Stop", "")}
+           "correct": ("Correct (C)", "KeyC"), "stop": ("Stop", "")}
 #: Read-only sliders that show values (a user's drag is overwritten at the next update).
 READOUTS = {"weights": ("sum of weights", 0.0, 2.0),
             "speed": ("speed cmd [m/s]", 0.0, 0.5)}
-#: A gamepad's (standard mapping) buttons: grasp, release.
-GAMEPAD_GRASP, GAMEPAD_RELEASE = 0, 1
+#: A gamepad's (standard mapping) buttons: grasp, release, correct.
+GAMEPAD_GRASP, GAMEPAD_RELEASE, GAMEPAD_CORRECT = 0, 1, 2
+#: The gamepad's buttons by the teleop's names.
+_PAD = {"grasp": GAMEPAD_GRASP, "release": GAMEPAD_RELEASE, "correct": GAMEPAD_CORRECT}
 
 
 class MeshcatHandTeleop(LeafSystem):
-    """The live hand's command from the Meshcat controls; Stop; the connection watch.
+    """The live hand's command from the Meshcat controls; Correct; Stop; the connection watch.
 
     .. pydrake_system::
 
@@ -55,11 +57,14 @@ class MeshcatHandTeleop(LeafSystem):
         - p_WH
         output_ports:
         - command
+        - refining
         - stop
 
-    Every ``period`` it reads the controls into its discrete state
-    ``[target (3), grasp, stop, grasp clicks, release clicks, stop clicks,
-    gamepad grasp, gamepad release, slider values (3)]``:
+    Every ``period`` it reads the controls into its discrete state, in named
+    groups: ``target`` (3) [m], ``sliders`` (3) [m] (their values last seen),
+    ``grasp``, ``armed``, ``refining``, ``stop`` (flags), the click count of
+    each button and the gamepad's buttons last seen (``clicks_<button>``,
+    ``pad_<button>``):
 
     - the target [m] (world frame) follows the sliders (keys move them by
       one step): an axis whose slider moved takes the slider's value; a
@@ -67,14 +72,20 @@ class MeshcatHandTeleop(LeafSystem):
       ``gamepad_speed``, and the sliders show it, rounded to their step;
     - Grasp (a click, its key, or gamepad button 0) sets grasp and moves the
       target (and the sliders) to the grasped point ``p_WH``, so that the
-      hand closes on the point where it is and moves on from there; Release
+      hand closes on the point where it is and moves on from there (a Grasp
+      while holding closes it again where it is: a new grasp); Release
       (or button 1) clears grasp;
+    - Correct (or button 2) arms the next grasp: the grasp that starts
+      after it sets ``refining`` (and disarms) until its release, so the
+      skill it guides is refined then (a SkillRefiner's ``refining``
+      input); the grasp after that is a plain one again;
     - Stop raises ``stop`` (the caller ends the simulation);
     - with no browser connected (Meshcat's ``GetNumActiveConnections()`` is
-      0) grasp is cleared: a lost connection lets go of the arm.
+      0) grasp is cleared: a lost connection lets go of the arm (and ends a
+      correction).
 
-    ``on_message(text)``, if given, is told of grasps, releases, a lost
-    connection and Stop.
+    ``on_message(text)``, if given, is told of grasps, releases, Correct, a
+    lost connection and Stop.
 
     Input ports
     -----------
@@ -83,6 +94,7 @@ class MeshcatHandTeleop(LeafSystem):
     Output ports
     ------------
     command : (4,) ``[target (3) [m], grasp]`` for a LiveHand.
+    refining : (1,) 1.0 while a grasp made after Correct holds the arm.
     stop : (1,) 1.0 once Stop was pressed.
 
     Parameters
@@ -121,15 +133,19 @@ class MeshcatHandTeleop(LeafSystem):
                               float(np.clip(p0[axis], lower[axis], upper[axis])), down, up)
         for name, key in BUTTONS.values():
             meshcat.AddButton(name, key)
-        x0 = np.zeros(13)
-        x0[0:3] = x0[10:13] = self._Sliders()
-        self._state = self.DeclareDiscreteState(x0)
+        sliders = self._Sliders()
+        self._target = self.DeclareDiscreteState(sliders)
+        self._sliders = self.DeclareDiscreteState(sliders)
+        self._flags = {name: self.DeclareDiscreteState(1)
+                       for name in ("grasp", "armed", "refining", "stop")}
+        self._clicks = {key: self.DeclareDiscreteState(1) for key in BUTTONS}
+        self._pad = {key: self.DeclareDiscreteState(1) for key in _PAD}
         self._p_port = self.DeclareVectorInputPort("p_WH", 3)
         self.DeclarePeriodicDiscreteUpdateEvent(self._period, 0.0, self.ReadControls)
         self.DeclareVectorOutputPort("command", 4, self.CalcCommand,
                                      prerequisites_of_calc={self.xd_ticket()})
-        self.DeclareVectorOutputPort("stop", 1, self.CalcStop,
-                                     prerequisites_of_calc={self.xd_ticket()})
+        self.DeclareStateOutputPort("refining", self._flags["refining"])
+        self.DeclareStateOutputPort("stop", self._flags["stop"])
 
     def _Sliders(self) -> np.ndarray:
         return np.array([self._meshcat.GetSliderValue(name) for name, *_ in SLIDERS])
@@ -141,63 +157,80 @@ class MeshcatHandTeleop(LeafSystem):
             self._meshcat.SetSliderValue(name, float(value))
         return self._Sliders()
 
-    def _Gamepad(self, x, connected):
-        """The gamepad's stick motion of the target [m] over one period, and its button
-        edges (grasp, release); zeros without a gamepad or a browser (Meshcat keeps the
-        last state a browser sent)."""
+    def _Gamepad(self, connected):
+        """The gamepad's stick motion of the target [m] over one period, and its buttons
+        (name -> held); zeros without a gamepad or a browser (Meshcat keeps the last state
+        a browser sent)."""
         pad = self._meshcat.GetGamepad()
         if pad.index is None or not connected:
-            return np.zeros(3), False, False
+            return np.zeros(3), {key: False for key in _PAD}
         axes = list(pad.axes) + [0.0] * 4
-        buttons = list(pad.button_values) + [0.0] * 2
+        buttons = list(pad.button_values) + [0.0] * (max(_PAD.values()) + 1)
         stick = np.array([-axes[3], -axes[0], -axes[1]])
         stick[np.abs(stick) < 0.1] = 0.0           # dead zone
-        grasp, release = buttons[GAMEPAD_GRASP] > 0.5, buttons[GAMEPAD_RELEASE] > 0.5
-        edges = (grasp and x[8] < 0.5, release and x[9] < 0.5)
-        x[8], x[9] = float(grasp), float(release)
-        return stick * self._pad_speed * self._period, edges[0], edges[1]
+        held = {key: buttons[i] > 0.5 for key, i in _PAD.items()}
+        return stick * self._pad_speed * self._period, held
 
     def ReadControls(self, context, discrete_state):
         """Read the controls and the connection into the state."""
-        x = context.get_discrete_state(self._state).get_value().copy()
-        meshcat = self._meshcat
-        clicks = [meshcat.GetButtonClicks(BUTTONS[k][0]) for k in ("grasp", "release", "stop")]
-        grasp_click, release_click, stop_click = (c > x[i] for c, i in zip(clicks, (5, 6, 7)))
-        x[5:8] = clicks
+        meshcat, t = self._meshcat, context.get_time()
+
+        def get(index):
+            return context.get_discrete_state(index).get_value()
+
+        def put(index, value):
+            discrete_state.get_mutable_vector(index).SetFromVector(np.atleast_1d(value))
+        flag = {name: bool(get(index)[0] > 0.5) for name, index in self._flags.items()}
+        pressed = {}
+        for key, index in self._clicks.items():
+            clicks = meshcat.GetButtonClicks(BUTTONS[key][0])
+            pressed[key] = clicks > get(index)[0]
+            put(index, clicks)
         connected = meshcat.GetNumActiveConnections() > 0
-        motion, pad_grasp, pad_release = self._Gamepad(x, connected)
+        motion, held = self._Gamepad(connected)
+        for key, index in self._pad.items():          # a gamepad button's press: its edge
+            pressed[key] = pressed[key] or (held[key] and get(index)[0] < 0.5)
+            put(index, float(held[key]))
         # A slider that a person moved gives its axis of the target; the others keep the
         # target's own value, which the sliders show rounded to their step.
         sliders = self._Sliders()
-        target = np.where(sliders != x[10:13], sliders, x[0:3])
+        target = np.where(sliders != get(self._sliders), sliders, get(self._target))
         if np.any(motion):
             target = np.clip(target + motion, self._lower, self._upper)
             sliders = self._SetSliders(target)
-        if grasp_click or pad_grasp:
+        if pressed["correct"]:
+            flag["armed"] = True
+            self._notify(f"Correct at t = {t:.2f} s: the next grasp corrects the skill")
+        if pressed["grasp"]:
             p_WH = self._p_port.Eval(context)
             if np.all(np.isfinite(p_WH)):
                 target = np.clip(p_WH, self._lower, self._upper)
                 sliders = self._SetSliders(target)
-                x[3] = 1.0
-                self._notify(f"grasp at t = {context.get_time():.2f} s")
-        if (release_click or pad_release) and x[3] > 0.5:
-            x[3] = 0.0
-            self._notify(f"release at t = {context.get_time():.2f} s")
-        if x[3] > 0.5 and not connected:
-            x[3] = 0.0
-            self._notify(f"no browser connected at t = {context.get_time():.2f} s: the hand "
-                         "lets go")
-        if stop_click and x[4] < 0.5:
-            x[4] = 1.0
-            self._notify(f"Stop at t = {context.get_time():.2f} s")
-        x[0:3], x[10:13] = target, sliders
-        discrete_state.get_mutable_vector(self._state).SetFromVector(x)
+                flag["grasp"] = True
+                if flag["armed"]:
+                    flag["armed"], flag["refining"] = False, True
+                self._notify(f"grasp at t = {t:.2f} s" + (
+                    ", a correction: guide the tip along the skill" if flag["refining"]
+                    else ""))
+        if pressed["release"] and flag["grasp"]:
+            flag["grasp"] = False
+            self._notify(f"release at t = {t:.2f} s")
+        if flag["grasp"] and not connected:
+            flag["grasp"] = False
+            self._notify(f"no browser connected at t = {t:.2f} s: the hand lets go")
+        flag["refining"] = flag["refining"] and flag["grasp"]
+        if pressed["stop"] and not flag["stop"]:
+            flag["stop"] = True
+            self._notify(f"Stop at t = {t:.2f} s")
+        put(self._target, target)
+        put(self._sliders, sliders)
+        for name, index in self._flags.items():
+            put(index, float(flag[name]))
 
     def CalcCommand(self, context, output: BasicVector):
-        output.SetFromVector(context.get_discrete_state(self._state).get_value()[0:4])
-
-    def CalcStop(self, context, output: BasicVector):
-        output.SetFromVector([context.get_discrete_state(self._state).GetAtIndex(4)])
+        output.SetFromVector(np.concatenate([
+            context.get_discrete_state(self._target).get_value(),
+            context.get_discrete_state(self._flags["grasp"]).get_value()]))
 
 
 #: Colours of the drawing.
