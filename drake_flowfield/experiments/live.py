@@ -7,18 +7,24 @@ from Meshcat's controls by a :class:`~drake_flowfield.robot.live.MeshcatHandTele
 (:mod:`drake_flowfield.robot.live`). The closed loop is the scenario's own
 (:func:`~drake_flowfield.experiments.runs.scenario_diagram`, so every
 controller option of a scenario applies), with the speed bound on: a scenario
-with ``max_speed: 0`` (unbounded) gets :data:`LIVE_MAX_SPEED`. The diagram::
+with ``max_speed: 0`` (unbounded) gets :data:`LIVE_MAX_SPEED`. Its source is a
+:class:`~drake_flowfield.robot.systems.refiner.CorrectableFlowFieldCommand`:
+the grasp after the Correct button is a correction, and at its release the
+skill it guided is refined and the run goes on with it. The diagram::
 
     [arm diagram of the scenario] --human.p_WH--> MeshcatHandTeleop --command--> human.command
+    MeshcatHandTeleop --refining--> source.refining (the SkillRefiner), CorrectionDisplay
     [arm diagram] --scene_graph.query--> MeshcatVisualizer
     [arm diagram] --tip, desired, weights, hand--> LiveDisplay
+    [arm diagram] --tip_true.p_WT, source.corrections--> CorrectionDisplay
 
 It runs paced to real time (Drake's ``Simulator`` with a target realtime
 rate) from the moment a browser connects, in chunks of :data:`CHUNK`
 simulated seconds, until Stop, Ctrl-C (SIGINT or SIGTERM) or ``duration``;
 then the run's log is written as ``run`` writes it
 (:func:`~drake_flowfield.experiments.runs.write_run`), with the hand's
-position and grasp flag added (:data:`LIVE_EXTRA_KEYS`).
+position and grasp flag added (:data:`LIVE_EXTRA_KEYS`), and each skill a
+correction refined as ``<skill>_refined.json``.
 """
 
 from __future__ import annotations
@@ -136,8 +142,11 @@ class LiveLoop:
         The root context, the arm at ``q0``.
     teleop : MeshcatHandTeleop
     display : LiveDisplay
+    corrections : CorrectionDisplay
+    refiner : SkillRefiner
+        The source's, which refines the field at each correcting grasp's release.
     field : FlowField
-        The pooled field (unbounded).
+        The pooled field (unbounded), as it was before any correction.
     meshcat : Meshcat
     p_start : ndarray, shape (3,)
         The tip's initial position [m].
@@ -148,6 +157,8 @@ class LiveLoop:
     context: object
     teleop: object
     display: object
+    corrections: object
+    refiner: object
     field: object
     meshcat: object
     p_start: np.ndarray
@@ -165,7 +176,8 @@ def build_live_loop(cfg: ScenarioConfig, skills: dict, demos_by_skill: dict, mes
     demos_by_skill : dict of str -> list of ndarray (T_i, 3)
     meshcat : Meshcat
     on_message : callable, optional
-        Told of grasps, releases, a lost connection, Stop (one line each).
+        Told of grasps, releases, Correct, what a correction's release did, a lost
+        connection, Stop (one line each).
     """
     from pydrake.geometry import MeshcatVisualizer, MeshcatVisualizerParams
     from pydrake.systems.framework import DiagramBuilder
@@ -173,6 +185,7 @@ def build_live_loop(cfg: ScenarioConfig, skills: dict, demos_by_skill: dict, mes
     from drake_flowfield.experiments.runs import scenario_diagram
     from drake_flowfield.robot.arm import WAM_BOARD
     from drake_flowfield.robot.live import LiveDisplay, MeshcatHandTeleop, draw_skills
+    from drake_flowfield.robot.live_correction import CorrectionDisplay
 
     built, field, q0 = scenario_diagram(cfg, skills, demos_by_skill, live_hand=dict(LIVE_HAND))
     plant = built.plant
@@ -195,6 +208,13 @@ def build_live_loop(cfg: ScenarioConfig, skills: dict, demos_by_skill: dict, mes
                          ("grasping", "human.grasping")):
         builder.Connect(arm.GetOutputPort(export), display.GetInputPort(name))
     builder.Connect(teleop.GetOutputPort("command"), display.GetInputPort("command"))
+    builder.Connect(teleop.GetOutputPort("refining"), arm.GetInputPort("source.refining"))
+    corrections = builder.AddSystem(CorrectionDisplay(meshcat, on_message=on_message))
+    corrections.set_name("correction_display")
+    builder.Connect(arm.GetOutputPort("tip_true.p_WT"), corrections.GetInputPort("p_WT"))
+    builder.Connect(teleop.GetOutputPort("refining"), corrections.GetInputPort("refining"))
+    builder.Connect(arm.GetOutputPort("source.corrections"),
+                    corrections.GetInputPort("corrections"))
     MeshcatVisualizer.AddToBuilder(builder, arm.GetOutputPort("scene_graph.query"), meshcat,
                                    MeshcatVisualizerParams(publish_period=VISUALIZER_PERIOD))
     diagram = builder.Build()
@@ -209,12 +229,28 @@ def build_live_loop(cfg: ScenarioConfig, skills: dict, demos_by_skill: dict, mes
     center = np.mean(np.vstack([np.vstack(d) for d in demos_by_skill.values()]), axis=0)
     meshcat.SetCameraPose(center + CAMERA_FROM_CENTER, center + CAMERA_TARGET_FROM_CENTER)
     return LiveLoop(diagram=diagram, built=built, context=context, teleop=teleop,
-                    display=display, field=field, meshcat=meshcat, p_start=p_start)
+                    display=display, corrections=corrections,
+                    refiner=built.systems["source"].refiner, field=field, meshcat=meshcat,
+                    p_start=p_start)
+
+
+def live_logs(loop: LiveLoop, context) -> dict:
+    """The logs of a live run in ``context`` (the root context), as
+    :func:`~drake_flowfield.experiments.runs.run_scenario` returns a run's: the loggers'
+    arrays, ``corrections`` (what each correcting grasp's release did) and
+    ``refined_field`` (the pooled field as the run left it)."""
+    from drake_flowfield.robot.diagram import read_logs
+    from drake_flowfield.robot.systems.refiner import flow_field_of
+
+    logs = read_logs(loop.built, context)
+    logs["corrections"] = loop.refiner.corrections(context)
+    logs["refined_field"] = flow_field_of(loop.refiner.held_field(context))
+    return logs
 
 
 @dataclasses.dataclass
 class LiveResult:
-    """How a live run ended: ``logs`` (as :func:`~drake_flowfield.robot.diagram.read_logs`),
+    """How a live run ended: ``logs`` (as :func:`live_logs`),
     ``reason`` (``"stop"``, ``"interrupt"``, ``"duration"``), the simulated time [s] and
     the achieved realtime rate over the run."""
 
@@ -252,8 +288,6 @@ def run_live(loop: LiveLoop, *, realtime_rate=1.0, duration=None, wait=True,
         rate panel is given the same rate.
     """
     from pydrake.systems.analysis import Simulator
-
-    from drake_flowfield.robot.diagram import read_logs
 
     simulator = Simulator(loop.diagram, loop.context)
     simulator.set_target_realtime_rate(realtime_rate)
@@ -303,7 +337,7 @@ def run_live(loop: LiveLoop, *, realtime_rate=1.0, duration=None, wait=True,
         if status is not None:
             status(t, shown_rate)
     rate = (context.get_time() - start[0]) / max(time.perf_counter() - start[1], 1e-9)
-    return LiveResult(logs=read_logs(loop.built, context), reason=reason,
+    return LiveResult(logs=live_logs(loop, context), reason=reason,
                       sim_time=context.get_time(), realtime_rate=rate)
 
 
@@ -331,14 +365,20 @@ class _Interrupts:
 
 
 def _summary(logs) -> str:
-    """One line on a live run's log: the grasps, the hand force, the commanded speed."""
+    """One line on a live run's log: the grasps, the hand force, the commanded speed, the
+    corrections."""
     grasping = logs["grasping"][:, 0] > 0.5
     grasps = int(np.sum(np.diff(grasping.astype(int)) > 0) + grasping[0])
     held = float(np.sum(grasping)) * LOG_PERIOD
     force = float(np.max(np.linalg.norm(logs["f_human"], axis=1)))
     speed = float(np.max(np.linalg.norm(logs["v_WT_desired"], axis=1)))
+    kinds = [c["kind"] for c in logs.get("corrections", ())]
+    corrected = sorted({c["skill"] for c in logs.get("corrections", ())
+                        if c["kind"] == "correction"})
+    fixes = (f"; {kinds.count('correction')} corrections ({', '.join(corrected) or 'none'}), "
+             f"{kinds.count('pull')} pulls, {kinds.count('refused')} refused") if kinds else ""
     return (f"{grasps} grasps, {held:.1f} s held, peak hand force {force:.1f} N, peak commanded "
-            f"speed {speed:.3f} m/s")
+            f"speed {speed:.3f} m/s" + fixes)
 
 
 def main_live(cfg: ScenarioConfig, out: Path, meshcat=None, *, duration=None, wait=True,
@@ -374,24 +414,31 @@ def main_live(cfg: ScenarioConfig, out: Path, meshcat=None, *, duration=None, wa
     for s in cfg.skills:
         if not s.file:
             skills[s.name].save(out / f"skill_{s.name}_{cfg.weighting}.json")
-    loop = build_live_loop(cfg, skills, demos_by_skill, meshcat, on_message=progress)
+
+    def tell(text):                         # the terminal, and the page's last event
+        progress(text)
+        page.note(text)
+    loop = build_live_loop(cfg, skills, demos_by_skill, meshcat, on_message=tell)
     progress(f"skills {', '.join(s.name for s in cfg.skills)}, {cfg.weighting} weights, "
              f"{loop.field.n_components_} regions; speed bound {cfg.max_speed:g} m/s; torque "
              f"loop {cfg.torque_period * 1e3:g} ms, field {cfg.field_period * 1e3:g} ms, "
              f"plant step {cfg.time_step * 1e3:g} ms")
     progress(f"ready at {url}: sliders and keys move the hand's target (S/W: x, arrows: y "
-             "and z), G grasps, R releases, Stop ends; Ctrl-C here ends too")
+             "and z), G grasps, R releases, C makes the next grasp a correction, Stop ends; "
+             "Ctrl-C here ends too")
     try:
-        return _run_and_write(cfg, out, meshcat, page, loop, demos_by_skill, progress, html,
-                              realtime_rate=realtime_rate, duration=duration, wait=wait,
+        return _run_and_write(cfg, out, meshcat, page, loop, skills, demos_by_skill, progress,
+                              html, realtime_rate=realtime_rate, duration=duration, wait=wait,
                               report_period=report_period)
     finally:
         page.close()
 
 
-def _run_and_write(cfg, out, meshcat, page, loop, demos_by_skill, progress, html, **run):
-    """Run, tell the page how the run ended and what was written, write the run file."""
-    from drake_flowfield.experiments.runs import write_replay, write_run
+def _run_and_write(cfg, out, meshcat, page, loop, skills, demos_by_skill, progress, html,
+                   **run):
+    """Run, tell the page how the run ended and what was written, write the run file and
+    each skill a correction refined (``<skill>_refined.json``)."""
+    from drake_flowfield.experiments.runs import refined_skills, write_replay, write_run
 
     page.update("waiting", "waiting for a browser to connect (the simulation starts then)")
     with _Interrupts() as interrupts:
@@ -410,9 +457,13 @@ def _run_and_write(cfg, out, meshcat, page, loop, demos_by_skill, progress, html
         _let_the_page_read(meshcat, page)
         return 0
     path = write_run(out, cfg, logs, extra=LIVE_EXTRA_KEYS)
-    page.update("ended", f"The run is over: {ended}. Its file: {path}. You can close this "
-                         "page.", result.sim_time, result.realtime_rate)
-    progress(f"wrote {path}")
+    written = [path] + [skill.save(out / f"{name}_refined.json")
+                        for name, skill in refined_skills(cfg, skills, logs).items()]
+    page.update("ended", f"The run is over: {ended}. Its file: {path}" + "".join(
+        f"; {p.name}" for p in written[1:]) + ". You can close this page.", result.sim_time,
+        result.realtime_rate)
+    for p in written:
+        progress(f"wrote {p}")
     progress(_summary(logs))
     if html:
         replay = write_replay(out, f"{cfg.name}_{cfg.weighting}", logs, demos_by_skill,

@@ -168,7 +168,10 @@ def scenario_diagram(cfg: ScenarioConfig, skills: dict, demos_by_skill: dict, *,
     live_hand : dict, optional
         A live hand with these :class:`~drake_flowfield.robot.systems.LiveHand`
         keyword arguments instead of the scenario's scripted grasps and pushes
-        (the diagram's input ``human.command`` then drives it).
+        (the diagram's input ``human.command`` then drives it), and a
+        :class:`~drake_flowfield.robot.systems.refiner.CorrectableFlowFieldCommand`
+        as the source, whose grasps come from the input ``source.refining`` (1 while
+        a correcting grasp holds the tip).
 
     Returns
     -------
@@ -202,10 +205,13 @@ def scenario_diagram(cfg: ScenarioConfig, skills: dict, demos_by_skill: dict, *,
                    controller=controller, log_period=LOG_PERIOD, covariance_gains=gains,
                    live_hand=live_hand, source=source_options(cfg),
                    max_speed=cfg.max_speed or 0.0)
-    windows = refine_windows(cfg) if live_hand is None else []
+    if live_hand is not None:           # a live hand's grasp after Correct is a correction
+        return _correctable_diagram(commanded, model, tip_frame, options,
+                                    refining_input=True), field, q0
+    windows = refine_windows(cfg)
     if not windows:
         return MakeArmDiagram(commanded, model, tip_frame, **options), field, q0
-    return _correctable_diagram(commanded, model, tip_frame, windows, options), field, q0
+    return _correctable_diagram(commanded, model, tip_frame, options, windows=windows), field, q0
 
 
 def refine_windows(cfg: ScenarioConfig) -> list:
@@ -213,10 +219,12 @@ def refine_windows(cfg: ScenarioConfig) -> list:
     return [(g.t_start, g.t_end) for g in cfg.grasps if g.refine]
 
 
-def _correctable_diagram(commanded, model, tip_frame, windows, options):
+def _correctable_diagram(commanded, model, tip_frame, options, **refiner):
     """:func:`~drake_flowfield.robot.diagram.MakeArmDiagram`'s diagram with a
     :class:`~drake_flowfield.robot.systems.refiner.CorrectableFlowFieldCommand` as its
-    source (the same keywords, mapped as MakeArmDiagram maps them)."""
+    source (the same keywords, mapped as MakeArmDiagram maps them; ``refiner``: its
+    ``windows`` or ``refining_input=True``, whose input the diagram exports as
+    ``source.refining``)."""
     from functools import partial
 
     from drake_flowfield.robot.diagram import BuildArmDiagram
@@ -232,10 +240,10 @@ def _correctable_diagram(commanded, model, tip_frame, windows, options):
                               controller=dict(o["controller"]),
                               covariance_gains=o["covariance_gains"],
                               max_speed=o["max_speed"]),
-        human=HumanConfig(segments=tuple(o["segments"])),
+        human=HumanConfig(segments=tuple(o["segments"]), live=o["live_hand"]),
         log_period=o["log_period"])
     return BuildArmDiagram(config, commanded,
-                           source_factory=partial(CorrectableFlowFieldCommand, windows=windows))
+                           source_factory=partial(CorrectableFlowFieldCommand, **refiner))
 
 
 def run_scenario(cfg: ScenarioConfig, skills: dict, demos_by_skill: dict, *,

@@ -1,9 +1,11 @@
 """The live run's page: Drake's Meshcat page that explains itself.
 
 :class:`LivePage` serves, on a port of its own, Drake's own Meshcat page
-(``meshcat.html`` and ``meshcat.js`` of the pydrake wheel) with four changes: the controls panel starts open; a help box lists the
-keys and the gamepad mapping of :mod:`drake_flowfield.robot.live`'s controls;
-a status line shows the simulated time and the achieved realtime rate; and when
+(``meshcat.html`` and ``meshcat.js`` of the pydrake wheel) with five changes: the
+controls panel starts open; a help box lists the keys and the gamepad mapping of
+:mod:`drake_flowfield.robot.live`'s controls; a status line shows the simulated
+time and the achieved realtime rate; a line below it the run's last event (a
+grasp, Correct, what a correction's release did: :meth:`LivePage.note`); and when
 the run ends the page says so, how it ended and what was written, instead of
 "No connection to server". The page polls ``/status`` (JSON) every
 :data:`POLL_PERIOD`; :meth:`LivePage.update` sets what it shows.
@@ -19,14 +21,16 @@ import json
 import threading
 from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 
-from drake_flowfield.robot.live import BUTTONS, GAMEPAD_GRASP, GAMEPAD_RELEASE, SLIDERS
+from drake_flowfield.robot.live import (BUTTONS, GAMEPAD_CORRECT, GAMEPAD_GRASP,
+                                        GAMEPAD_RELEASE, SLIDERS)
 
 __all__ = ["POLL_PERIOD", "LivePage", "help_lines", "page_html"]
 
 #: How often the page asks for the status [s].
 POLL_PERIOD = 0.5
 
-_KEY_NAMES = {"KeyS": "S", "KeyW": "W", "KeyG": "G", "KeyR": "R", "ArrowLeft": "←",
+_KEY_NAMES = {"KeyS": "S", "KeyW": "W", "KeyG": "G", "KeyR": "R", "KeyC": "C",
+              "ArrowLeft": "←",
               "ArrowRight": "→", "ArrowUp": "↑", "ArrowDown": "↓"}
 
 
@@ -37,16 +41,19 @@ def help_lines(step: float = 0.005, gamepad_speed: float = 0.2) -> list:
         lines.append(f"{_KEY_NAMES.get(down, down)} / {_KEY_NAMES.get(up, up)}: the target's "
                      f"{name.split()[1]} - / + {step * 1000:g} mm a press (or its slider "
                      f"{name!r})")
-    for key in ("grasp", "release", "stop"):
+    for key in ("grasp", "release", "correct", "stop"):
         name, code = BUTTONS[key]
         how = f"{_KEY_NAMES.get(code, code)} or " if code else ""
         lines.append(f"{how}the button {name}: " + {
             "grasp": "the hand closes on the pen tip where it is",
             "release": "the hand lets go",
+            "correct": "the next grasp corrects the skill: guide the tip along a better "
+                       "stretch of it, release, and the skill is refined there (a grasp "
+                       "that leaves the skill's region is a pull and changes nothing)",
             "stop": "ends the run and writes its file"}[key])
     lines.append(f"Gamepad: left stick moves the target in y and z, right stick in x (up to "
                  f"{gamepad_speed:g} m/s); button {GAMEPAD_GRASP} grasps, button "
-                 f"{GAMEPAD_RELEASE} releases")
+                 f"{GAMEPAD_RELEASE} releases, button {GAMEPAD_CORRECT} is Correct")
     lines.append("With no browser connected the hand lets go.")
     return lines
 
@@ -56,6 +63,7 @@ _INJECT = """
   <b>drake-flowfield live</b>: you are the hand.
   <ul>%(help)s</ul>
   <div id="live-status">waiting for the simulation</div>
+  <div id="live-note"></div>
 </div>
 <style>
   #live-help { position: fixed; left: 8px; bottom: 8px; max-width: 32em; z-index: 10;
@@ -63,6 +71,7 @@ _INJECT = """
     border-radius: 4px; }
   #live-help ul { margin: 4px 0; padding-left: 1.2em; }
   #live-status { font-weight: bold; }
+  #live-note { color: #1a5e2a; }
   #status-message.live-ended { background: #ffe9b0; color: #222; }
 </style>
 <script>
@@ -78,6 +87,7 @@ _INJECT = """
       } else {
         line.textContent = status.message;
       }
+      document.getElementById("live-note").textContent = status.note || "";
       if (status.state === "ended") {
         do_reconnect = false;
         status_dom.textContent = status.message;
@@ -146,7 +156,7 @@ class LivePage:
         self._script = _drake_file("meshcat.js")
         self._icon = _drake_file("meshcat.ico")
         self._status = {"state": "waiting", "message": "waiting for the simulation to start",
-                        "sim_time": 0.0, "realtime_rate": 0.0}
+                        "sim_time": 0.0, "realtime_rate": 0.0, "note": ""}
         self._lock = threading.Lock()
         self._ended_read = threading.Event()
         page = self
@@ -202,10 +212,18 @@ class LivePage:
 
     def update(self, state: str, message: str = "", sim_time: float = 0.0,
                realtime_rate: float = 0.0):
-        """What the page shows: ``state`` is ``waiting``, ``running`` or ``ended``."""
+        """What the page shows: ``state`` is ``waiting``, ``running`` or ``ended`` (the
+        note stays)."""
         with self._lock:
             self._status = {"state": state, "message": message, "sim_time": float(sim_time),
-                            "realtime_rate": float(realtime_rate)}
+                            "realtime_rate": float(realtime_rate),
+                            "note": self._status["note"]}
+
+    def note(self, text: str):
+        """The run's last event, shown below the status (e.g. "corrected B over arc
+        0.62-0.88, up to 17.7 mm")."""
+        with self._lock:
+            self._status = dict(self._status, note=str(text))
 
     def wait_read(self, timeout: float) -> bool:
         """Wait until a browser has read the ``ended`` status, at most ``timeout`` [s];
