@@ -189,3 +189,183 @@ def test_the_live_page_serves_meshcat_with_its_help_and_status():
         assert status["state"] == "ended" and page.wait_read(0.01)
     finally:
         page.close()
+
+
+# ------------------------------------------------------------------ Correct
+def _connected_meshcat():
+    """Drake's Meshcat that reports a browser connected (``connections``, default 1), so a
+    grasp holds without one; buttons are clicked as a browser's message would click them."""
+    from pydrake.geometry import Meshcat
+
+    class Connected(Meshcat):
+        connections = 1
+
+        def GetNumActiveConnections(self):
+            return self.connections
+    return Connected(0)
+
+
+def _click(meshcat, key):
+    """A click of the button ``key`` of BUTTONS, as the browser sends it."""
+    import msgpack
+
+    from drake_flowfield.robot.live import BUTTONS
+
+    meshcat._InjectWebsocketMessage(msgpack.packb({"type": "button",
+                                                   "name": BUTTONS[key][0]}))
+
+
+def test_the_teleop_refines_only_the_grasp_after_correct():
+    from pydrake.systems.analysis import Simulator
+
+    from drake_flowfield.robot.live import MeshcatHandTeleop
+
+    meshcat = _connected_meshcat()
+    messages = []
+    teleop = MeshcatHandTeleop(meshcat, [0.6, 0.0, 0.5], [0.3, -0.4, 0.1], [0.8, 0.4, 0.9],
+                               on_message=messages.append)
+    simulator = Simulator(teleop)
+    context = simulator.get_mutable_context()
+    teleop.GetInputPort("p_WH").FixValue(context, [0.7, 0.1, 0.45])
+    simulator.Initialize()
+
+    def after(*keys):
+        """(grasp, refining) one teleop period after clicking ``keys``."""
+        for key in keys:
+            _click(meshcat, key)
+        simulator.AdvanceTo(context.get_time() + 0.02)
+        return (teleop.GetOutputPort("command").Eval(context)[3],
+                teleop.GetOutputPort("refining").Eval(context)[0])
+    assert after() == (0.0, 0.0)
+    assert after("grasp") == (1.0, 0.0)                 # a plain grasp
+    assert after("release") == (0.0, 0.0)
+    assert after("correct") == (0.0, 0.0)               # armed: nothing held yet
+    assert after() == (0.0, 0.0)
+    assert after("grasp") == (1.0, 1.0)                 # the grasp after Correct
+    assert after() == (1.0, 1.0)
+    assert after("grasp") == (1.0, 1.0)                 # closing again: the same correction
+    assert after("release") == (0.0, 0.0)               # ends at the release
+    assert after("grasp") == (1.0, 0.0)                 # the next grasp is a plain one
+    assert after("release") == (0.0, 0.0)
+    # Correct while a plain grasp holds: Grasp again (the hand closes where it is) corrects.
+    assert after("grasp") == (1.0, 0.0)
+    assert after("correct") == (1.0, 0.0)
+    assert after("grasp") == (1.0, 1.0)
+    meshcat.connections = 0                             # a lost browser lets go, and ends it
+    assert after() == (0.0, 0.0)
+    assert sum("Correct at" in m for m in messages) == 2
+    assert sum(m.endswith("a correction: guide the tip along the skill") for m in messages) == 3
+
+
+def _bulged(path, s, u0, u, height):
+    """The point at arc fraction ``u`` of a path (M, 3) [m] of arc length ``s`` (M,) [m],
+    raised in z by a hump ``height`` [m] high from ``u0`` to 80 % of the way to the end."""
+    p = path[min(int(np.searchsorted(s, u * s[-1])), len(path) - 1)].copy()
+    p[2] += height * np.sin(np.pi * min((u - u0) / (0.8 * (1.0 - u0)), 1.0)) ** 2
+    return p
+
+
+def test_a_live_correction_refines_the_skill_and_a_pull_leaves_it(line_scenario, tmp_path):
+    """The line's arch, live: Correct, a grasp while it draws, the hand guides the tip 2 cm
+    above the rest of the arch, release: the skill is refined and the arm goes on with it.
+    Then a correction that lifts the tip 8 cm out of the region: a pull, nothing changed.
+    Then a plain grasp."""
+    from pydrake.systems.analysis import Simulator
+
+    from drake_flowfield.experiments._jobs import Progress
+    from drake_flowfield.experiments.live import build_live_loop, live_logs
+    from drake_flowfield.experiments.runs import refined_skills
+    from drake_flowfield.experiments.teaching import teach_and_learn
+    from drake_flowfield.learning.refine import own_path
+    from drake_flowfield.robot.live import SLIDERS
+    from drake_flowfield.robot.systems.refiner import flow_field_of
+
+    cfg = live_scenario(load_scenario(line_scenario))
+    demos, per_scheme = teach_and_learn(cfg, tmp_path, Progress(), jobs=1)
+    skills = per_scheme[cfg.weighting]
+    meshcat, messages = _connected_meshcat(), []
+    loop = build_live_loop(cfg, skills, demos, meshcat, on_message=messages.append)
+    simulator = Simulator(loop.diagram, loop.context)
+    simulator.Initialize()
+    context = simulator.get_context()
+    refining = loop.teleop.GetOutputPort("refining")
+    teleop_context = loop.teleop.GetMyContextFromRoot(context)
+
+    def run(dt):
+        simulator.AdvanceTo(context.get_time() + dt)
+
+    def target(p):
+        for (name, *_), value in zip(SLIDERS, p):
+            meshcat.SetSliderValue(name, float(value))
+
+    def tip():
+        return loop.built.tip_frame.CalcPoseInWorld(loop.built.plant.GetMyContextFromRoot(
+            context)).translation().copy()
+    L = skills["L"]
+    P, s = own_path(L, 0)
+    # The correction: Correct, then a grasp while the arch is drawn; the hand traces the
+    # rest of the arch 2 cm higher (its middle), 0.1 s a waypoint, holds, lets go.
+    _click(meshcat, "correct")
+    run(0.4)
+    assert refining.Eval(teleop_context)[0] == 0.0      # armed; no grasp yet
+    _click(meshcat, "grasp")
+    run(0.04)
+    assert refining.Eval(teleop_context)[0] == 1.0
+    u0 = s[np.argmin(np.linalg.norm(P - tip(), axis=1))] / s[-1]
+    for u in np.linspace(u0, 1.0, 9)[1:]:
+        target(_bulged(P, s, u0, u, 0.02))
+        run(0.1)
+    run(0.3)
+    _click(meshcat, "release")
+    run(0.04)
+    t_release = context.get_time()
+    assert refining.Eval(teleop_context)[0] == 0.0
+    run(0.1)
+    (c,) = loop.refiner.corrections(context)
+    print(f"grasped at arc {u0:.2f}: {c}")
+    assert c["kind"] == "correction" and c["skill"] == "L"
+    assert c["t"][0] == pytest.approx(0.42, abs=0.02)
+    assert c["t"][1] == pytest.approx(t_release - 0.02, abs=0.03)
+    assert c["arc"][0] == pytest.approx(u0, abs=0.1) and c["arc"][1] > 0.9
+    assert 0.004 < c["max_shift"] < 0.02                # [m] the hand's 2 cm, not all followed
+    refined = flow_field_of(loop.refiner.held_field(context))
+    moved = np.linalg.norm(refined.means_ - L.means_, axis=1)
+    kept = np.setdiff1d(np.arange(L.n_components_), c["components"])
+    print(f"components moved [mm]: {np.round(moved * 1e3, 1)}; untouched: {kept}")
+    assert len(kept) >= 2 and np.all(moved[kept] == 0.0)        # before the grasp
+    assert moved.max() > 0.008                          # the middle of the arch, raised
+    assert messages[-1].startswith(f"corrected L over arc {c['arc'][0]:.2f}-"
+                                   f"{c['arc'][1]:.2f}, up to {c['max_shift'] * 1e3:.1f} mm")
+    drawn = loop.corrections.drawn(context)
+    assert drawn["grasps"] == 1 and drawn["outcome"] == "correction"
+    assert len(drawn["path"]) > 20 and np.ptp(drawn["path"][:, 1]) > 0.05
+    # No stop: released, the arm goes on with the refined field to the skill's end.
+    run(1.5)
+    np.testing.assert_allclose(tip(), P[-1], atol=0.005)
+    # The pull: Correct, grasp at rest, lift 8 cm, release: the field is left as it was.
+    _click(meshcat, "correct")
+    run(0.04)
+    _click(meshcat, "grasp")
+    run(0.1)
+    target(tip() + [0.0, 0.0, 0.08])
+    run(0.6)
+    _click(meshcat, "release")
+    run(0.1)
+    first, pull = loop.refiner.corrections(context)
+    assert first == c and pull["kind"] == "pull"
+    assert flow_field_of(loop.refiner.held_field(context)) is refined
+    assert messages[-1].startswith("a pull, not a correction (grasp ") and \
+        messages[-1].endswith("the grasp left the skill's region; the skill is unchanged")
+    assert loop.corrections.drawn(context)["outcome"] == "pull"
+    # And the next grasp is a plain one: no refining, no release for the refiner.
+    _click(meshcat, "grasp")
+    run(0.1)
+    assert refining.Eval(teleop_context)[0] == 0.0
+    _click(meshcat, "release")
+    run(0.1)
+    assert len(loop.refiner.corrections(context)) == 2
+    logs = live_logs(loop, context)
+    assert [e["kind"] for e in logs["corrections"]] == ["correction", "pull"]
+    (name, new), = refined_skills(cfg, skills, logs).items()
+    assert name == "L"
+    np.testing.assert_array_equal(new.means_, refined.means_)

@@ -89,3 +89,26 @@ def test_the_refiner_declares_what_it_documents():
                           (SkillRefiner(field, refining_input=True), ("refining_input=True",))):
         want_in = {name for name, cond in inputs.items() if cond is None or cond in given}
         assert declared(system) == (want_in, set(outputs))
+
+
+def test_the_refiner_and_the_live_systems_declare_what_they_document():
+    from pydrake.geometry import Meshcat
+
+    from drake_flowfield.robot.live import LiveDisplay, MeshcatHandTeleop
+    from drake_flowfield.robot.live_correction import CorrectionDisplay
+    from drake_flowfield.robot.systems.refiner import SkillRefiner
+
+    meshcat = Meshcat(0)
+    for system, cls, given in (
+            (SkillRefiner(_field(), [(1.0, 2.0)]), SkillRefiner, ()),
+            (SkillRefiner(_field(), refining_input=True), SkillRefiner,
+             ("refining_input=True",)),
+            (MeshcatHandTeleop(meshcat, [0.6, 0.0, 0.5], [0.3, -0.4, 0.1], [0.8, 0.4, 0.9]),
+             MeshcatHandTeleop, ()),
+            (LiveDisplay(meshcat, 4), LiveDisplay, ()),
+            (CorrectionDisplay(meshcat), CorrectionDisplay, ())):
+        inputs, outputs = documented(cls)
+        want_in = {name for name, cond in inputs.items() if cond is None or cond in given}
+        want_out = {name for name, cond in outputs.items() if cond is None or cond in given}
+        assert declared(system) == (want_in, want_out), cls.__name__
+        assert f"name: {cls.__name__}" in cls.__doc__
