@@ -159,11 +159,11 @@ class MeshcatHandTeleop(LeafSystem):
 
     def _Gamepad(self, connected):
         """The gamepad's stick motion of the target [m] over one period, and its buttons
-        (name -> held); zeros without a gamepad or a browser (Meshcat keeps the last state
-        a browser sent)."""
+        (name -> held); zeros and None without a gamepad or a browser (Meshcat keeps the
+        last state a browser sent: a button held then is no press when one connects)."""
         pad = self._meshcat.GetGamepad()
         if pad.index is None or not connected:
-            return np.zeros(3), {key: False for key in _PAD}
+            return np.zeros(3), None
         axes = list(pad.axes) + [0.0] * 4
         buttons = list(pad.button_values) + [0.0] * (max(_PAD.values()) + 1)
         stick = np.array([-axes[3], -axes[0], -axes[1]])
@@ -189,8 +189,9 @@ class MeshcatHandTeleop(LeafSystem):
         connected = meshcat.GetNumActiveConnections() > 0
         motion, held = self._Gamepad(connected)
         for key, index in self._pad.items():          # a gamepad button's press: its edge
-            pressed[key] = pressed[key] or (held[key] and get(index)[0] < 0.5)
-            put(index, float(held[key]))
+            if held is not None:
+                pressed[key] = pressed[key] or (held[key] and get(index)[0] < 0.5)
+                put(index, float(held[key]))
         # A slider that a person moved gives its axis of the target; the others keep the
         # target's own value, which the sliders show rounded to their step.
         sliders = self._Sliders()
