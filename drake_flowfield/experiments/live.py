@@ -375,8 +375,9 @@ def _summary(logs) -> str:
     kinds = [c["kind"] for c in logs.get("corrections", ())]
     corrected = sorted({c["skill"] for c in logs.get("corrections", ())
                         if c["kind"] == "correction"})
-    fixes = (f"; {kinds.count('correction')} corrections ({', '.join(corrected) or 'none'}), "
-             f"{kinds.count('pull')} pulls, {kinds.count('refused')} refused") if kinds else ""
+    fixes = (f"; correcting grasps: {kinds.count('correction')} corrected "
+             f"({', '.join(corrected) or 'no skill'}), {kinds.count('pull')} pulls, "
+             f"{kinds.count('refused')} refused") if kinds else ""
     return (f"{grasps} grasps, {held:.1f} s held, peak hand force {force:.1f} N, peak commanded "
             f"speed {speed:.3f} m/s" + fixes)
 
