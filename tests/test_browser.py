@@ -230,6 +230,47 @@ def _move_slider(driver, name, delta) -> float:
         return box.value;""", name, delta))
 
 
+def _set_sliders(driver, p):
+    """Type the target ``p`` (3,) [m] into the three target sliders' number boxes (one
+    script)."""
+    from drake_flowfield.robot.live import SLIDERS
+
+    driver.execute_script("""
+        const labels = [...document.querySelectorAll('span.property-name')];
+        arguments[0].forEach((name, i) => {
+            const box = labels.find(s => s.textContent === name).closest('li')
+                .querySelector('input');
+            box.value = arguments[1][i].toFixed(3);
+            box.dispatchEvent(new Event('change'));
+        });""", [name for name, *_ in SLIDERS], [float(v) for v in p])
+
+
+def _slider_values(driver) -> np.ndarray:
+    """The three target sliders' values (3,) [m] as the page shows them."""
+    from drake_flowfield.robot.live import SLIDERS
+
+    return np.array([_readout(driver, name) for name, *_ in SLIDERS])
+
+
+def _hand_shown(driver) -> np.ndarray:
+    """The hand's position (3,) [m] as the page draws it (``/live/hand``)."""
+    return np.array(driver.execute_script("""
+        let o = viewer.scene;
+        for (const n of ["live", "hand"]) o = o && o.children.find(c => c.name === n);
+        return o ? [o.position.x, o.position.y, o.position.z] : [NaN, NaN, NaN];"""))
+
+
+def _reach(driver, p, tolerance=0.006):
+    """Move the hand's target to ``p`` (3,) [m] and wait until the page draws the hand there:
+    the target is typed again every 0.5 s, so that a slider message from the server that
+    reaches a slow page after it (a grasp's) cannot leave the target elsewhere."""
+    def there():
+        _set_sliders(driver, p)
+        time.sleep(0.5)
+        return np.linalg.norm(_hand_shown(driver) - p) < tolerance
+    _wait(f"the hand at {np.round(p, 3)}", there, period=0.0)
+
+
 def _gamepad(driver, buttons, axes):
     """Plug in a gamepad with these button values and axes (standard mapping) as far as the
     page sees it: Meshcat's page polls ``navigator.getGamepads()`` every frame."""
@@ -265,10 +306,12 @@ def _readout(driver, name) -> float:
                                        name))
 
 
-def test_live_in_a_browser_grasp_guide_release_disconnect_stop(browser, line_scenario,
-                                                                tmp_path):
+def test_live_in_a_browser_grasp_guide_release_disconnect_correct_stop(browser, line_scenario,
+                                                                        tmp_path):
     from selenium.webdriver.common.keys import Keys
 
+    from drake_flowfield import FlowField
+    from drake_flowfield.learning.refine import own_path
     from drake_flowfield.robot.live import READOUTS
 
     out = tmp_path / "out"
@@ -298,7 +341,8 @@ def test_live_in_a_browser_grasp_guide_release_disconnect_stop(browser, line_sce
             ".some(s => s.textContent === 'hand x [m]' && s.offsetParent !== null)"))
         shown_help = _page_text(driver, "live-help")
         for words in ("S / W", "→ / ←", "↓ / ↑", "G or the button Grasp (G)",
-                      "R or the button Release (R)", "Gamepad: left stick", "button 0 grasps"):
+                      "R or the button Release (R)", "C or the button Correct (C)",
+                      "Gamepad: left stick", "button 0 grasps", "button 2 is Correct"):
             assert words in shown_help, (words, shown_help)
         _focus_scene(driver)
         step("controls")
@@ -336,22 +380,64 @@ def test_live_in_a_browser_grasp_guide_release_disconnect_stop(browser, line_sce
         _gamepad(driver, [1.0, 0.0], [0.0, -1.0, 0.0, 0.0])
         t_grasp2 = live.sim_time(live.expect("grasp at"))
         live.until(t_grasp2 + 0.5)
+        # The stick back to its centre before the browser goes: Meshcat keeps the last
+        # gamepad state a browser sent, and the next browser's session would be driven by it.
+        _gamepad(driver, [1.0, 0.0], [0.0, 0.0, 0.0, 0.0])
+        live.until(t_grasp2 + 1.0)
         driver.quit()
         t_lost = live.sim_time(live.expect("no browser connected"))
         step("lost")
-        # A new browser stops it.
+        # A new browser corrects the arch: the hand carries the tip back to its start (a
+        # plain grasp), Correct (its button), Grasp again where it is, the hand traces the
+        # rest of the arch with its middle 2 cm higher, release: the skill is refined.
         driver = browser()
         driver.get(page)
         _scene(driver, "trail", "hand")
+        _focus_scene(driver)
+        t_correcting = time.monotonic()
+        arch, arc = own_path(FlowField.load(line_scenario.parent / "L.json"), 0)
+        _keys(driver, "g")
+        t_carry = live.sim_time(live.expect("grasp at"))
+        _reach(driver, arch[0])
+        live.until(live.now() + 0.5)        # the tip settles by the hand
+        carried = _slider_values(driver)
+        _press(driver, "Correct (C)")
+        live.expect("Correct at")
+        _keys(driver, "g")
+        t_correct = live.sim_time(live.expect("grasp at"))
+        step("correcting")
+        # The grasp moves the sliders to the tip: let that reach the page before the first
+        # waypoint (at most 5 s; the tip may be where the sliders were).
+        end = time.monotonic() + 5.0
+        while np.allclose(_slider_values(driver), carried) and time.monotonic() < end:
+            time.sleep(0.1)
+        waypoints = []
+        for u in np.linspace(0.0, 1.0, 7)[1:]:
+            waypoints.append(arch[min(int(np.searchsorted(arc, u * arc[-1])), len(arch) - 1)]
+                             + [0.0, 0.0, 0.01 * np.sin(np.pi * min(u / 0.8, 1.0)) ** 2])
+            _set_sliders(driver, waypoints[-1])
+            time.sleep(0.3)                 # wall-clock: 0.1-0.3 s simulated a waypoint
+        _reach(driver, waypoints[-1])
+        live.until(live.now() + 0.5)
+        _press(driver, "Release (R)")
+        t_corrected = live.sim_time(live.expect("release at"))
+        corrected = live.expect(" (grasp ")     # what the release did (or a pull)
+        note = _wait("the release's outcome on the page", lambda: (
+            s := _page_text(driver, "live-note")).startswith(("corrected", "a pull")) and s)
+        step("corrected")
+        correcting = time.monotonic() - t_correcting
+        # Stop.
         _press(driver, "Stop")
         line = live.expect("Stop pressed")
         step("stop")
         live.expect("wrote")
+        summary = live.expect("peak hand force")
         assert live.proc.wait(timeout=60) == 0
         # The page says how the run ended and what was written, not "No connection".
         ended = _wait("the end-of-run message", lambda: (
             s := _page_text(driver, "status-message")).startswith("The run is over") and s)
         assert "Stop pressed" in ended and "live_line_gated.npz" in ended, ended
+        assert "L_refined.json" in ended, ended
         assert "No connection" not in ended
     finally:
         live.close()
@@ -392,11 +478,32 @@ def test_live_in_a_browser_grasp_guide_release_disconnect_stop(browser, line_sce
     # The gamepad grasped and its stick lifted the hand (up to 0.2 m/s); the lost
     # connection let go.
     held, lost = _at(log, t_grasp2 + 0.05), _at(log, t_lost + 0.05)
-    assert np.all(grasping[held:lost - 10] == 1.0) and np.all(grasping[lost:] == 0.0)
+    regrasp = _at(log, t_carry - 0.05)
+    assert np.all(grasping[held:lost - 10] == 1.0) and np.all(grasping[lost:regrasp] == 0.0)
     lift = hand[lost, 2] - hand[held, 2]
     print(f"the gamepad lifted the hand {lift * 1e3:.0f} mm in {t[lost] - t[held]:.2f} s")
     assert 0.02 < lift <= 0.2 * (t[lost] - t[held]) + 0.01
-    assert np.all(log["f_human"][lost:] == 0.0)
+    assert np.all(log["f_human"][lost:regrasp] == 0.0)
+    # The correction: the page and the terminal said so, and the refined skill is written
+    # (the arch's middle moved up, where the hand guided it).
+    print(f"{corrected.strip()}; the page: {note!r}; the correction took {correcting:.1f} s")
+    during = slice(_at(log, t_correct), _at(log, t_corrected))
+    print(f"the tip while correcting (every 0.1 s) [m]:\n{np.round(p[during][::10], 4)}")
+    assert note in corrected and "corrected L over arc" in note
+    a, b = (float(v) for v in corrected.split("over arc ")[1].split(",")[0].split("-"))
+    shift = float(corrected.split("up to ")[1].split()[0])           # [mm]
+    assert a < 0.3 and b > 0.9 and 3.0 < shift < 20.0, corrected
+    assert summary.strip().endswith("correcting grasps: 1 corrected (L), 0 pulls, 0 refused")
+    assert any(line.strip().endswith("L_refined.json") and "wrote" in line
+               for line in live.lines)
+    original, refined = (FlowField.load(line_scenario.parent / "L.json"),
+                         FlowField.load(out / "L_refined.json"))
+    assert refined.n_components_ == original.n_components_
+    dz = refined.means_[:, 2] - original.means_[:, 2]                  # [m]
+    print(f"the refined components' means moved up [mm]: {np.round(dz * 1e3, 1)}")
+    assert dz.max() > 0.003 and np.abs(refined.means_ - original.means_).max() < 0.03
+    # Held from the correcting grasp to its release.
+    assert np.all(grasping[_at(log, t_correct + 0.05):_at(log, t_corrected - 0.05)] == 1.0)
     # run's figures draw from the live run file as the demo draws them from a run's.
     _draw_run_figures(log, out, [(t_grasp, t_release, "guided"), (t_grasp2, t_lost, "lifted")],
                       tmp_path)
