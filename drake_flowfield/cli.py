@@ -382,15 +382,19 @@ def _add_live_parser(sub):
         description="Run the closed loop of a scenario's skills paced to real time, drawn in "
                     "Meshcat (headless: open the printed address in a browser). Sliders and "
                     "keys move a hand's target, Grasp closes it on the pen tip (the scripted "
-                    "grasps' spring-damper), Release lets go, Stop ends and writes the run "
-                    "file; with no browser connected the hand lets go; Ctrl-C ends as Stop.")
+                    "grasps' spring-damper), Release lets go, Correct makes the next grasp a "
+                    "correction (at its release the skill it guided is refined and the run "
+                    "goes on with it; one that leaves the skill's region is a pull), Stop ends "
+                    "and writes the run file; with no browser connected the hand lets go; "
+                    "Ctrl-C ends as Stop.")
     p.add_argument("scenario", nargs="?", default="",
                    help="scenario YAML file (its skills, weighting, gains, periods; its grasps "
                         "and pushes are left out). Default: the demo's letters A and B, "
                         "taught in simulation first, gated weights")
     p.add_argument("--out", default="live",
                    help="output folder (created): the run file live_<scenario>_<weighting>.npz, "
-                        "the taught skills (default: ./live)")
+                        "the taught skills, each corrected skill <skill>_refined.json "
+                        "(default: ./live)")
     p.add_argument("--port", type=int, default=None,
                    help="Meshcat's port (default: the first free one from 7000; 0: any)")
     p.add_argument("--weighting", default=None, choices=["independent", "gmm", "gated"],
