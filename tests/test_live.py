@@ -182,6 +182,12 @@ def test_the_live_page_serves_meshcat_with_its_help_and_status():
         status = json.loads(urllib.request.urlopen(page.url + "/status").read())
         assert (status["state"], status["sim_time"], status["realtime_rate"]) == \
             ("running", 2.5, 0.97)
+        # The last event (e.g. what a correction did) stays shown through the updates.
+        assert status["note"] == "" and 'id="live-note"' in html
+        page.note("corrected L over arc 0.20-0.98, up to 7.4 mm")
+        page.update("running", sim_time=2.6, realtime_rate=0.97)
+        status = json.loads(urllib.request.urlopen(page.url + "/status").read())
+        assert status["note"] == "corrected L over arc 0.20-0.98, up to 7.4 mm"
         # The end: the page stays up until a browser has read it.
         page.update("ended", "The run is over: Stop pressed.")
         assert not page.wait_read(0.01)
@@ -203,6 +209,37 @@ def _connected_meshcat():
         def GetNumActiveConnections(self):
             return self.connections
     return Connected(0)
+
+
+def test_a_gamepad_button_a_lost_browser_left_held_is_no_press_on_reconnection():
+    """Meshcat keeps the last gamepad state a browser sent: button 0 held when the browser
+    went is no new grasp when the next one connects; released and pressed again, it is."""
+    from types import SimpleNamespace
+
+    from pydrake.systems.analysis import Simulator
+
+    from drake_flowfield.robot.live import MeshcatHandTeleop
+
+    meshcat = _connected_meshcat()
+    pad = SimpleNamespace(index=0, axes=[0.0] * 4, button_values=[1.0, 0.0, 0.0])
+    meshcat.GetGamepad = lambda: pad
+    teleop = MeshcatHandTeleop(meshcat, [0.6, 0.0, 0.5], [0.3, -0.4, 0.1], [0.8, 0.4, 0.9])
+    simulator = Simulator(teleop)
+    context = simulator.get_mutable_context()
+    teleop.GetInputPort("p_WH").FixValue(context, [0.7, 0.1, 0.45])
+
+    def grasp_after(connections):
+        meshcat.connections = connections
+        simulator.AdvanceTo(context.get_time() + 0.02)
+        return teleop.GetOutputPort("command").Eval(context)[3]
+    assert grasp_after(1) == 1.0                        # button 0 pressed: a grasp
+    assert grasp_after(0) == 0.0                        # the browser is gone: let go
+    assert grasp_after(1) == 0.0                        # still held: no new press
+    pad.button_values = [0.0, 0.0, 0.0]
+    assert grasp_after(1) == 0.0
+    pad.button_values = [1.0, 0.0, 1.0]                 # grasp and Correct at once
+    assert grasp_after(1) == 1.0
+    assert teleop.GetOutputPort("refining").Eval(context)[0] == 1.0
 
 
 def _click(meshcat, key):
