@@ -245,13 +245,6 @@ def _set_sliders(driver, p):
         });""", [name for name, *_ in SLIDERS], [float(v) for v in p])
 
 
-def _slider_values(driver) -> np.ndarray:
-    """The three target sliders' values (3,) [m] as the page shows them."""
-    from drake_flowfield.robot.live import SLIDERS
-
-    return np.array([_readout(driver, name) for name, *_ in SLIDERS])
-
-
 def _hand_shown(driver) -> np.ndarray:
     """The hand's position (3,) [m] as the page draws it (``/live/hand``)."""
     return np.array(driver.execute_script("""
@@ -315,8 +308,8 @@ def test_live_in_a_browser_grasp_guide_release_disconnect_correct_stop(browser, 
     from drake_flowfield.robot.live import READOUTS
 
     out = tmp_path / "out"
-    # Time reports every 0.5 simulated s: the test waits in simulated time.
-    live = _Live(str(line_scenario), "--out", str(out), "--report-period", "0.5")
+    # Time reports every 0.1 simulated s: the test waits in simulated time.
+    live = _Live(str(line_scenario), "--out", str(out), "--report-period", "0.1")
     t0 = time.monotonic()
 
     def step(what):
@@ -400,30 +393,41 @@ def test_live_in_a_browser_grasp_guide_release_disconnect_correct_stop(browser, 
         t_carry = live.sim_time(live.expect("grasp at"))
         _reach(driver, arch[0])
         live.until(live.now() + 0.5)        # the tip settles by the hand
-        carried = _slider_values(driver)
         _press(driver, "Correct (C)")
         live.expect("Correct at")
         _keys(driver, "g")
         t_correct = live.sim_time(live.expect("grasp at"))
         step("correcting")
-        # The grasp moves the sliders to the tip: let that reach the page before the first
-        # waypoint (at most 5 s; the tip may be where the sliders were).
-        end = time.monotonic() + 5.0
-        while np.allclose(_slider_values(driver), carried) and time.monotonic() < end:
-            time.sleep(0.1)
-        waypoints = []
-        for u in np.linspace(0.0, 1.0, 7)[1:]:
-            waypoints.append(arch[min(int(np.searchsorted(arc, u * arc[-1])), len(arch) - 1)]
-                             + [0.0, 0.0, 0.01 * np.sin(np.pi * min(u / 0.8, 1.0)) ** 2])
-            _set_sliders(driver, waypoints[-1])
-            time.sleep(0.3)                 # wall-clock: 0.1-0.3 s simulated a waypoint
-        _reach(driver, waypoints[-1])
-        live.until(live.now() + 0.5)
+        # Three waypoints 1 cm above the arch at a third, two thirds and its end (the
+        # correction refines the stretch the tip moves along, so the hand keeps moving):
+        # 4-5 cm apart, 0.2 simulated s each, at the hand's 0.3 m/s.
+        time.sleep(0.2)                     # (the grasp's slider values reach the page first)
+        waypoints = [arch[min(int(np.searchsorted(arc, u * arc[-1])), len(arch) - 1)]
+                     + [0.0, 0.0, 0.01 * (u < 1.0)] for u in (1 / 3, 2 / 3, 1.0)]
+        t_waypoint = t_correct
+        for waypoint in waypoints:
+            _set_sliders(driver, waypoint)
+            t_waypoint = live.until(t_waypoint + 0.2)
+        live.until(t_waypoint + 0.1)
         _press(driver, "Release (R)")
         t_corrected = live.sim_time(live.expect("release at"))
         corrected = live.expect(" (grasp ")     # what the release did (or a pull)
         note = _wait("the release's outcome on the page", lambda: (
-            s := _page_text(driver, "live-note")).startswith(("corrected", "a pull")) and s)
+            s := _page_text(driver, "live-note")).startswith(("corrected", "a pull",
+                                                              "correction refused")) and s)
+        print(f"the page's note: {note!r}")
+        # The guided path drawn: orange while recorded, then green (a correction) or grey
+        # (red below 0.5 in both).
+        drawn = _wait("the guided path drawn in its outcome's colour", lambda: (
+            d := driver.execute_script("""
+                let o = viewer.scene;
+                for (const n of ["live", "corrections", "1"]) o = o && o.children.find(
+                    c => c.name === n);
+                let line = null; if (o) o.traverse(c => { if (c.isLine) line = c; });
+                if (!line) return null;
+                const c = line.material.color;
+                return {points: line.geometry.attributes.position.count,
+                        rgb: [c.r, c.g, c.b]};""")) and d["rgb"][0] < 0.5 and d)
         step("corrected")
         correcting = time.monotonic() - t_correcting
         # Stop.
@@ -490,6 +494,8 @@ def test_live_in_a_browser_grasp_guide_release_disconnect_correct_stop(browser, 
     during = slice(_at(log, t_correct), _at(log, t_corrected))
     print(f"the tip while correcting (every 0.1 s) [m]:\n{np.round(p[during][::10], 4)}")
     assert note in corrected and "corrected L over arc" in note
+    # Green (three.js holds colours in linear RGB: CORRECTION_COLORS' 0.7 is 0.45 there).
+    assert drawn["points"] > 10 and drawn["rgb"][1] > 2.0 * max(drawn["rgb"][0::2]), drawn
     a, b = (float(v) for v in corrected.split("over arc ")[1].split(",")[0].split("-"))
     shift = float(corrected.split("up to ")[1].split()[0])           # [mm]
     assert a < 0.3 and b > 0.9 and 3.0 < shift < 20.0, corrected
