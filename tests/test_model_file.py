@@ -117,3 +117,27 @@ def test_a_file_whose_scheme_is_not_the_fitted_one_is_refused(skill):
     with pytest.raises(InputError, match="fitted under 'gated' weights, not under "
                                          "params.weighting 'independent'"):
         FlowField.from_dict(data)
+
+
+def test_a_refined_skill_keeps_its_corrections_in_the_file(tmp_path):
+    import copy
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).parent))
+    from refine_cases import GOLDEN, bulge
+
+    field = FlowField.load(GOLDEN / "skill_B_gated.json")
+    assert not hasattr(field, "corrections_")        # an original's file holds none
+    X, t = bulge(field, arc=(0.62, 0.88), centre=[0.0, -0.155, 0.40])
+    refined = copy.deepcopy(field).refine(X, t)
+    loaded = FlowField.load(refined.save(tmp_path / "B_refined.json"))
+    (c,) = loaded.corrections_
+    assert c["skill"] == "B" and c["components"] == refined.corrections_[0]["components"]
+    assert c["arc"] == pytest.approx(refined.corrections_[0]["arc"], abs=0)
+    np.testing.assert_array_equal(loaded.means_, refined.means_)
+    data = json.loads((tmp_path / "B_refined.json").read_text())
+    data["fitted"]["corrections"] = [{"skill": "B", "arc": "wide"}, 3]
+    (tmp_path / "bad.json").write_text(json.dumps(data))
+    with pytest.raises(InputError, match="fitted.corrections must be a list of objects"):
+        FlowField.load(tmp_path / "bad.json")

@@ -73,7 +73,7 @@ def to_dict(field) -> dict:
     params["gate_radii"] = [float(v) for v in field.gate_radii]
     if isinstance(params["random_state"], np.integer):
         params["random_state"] = int(params["random_state"])
-    return {
+    out = {
         "format": FORMAT_NAME,
         "version": FORMAT_VERSION,
         "params": params,
@@ -100,6 +100,28 @@ def to_dict(field) -> dict:
             "demonstration_paths": [p.tolist() for p in field.demonstration_paths_],
         },
     }
+    corrections = getattr(field, "corrections_", None)
+    if corrections:        # (a refined skill: what each correction did, in time order)
+        out["fitted"]["corrections"] = [_plain(dict(c), f"corrections[{i}]")
+                                        for i, c in enumerate(corrections)]
+    return out
+
+
+def _plain(value, what):
+    """``value`` as JSON data (str, finite numbers, lists and str-keyed objects of them)."""
+    if isinstance(value, (str, bool)) or value is None:
+        return value
+    if isinstance(value, (int, np.integer)):
+        return int(value)
+    if isinstance(value, (float, np.floating)):
+        if not math.isfinite(float(value)):
+            raise InputError(f"{what}: not a finite number ({value})")
+        return float(value)
+    if isinstance(value, (list, tuple, set, np.ndarray)):
+        return [_plain(v, what) for v in (sorted(value) if isinstance(value, set) else value)]
+    if isinstance(value, dict) and all(isinstance(k, str) for k in value):
+        return {k: _plain(v, f"{what}.{k}") for k, v in value.items()}
+    raise InputError(f"{what}: {type(value).__name__} is not JSON data")
 
 
 def save(field, path) -> Path:
@@ -316,4 +338,10 @@ def from_dict(cls, data, *, source="data"):
         if "demonstration_paths" in fitted:
             extra["demonstration_paths"] = read.demonstration_paths(len(names), d)
     model._set_fitted(means=means, component_skill=skill, skill_names=names, **values, **extra)
+    if "corrections" in fitted:
+        corrections = fitted["corrections"]
+        if not isinstance(corrections, list) or not all(isinstance(c, dict) for c in corrections):
+            read.fail("corrections must be a list of objects (one per correction)")
+        model.corrections_ = [_plain(c, f"{source}: fitted.corrections[{i}]")
+                              for i, c in enumerate(corrections)]
     return model
