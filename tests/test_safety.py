@@ -285,3 +285,33 @@ def test_speed_report_of_the_letter_skills():
         assert "max commanded speed" in text and "unbounded field" in text
     with pytest.raises(ValueError, match="lo, hi"):
         speed_report(CircleField([0, 0, 0], [0, 0, 1], 0.1, 0.5))
+
+
+def test_the_bounded_fields_one_pass_equals_its_three_calls():
+    """BoundedField.velocity_acceleration_weights (the sampler's one pass, the wrapped
+    FlowField's compiled kernel) against velocity, acceleration along it and weights."""
+    from pathlib import Path
+
+    from drake_flowfield import FlowField
+    from drake_flowfield.learning.fields import ConstantField
+
+    f = FlowField.load(Path(__file__).parent / "golden" / "skill_B_gated.json")
+    bounded = BoundedField(f, max_speed=0.1)              # (B runs faster: the bound acts)
+    rng = np.random.default_rng(0)
+    clipped = 0
+    for _ in range(100):
+        p = f.means_[rng.integers(f.n_components_)] + rng.normal(0.0, 0.01, 3)
+        v, a, h = bounded.velocity_acceleration_weights(p)
+        v3 = bounded.velocity(p)
+        np.testing.assert_allclose(v, v3, rtol=1e-12, atol=1e-15)
+        np.testing.assert_allclose(a, bounded.acceleration(p, v3), rtol=1e-10, atol=1e-12)
+        np.testing.assert_allclose(h, bounded.weights(p), rtol=1e-12, atol=1e-15)
+        xd = rng.normal(0.0, 0.1, 3)
+        np.testing.assert_allclose(bounded.velocity_acceleration_weights(p, xd)[1],
+                                   bounded.acceleration(p, xd), rtol=1e-10, atol=1e-12)
+        clipped += np.linalg.norm(f.velocity(p)) > 0.08
+    assert clipped > 10                                      # the knee was passed
+    plain = BoundedField(ConstantField(np.array([0.3, 0.0, 0.0])), max_speed=0.25)
+    v, a, h = plain.velocity_acceleration_weights(np.zeros(3))   # (no one-pass method)
+    assert 0.2 < np.linalg.norm(v) <= 0.25 and np.all(a == 0.0)
+    np.testing.assert_array_equal(h, plain.weights(np.zeros(3)))

@@ -265,6 +265,41 @@ class BoundedField:
         a = _finite_or_raise(self.field.acceleration(X, v_b), "acceleration")
         return v_b, self._bound_acceleration(v, a, phi, dphi_r)
 
+    def velocity_acceleration_weights(self, x, xdot=None):
+        """The bounded velocity, the bounded acceleration and the weights at one point, in
+        one evaluation of the wrapped field where it has this method (a FlowField's
+        compiled kernel), else through its three calls.
+
+        Parameters
+        ----------
+        x : array, shape (d,)
+            Position [m].
+        xdot : array, shape (d,), optional
+            Velocity along which to differentiate [m/s]; default: the bounded velocity
+            (the field's own flow, as :meth:`velocity_and_acceleration`).
+
+        Returns
+        -------
+        v, a, h : ndarray, shapes (d,), (d,), (K,)
+            [m/s], [m/s^2], [-].
+        """
+        fast = getattr(self.field, "velocity_acceleration_weights", None)
+        if not callable(fast):
+            v_b = self.velocity(x)
+            return v_b, self.acceleration(x, v_b if xdot is None else xdot), self.weights(x)
+        if xdot is None:
+            # The acceleration is linear in the velocity it is taken along: J (phi v) =
+            # phi (J v), so the wrapped field's own flow gives it along the bounded one.
+            v, a_own, h = fast(x)
+            v, a_own = _finite_or_raise(v, "velocity"), _finite_or_raise(a_own, "acceleration")
+            v_b, phi, dphi_r = self._bound_velocity(v)
+            a = phi * a_own
+        else:
+            v, a, h = fast(x, xdot)
+            v, a = _finite_or_raise(v, "velocity"), _finite_or_raise(a, "acceleration")
+            v_b, phi, dphi_r = self._bound_velocity(v)
+        return v_b, self._bound_acceleration(v, a, phi, dphi_r), h
+
     def __repr__(self) -> str:
         return (f"BoundedField({type(self.field).__name__}, max_speed={self.max_speed:g}, "
                 f"max_acceleration={self.max_acceleration:g}, knee={self.knee:g})")
