@@ -15,10 +15,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 import copy, io, time, tempfile
 from pathlib import Path
 import numpy as np
-from refine_cases import bulge, distances, skill, refine_scenario, run
+from refine_cases import ARM_CASES, arm_runs, bulge, distances, skill
 from test_refine import CASES
 from drake_flowfield.learning.refine import own_path
-from drake_flowfield.experiments.runs import refined_skills
 
 print("== learning core (rollouts of the field, Euler 10 ms)")
 for n in "BA":
@@ -37,22 +36,16 @@ for n in "BA":
     X2, t2 = bulge(f, height=0.01, **CASES[n]); h = copy.deepcopy(g).refine(X2, t2); P3, _ = own_path(h, 0)
     print(f"   second correction to 1 cm: before {distances(X2, P2).max()*1e3:.2f} mm, after {distances(X2, P3).max()*1e3:.2f} mm")
 
-from refine_cases import ARM_CASES
-
 for name in ("B", "A"):
     scenario, T0, T1, _ = ARM_CASES[name]
     print(f"== runs (examples/{scenario} on the golden {name} = the demo's skill_{name}_gated.json)")
-    tmp = Path(tempfile.mkdtemp())
     w = time.time()
-    refined, skills = run(refine_scenario(True, name=name), tmp)
-    pulled, _ = run(refine_scenario(False, name=name), tmp)
-    new = refined_skills(refine_scenario(True, name=name), skills, refined)[name]
-    path = new.save(tmp / f"{name}_refined.json")
-    before, _ = run(refine_scenario(grasps=False, name=name), tmp)
-    after, _ = run(refine_scenario(grasps=False, skill_file=path, name=name), tmp)
+    r = arm_runs(name, Path(tempfile.mkdtemp()))
+    refined, pulled, before, after, new = (r[k] for k in ("refined", "pulled", "before",
+                                                           "after", "skill"))
     print(f"(4 runs: {time.time() - w:.0f} s wall)")
     c = refined["corrections"][0]
-    print("correction:", {k: (np.round(v, 4).tolist() if isinstance(v, (list, float)) else v) for k, v in c.items() if k != "components"}, "components", len(c["components"]), "of", skills[name].n_components_)
+    print("correction:", {k: (np.round(v, 4).tolist() if isinstance(v, (list, float)) else v) for k, v in c.items() if k != "components"}, "components", len(c["components"]), "of", r["original"].n_components_)
     def win(L, a, b): return (L["t"] >= a) & (L["t"] < b)
     def step(L):
         jump = np.abs(np.diff(L["tau"], axis=0)).max(axis=1)
@@ -69,5 +62,5 @@ for name in ("B", "A"):
     print(f"untouched refined run vs the recorded correction: max {d.max()*1e3:.2f} mm, mean {d.mean()*1e3:.2f} mm, 95th pct {np.percentile(d, 95)*1e3:.2f} mm; "
           f"where the hand guides (the first {c['samples']} samples) max {d[~held].max()*1e3:.2f} mm")
     print(f"elsewhere vs the original untouched run: max {distances(p[far][::2], after['p_WT']).max()*1e3:.2f} mm; inside: max {distances(p[~far][::2], after['p_WT']).max()*1e3:.2f} mm")
-    orig = skills[name]; farc = orig.mahalanobis(hand).min(0) > 3
+    orig = r["original"]; farc = orig.mahalanobis(hand).min(0) > 3
     print("far components changed by at most", max(np.abs(getattr(new, k)[farc] - getattr(orig, k)[farc]).max() for k in ("means_", "covariances_", "A_", "b_", "attractors_")), "of", int(farc.sum()))

@@ -77,3 +77,22 @@ def run(cfg, tmp_path):
     demos, per_scheme = teach_and_learn(cfg, tmp_path, Progress(io.StringIO()), jobs=1)
     logs, _, _ = run_scenario(cfg, per_scheme[cfg.weighting], demos)
     return logs, per_scheme[cfg.weighting]
+
+
+def arm_runs(name, tmp_path):
+    """The four runs of a shipped correction (:data:`ARM_CASES`) on the arm: the correction
+    (``refined``), the same grasp with ``refine: false`` (``pulled``), the skill untouched
+    before (``before``) and, refined, after (``after``); with the refined skill
+    (``skill``, saved at ``path``), the original (``original``) and the grasp's
+    ``t_start``, ``t_end`` [s]."""
+    from drake_flowfield.experiments.runs import refined_skills
+
+    refined, skills = run(refine_scenario(True, name=name), tmp_path)
+    pulled, _ = run(refine_scenario(False, name=name), tmp_path)
+    new = refined_skills(refine_scenario(True, name=name), skills, refined)[name]
+    path = new.save(tmp_path / f"{name}_refined.json")
+    before, _ = run(refine_scenario(grasps=False, name=name), tmp_path)
+    after, _ = run(refine_scenario(grasps=False, skill_file=path, name=name), tmp_path)
+    _, t_start, t_end, _ = ARM_CASES[name]
+    return dict(name=name, refined=refined, pulled=pulled, before=before, after=after,
+                skill=new, original=skills[name], path=path, t_start=t_start, t_end=t_end)

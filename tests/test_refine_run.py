@@ -18,9 +18,8 @@ from pydrake.systems.primitives import TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 
 from drake_flowfield import FlowField
-from drake_flowfield.experiments.runs import refined_skills
 from drake_flowfield.robot.systems.refiner import SkillRefiner
-from refine_cases import ARM_CASES, bulge, distances, refine_scenario, run, skill
+from refine_cases import ARM_CASES, arm_runs, bulge, distances, skill
 
 #: What each correction records: the corrected arc fractions, the largest shift [m].
 EXPECTED = {"B": dict(arc=(0.62, 0.89), shift=(0.015, 0.022)),
@@ -29,17 +28,7 @@ EXPECTED = {"B": dict(arc=(0.62, 0.89), shift=(0.015, 0.022)),
 
 @pytest.fixture(scope="module", params=sorted(ARM_CASES))
 def runs(request, tmp_path_factory):
-    name = request.param
-    tmp = tmp_path_factory.mktemp(f"refine_run_{name}")
-    refined, skills = run(refine_scenario(True, name=name), tmp)
-    pulled, _ = run(refine_scenario(False, name=name), tmp)
-    new = refined_skills(refine_scenario(True, name=name), skills, refined)[name]
-    path = new.save(tmp / f"{name}_refined.json")
-    before, _ = run(refine_scenario(grasps=False, name=name), tmp)
-    after, _ = run(refine_scenario(grasps=False, skill_file=path, name=name), tmp)
-    _, t_start, t_end, _ = ARM_CASES[name]
-    return dict(name=name, refined=refined, pulled=pulled, before=before, after=after,
-                skill=new, original=skills[name], path=path, t_start=t_start, t_end=t_end)
+    return arm_runs(request.param, tmp_path_factory.mktemp(f"refine_run_{request.param}"))
 
 
 def _window(logs, t0, t1):

@@ -436,9 +436,9 @@ class FlowField(FieldEvaluationMixin, BaseEstimator):
             The replacement is repeated, each pass measuring the
             displacement from the path the field now draws, until the path
             is within ``tol`` [units of X] of the hand's or after this many
-            passes; then the updated components' offsets ``b_k`` are fitted
-            so that the field's velocity along the corrected path is the
-            original speed along its new tangent
+            passes; then the updated components' attractors (and offsets
+            ``b_k``) are fitted so that the field's velocity along the
+            corrected path is the original speed along its new tangent
             (:func:`~drake_flowfield.learning.refine.fit_offsets`).
         tol : float, default=5e-4
 

@@ -117,8 +117,8 @@ def _plain(value, what):
         if not math.isfinite(float(value)):
             raise InputError(f"{what}: not a finite number ({value})")
         return float(value)
-    if isinstance(value, (list, tuple, set, np.ndarray)):
-        return [_plain(v, what) for v in (sorted(value) if isinstance(value, set) else value)]
+    if isinstance(value, (list, tuple, np.ndarray)):
+        return [_plain(v, what) for v in value]
     if isinstance(value, dict) and all(isinstance(k, str) for k in value):
         return {k: _plain(v, f"{what}.{k}") for k, v in value.items()}
     raise InputError(f"{what}: {type(value).__name__} is not JSON data")

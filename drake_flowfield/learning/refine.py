@@ -44,13 +44,13 @@ The law, for a fitted :class:`~drake_flowfield.learning.flowfield.FlowField`:
    measuring the displacement from the path the refined field now draws.
    Moving an attractor shapes the flow only through the blend of the
    weights, so these passes alone stall millimetres short of the hand's
-   path where it bends. Last, :func:`fit_offsets` fits the updated
-   components' offsets ``b_k`` (the means, covariances and ``A_k`` held):
-   the velocity ``sum_k h_k(x) (A_k x + b_k)`` is linear in them, so one
-   ridge least-squares solve makes the field's velocity along the target
-   path (the original path displaced, the taper included) the original
-   speed along the new tangent. The attractors follow, ``x*_k = -A_k^-1 b_k``,
-   except one at the skill's end, which is kept.
+   path where it bends. Last, :func:`fit_offsets` moves the updated
+   components' attractors (the means, covariances and ``A_k`` held): the
+   velocity ``sum_k h_k(x) A_k (x - x*_k)`` is linear in them, so one ridge
+   least-squares solve makes the field's velocity along the target path (the
+   original path displaced, the taper included) the original speed along the
+   new tangent; ``b_k = -A_k x*_k`` follows. An attractor at the skill's end
+   is kept.
 6. **Summaries.** The skill's mean path and demonstrations
    (``reference_paths_``, ``demonstration_paths_``) are moved by ``delta`` at
    their phases, so "the point at half the arc" is on the corrected path.
@@ -234,9 +234,9 @@ def _moving_span(phase, t):
     rate = np.gradient(phase, t) if len(t) > 1 else np.zeros(len(t))
     # The typical rate of the guided stretch: the median, or, where the hand holds the tip
     # still for most of the grasp (the median a hold's 0), the 90th percentile.
-    median = float(np.median(rate))
-    median = median if median > 0 else float(np.percentile(rate, 90))
-    fast = np.flatnonzero(rate >= STILL_FRACTION * median) if median > 0 else np.arange(0)
+    typical = float(np.median(rate))
+    typical = typical if typical > 0 else float(np.percentile(rate, 90))
+    fast = np.flatnonzero(rate >= STILL_FRACTION * typical) if typical > 0 else np.arange(0)
     return slice(int(fast[0]), int(fast[-1]) + 1) if fast.size else slice(0, 0)
 
 
@@ -381,9 +381,8 @@ def refine_field(field, X, t, *, radius=3.0, margin=0.05, paths=True):
                             t=[float(t[0]), float(t[-1])])
     arrays = dict(means_=means, covariances_=cov, A_=A, b_=b, attractors_=attractors,
                   reference_paths_=reference, demonstration_paths_=demos)
-    q = np.linspace(max(s_a - m, 0.0), min(s_b + m, total),
-                    max(int(math.ceil((min(s_b + m, total) - max(s_a - m, 0.0))
-                                      / (TARGET_STEP * total))), 2) + 1)
+    lo, hi = max(s_a - m, 0.0), min(s_b + m, total)
+    q = np.linspace(lo, hi, max(int(math.ceil((hi - lo) / (TARGET_STEP * total))), 2) + 1)
     Y = _at(P, s, q) + shift(q)
     tangents = np.gradient(Y, q, axis=0)
     tangents /= np.maximum(np.linalg.norm(tangents, axis=1, keepdims=True), 1e-300)
@@ -424,7 +423,8 @@ def refine_in_place(field, X, t, *, radius=3.0, margin=0.05, passes=4, tol=5e-4)
     for n in range(passes):
         arrays, step, target_n = refine_field(field, X, t, radius=radius, margin=margin,
                                               paths=n == 0)
-        first, target = (step, target_n) if first is None else (first, target)
+        if first is None:
+            first, target = step, target_n
         if n and step["max_shift"] <= tol:
             break
         for name, value in arrays.items():

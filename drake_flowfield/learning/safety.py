@@ -287,17 +287,13 @@ class BoundedField:
         if not callable(fast):
             v_b = self.velocity(x)
             return v_b, self.acceleration(x, v_b if xdot is None else xdot), self.weights(x)
+        v, a, h = fast(x, xdot)
+        v, a = _finite_or_raise(v, "velocity"), _finite_or_raise(a, "acceleration")
+        v_b, phi, dphi_r = self._bound_velocity(v)
         if xdot is None:
             # The acceleration is linear in the velocity it is taken along: J (phi v) =
             # phi (J v), so the wrapped field's own flow gives it along the bounded one.
-            v, a_own, h = fast(x)
-            v, a_own = _finite_or_raise(v, "velocity"), _finite_or_raise(a_own, "acceleration")
-            v_b, phi, dphi_r = self._bound_velocity(v)
-            a = phi * a_own
-        else:
-            v, a, h = fast(x, xdot)
-            v, a = _finite_or_raise(v, "velocity"), _finite_or_raise(a, "acceleration")
-            v_b, phi, dphi_r = self._bound_velocity(v)
+            a = phi * a
         return v_b, self._bound_acceleration(v, a, phi, dphi_r), h
 
     def __repr__(self) -> str:
