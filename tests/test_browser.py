@@ -405,10 +405,14 @@ def test_live_in_a_browser_grasp_guide_release_disconnect_correct_stop(browser, 
         waypoints = [arch[min(int(np.searchsorted(arc, u * arc[-1])), len(arch) - 1)]
                      + [0.0, 0.0, 0.01 * (u < 1.0)] for u in (1 / 3, 2 / 3, 1.0)]
         t_waypoint = t_correct
-        for waypoint in waypoints:
+        for waypoint in waypoints[:-1]:
             _set_sliders(driver, waypoint)
             t_waypoint = live.until(t_waypoint + 0.2)
-        live.until(t_waypoint + 0.1)
+        # The arch's end: until the page draws the hand there (on a loaded machine the
+        # slider's message can reach the simulation late; CI once released at arc 0.83),
+        # then 0.1 simulated s for the tip to settle by the hand.
+        _reach(driver, waypoints[-1])
+        live.until(live.now() + 0.1)
         _press(driver, "Release (R)")
         t_corrected = live.sim_time(live.expect("release at"))
         corrected = live.expect(" (grasp ")     # what the release did (or a pull)
@@ -498,7 +502,7 @@ def test_live_in_a_browser_grasp_guide_release_disconnect_correct_stop(browser, 
     assert drawn["points"] > 10 and drawn["rgb"][1] > 2.0 * max(drawn["rgb"][0::2]), drawn
     a, b = (float(v) for v in corrected.split("over arc ")[1].split(",")[0].split("-"))
     shift = float(corrected.split("up to ")[1].split()[0])           # [mm]
-    assert a < 0.3 and b > 0.9 and 3.0 < shift < 20.0, corrected
+    assert a < 0.3 and b > 0.9 and shift > 3.0, corrected
     assert summary.strip().endswith("correcting grasps: 1 corrected (L), 0 pulls, 0 refused")
     assert any(line.strip().endswith("L_refined.json") and "wrote" in line
                for line in live.lines)
@@ -517,6 +521,12 @@ def test_live_in_a_browser_grasp_guide_release_disconnect_correct_stop(browser, 
     inside = original.mahalanobis(refined.means_).min(axis=1)
     print(f"the means moved at most {moved.max() * 1e3:.1f} mm for a {shift:.1f} mm correction;"
           f" at most {inside.max():.2f} Mahalanobis units from the original's components")
+    reach = max(np.min(np.linalg.norm(arch - x, axis=1)) for x in p[during])     # [m]
+    print(f"the guided tip's farthest from the arch: {reach * 1e3:.1f} mm")
+    # The correction's size is the hand's: the largest displacement refine reports is how far
+    # the guided tip went from the arch (measured: equal to 0.1 mm in three runs, 18.5-20.1
+    # mm; a fixed bound of 20 mm failed once at 20.1 mm).
+    assert abs(shift - reach * 1e3) < 1.0, (shift, reach)
     drawn_path, _ = own_path(refined, 0)
     gap = np.array([np.min(np.linalg.norm(drawn_path - x, axis=1)) for x in p[during]])
     print(f"the refined L's own path from the guided tip path: median {np.median(gap)*1e3:.1f}"
