@@ -50,6 +50,21 @@ def _gains(m):
                       np.block([[spd(2.5), Z], [Z, spd(120.0)]])])
 
 
+def _law(kernel, M, Cv, X34, J, Jdot_v, v, tau_g, p_d, v_d, a_d, R_WD, KD, null_damping,
+         singular_damping, damping_ratio):
+    """tau (nv,) and the fault flag of the printed law (eq. 8-12: full activation, the held
+    damping, no tank, no drag, no effort limit) as ``kernel`` (``controller_update``, compiled
+    or its Python version) computes it."""
+    nv = v.shape[0]
+    tau, u = np.empty(nv), np.empty(nv)
+    law = np.array([null_damping, singular_damping, damping_ratio, 0.0, 0.0, 0.0, 0.0])
+    fault, _ = kernel(M, Cv, X34, J, Jdot_v, v, tau_g, np.concatenate([p_d, v_d, a_d]), R_WD,
+                      KD, np.zeros(3), 0.0, 1.0, law, np.eye(nv), True, np.full(nv, np.inf),
+                      np.array([0.0, 0.0, 1.0, 1e-3]), np.array([0.0, 1.0, 0.0]), tau, u)
+    np.testing.assert_array_equal(u, tau)
+    return tau, fault
+
+
 CASES = {   # (task rows, singular_damping, damping_ratio)
     "pose": (6, 1e-3, 0.0),
     "position": (3, 1e-3, 0.0),
@@ -76,8 +91,10 @@ def test_compiled_law_equals_its_python_version_and_the_reference(wam, case):
         args = (M, Cv, X34, J, Jdot_v, v, tau_g, RNG.normal(scale=0.5, size=3),
                 RNG.normal(scale=0.2, size=3), RNG.normal(size=3), _random_rotation(),
                 _gains(m), 50.0, singular_damping, zeta)
-        compiled = _law_kernel.impedance_law(*args)
-        worst_py = max(worst_py, float(np.max(np.abs(compiled - PYTHON["impedance_law"](*args)))))
+        compiled, fault = _law(_law_kernel.controller_update, *args)
+        assert fault == 0.0
+        python, _ = _law(PYTHON["controller_update"], *args)
+        worst_py = max(worst_py, float(np.max(np.abs(compiled - python))))
         ref = reference.impedance_law(*args)
         worst_ref = max(worst_ref, float(np.max(np.abs(compiled - ref))))
         scale = max(scale, float(np.max(np.abs(ref))))
@@ -126,8 +143,16 @@ def test_law_kernel_nan_when_mass_matrix_is_not_positive_definite():
     args = (-np.eye(nv), np.zeros(nv), np.hstack([np.eye(3), np.zeros((3, 1))]), J, np.zeros(m),
             np.zeros(nv), np.zeros(nv), np.zeros(3), np.zeros(3), np.zeros(3), np.eye(3),
             np.hstack([np.eye(m), np.eye(m)]), 50.0, 1e-3, 0.0)
-    assert np.all(np.isnan(_law_kernel.impedance_law(*args)))
-    assert np.all(np.isnan(PYTHON["impedance_law"](*args)))
+    terms = args[:6] + args[7:] + (1.0, 0.0, 0.0, 0.0, 0.0)
+    assert np.all(np.isnan(_law_kernel.impedance_terms(*terms)))
+    assert np.all(np.isnan(PYTHON["impedance_terms"](*terms)))
+    # The controller's update takes the fail-safe: gravity compensation, a fault.
+    tau_g = np.arange(1.0, 8.0)
+    args = args[:6] + (tau_g,) + args[7:]
+    for kernel in (_law_kernel.controller_update, PYTHON["controller_update"]):
+        tau, fault = _law(kernel, *args)
+        assert fault == 1.0
+        np.testing.assert_array_equal(tau, -tau_g)
 
 
 def test_a_numba_failure_warns_once_and_the_python_version_answers(monkeypatch):
@@ -138,19 +163,21 @@ def test_a_numba_failure_warns_once_and_the_python_version_answers(monkeypatch):
 
     def broken(*args):
         raise TypingError("simulated numba failure")    # numba's own error
-    monkeypatch.setattr(_law_kernel, "impedance_law", broken)
+    monkeypatch.setattr(_law_kernel, "controller_update", broken)
     A = RNG.normal(size=(7, 7))
     J = RNG.normal(size=(6, 7))
     args = (A @ A.T + np.eye(7), np.ones(7), np.hstack([np.eye(3), np.ones((3, 1))]), J,
             np.ones(6), np.ones(7), np.ones(7), np.zeros(3), np.zeros(3), np.zeros(3), np.eye(3),
             np.hstack([np.eye(6), np.eye(6)]), 50.0, 1e-3, 0.0)
+    def law(*args):
+        return _law(lambda *a: _law_kernel.call("controller_update", *a), *args)[0]
     with pytest.warns(RuntimeWarning, match="simulated numba failure"):
-        tau = _law_kernel.call("impedance_law", *args)
+        tau = law(*args)
     assert not _numba.ENABLED
-    np.testing.assert_array_equal(tau, PYTHON["impedance_law"](*args))
+    np.testing.assert_array_equal(tau, _law(PYTHON["controller_update"], *args)[0])
     with warnings.catch_warnings():
         warnings.simplefilter("error")                 # no second warning
-        np.testing.assert_array_equal(_law_kernel.call("impedance_law", *args), tau)
+        np.testing.assert_array_equal(law(*args), tau)
 
 
 def test_another_error_of_a_compiled_call_propagates_and_numba_stays_on(monkeypatch):
@@ -319,9 +346,18 @@ def test_law_kernel_that_is_not_finite_gives_the_fail_safe(kernels, wam_controll
     x = np.concatenate([q0, np.full(7, 0.1)])
     ctrl.GetInputPort("estimated_state").FixValue(ctx, x)
     ctrl.GetInputPort("desired_WT").FixValue(ctx, np.full(9, 0.01))
-    kernels(True)
-    monkeypatch.setattr(_law_kernel, "impedance_terms", lambda *args: np.full((2, 7), np.nan))
-    out, fault = ctrl.CalcGeneralizedForces(ctx, np.eye(3))
-    assert fault
+    class NotPositiveDefinite:
+        """The plant, with a mass matrix that is not positive definite."""
+        def __getattr__(self, name):
+            return getattr(plant, name)
+
+        def CalcMassMatrix(self, context):
+            return -np.eye(7)
     tau_g = _drake_terms(plant, ctrl.tip_frame, x)[-1]
-    np.testing.assert_array_equal(out, -tau_g)
+    assert np.all(np.isfinite(ctrl.CalcGeneralizedForces(ctx, np.eye(3))[0]))
+    monkeypatch.setattr(ctrl, "_plant", NotPositiveDefinite())
+    for on in (True, False):
+        kernels(on)
+        out, fault = ctrl.CalcGeneralizedForces(ctx, np.eye(3))
+        assert fault
+        np.testing.assert_array_equal(out, -tau_g)

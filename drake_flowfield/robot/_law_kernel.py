@@ -24,7 +24,7 @@ from drake_flowfield._numba import register_warmup
 # The C2 step (the tank's gate here; flow_source's drag imports it from here too).
 from drake_flowfield._smoothstep import smoothstep as _smoothstep
 
-__all__ = ["call", "critical_damping", "damped_task_inertia", "impedance_law",
+__all__ = ["call", "controller_update", "critical_damping", "damped_task_inertia",
            "impedance_terms", "rotation_vector", "sampled_damping", "tank_gate"]
 
 
@@ -256,8 +256,11 @@ def impedance_terms(M, Cv, X34, J, Jdot_v, v, p_d, v_d, a_d, R_WD, KD, null_damp
 
     Row 0 is ``J^T (Lambda (a_d + (M^-1 J^T)^T C v - Jdot v) - K e + D V_d)``,
     row 1 ``-J^T D V - d_null (M v - J^T Lambda V)`` (the damping and the
-    null-space damping, ``v^T row1 <= 0``); ``row0 + row1 - tau_g`` is
-    :func:`impedance_law`'s tau. The gains are first scheduled by the field's
+    null-space damping, ``v^T row1 <= 0``); ``row0 + row1 - tau_g`` is the
+    law's tau (:func:`controller_update` gates row 0 by the tank). The error is
+    ``e = [rotation_vector(R_WT R_WD^T); p_WT - p_d]``, ``V = J v``, ``V_d = [0;
+    v_d]``; in the pose task ``K = T K_T T^T``, ``D = T D_T T^T`` with ``T =
+    diag(R_WT, I)`` (the rotational gains are in the tip frame). The gains are first scheduled by the field's
     ``activation`` a in [0, 1] (docs/method.md, section 11): the translational
     stiffness becomes ``a K_t`` and the translational damping
     ``a D_t + (1 - a) (d_free + f_free tanh(s / v_f) / s) I`` with
@@ -268,7 +271,11 @@ def impedance_terms(M, Cv, X34, J, Jdot_v, v, p_d, v_d, a_d, R_WD, KD, null_damp
     J^T, ``period``). ``activation = 1`` and ``period = 0`` give the law of
     eq. (8)-(12) unchanged.
 
-    Returns NaN (2, nv) if M is not positive definite.
+    M (nv, nv), Cv (nv,) ``C(q, v) v``; X34 (3, 4) ``[R_WT | p_WT]``; J, Jdot_v
+    (m, nv), (m,) the tip's Jacobian and bias acceleration (kV, world frame: 6
+    rows, angular first, in the pose task, 3 in the position task); v (nv,);
+    p_d, v_d, a_d (3,) the desired tip motion; R_WD (3, 3); KD (m, 2m) ``[K_T
+    D_T]``. Returns NaN (2, nv) if M is not positive definite.
     """
     J = np.ascontiguousarray(J)
     M = np.ascontiguousarray(M)
@@ -326,42 +333,6 @@ def impedance_terms(M, Cv, X34, J, Jdot_v, v, p_d, v_d, a_d, R_WD, KD, null_damp
 
 
 @_jit
-def impedance_law(M, Cv, X34, J, Jdot_v, v, tau_g, p_d, v_d, a_d, R_WD, KD, null_damping,
-                  singular_damping, damping_ratio):
-    """Generalized forces tau (nv,) [N m] of eq. (8)-(12), docs/method.md, section 6.
-
-    ``F = Lambda (a_d + (M^-1 J^T)^T C v - Jdot v) - K e - D (V - V_d)`` and
-    ``tau = J^T (F + d_null Lambda V) - tau_g - d_null M v`` (the null-space
-    damping ``-d_null (I - J^T Jbar^T) M v`` gathered in), with the error
-    ``e = [rotation_vector(R_WT R_WD^T); p_WT - p_d]``, ``V = J v`` and
-    ``V_d = [0; v_d]``. In the pose task ``K = T K_T T^T`` and
-    ``D = T D_T T^T`` with ``T = diag(R_WT, I)`` (the rotational gains are
-    expressed in the tip frame); with ``damping_ratio > 0`` the damping is
-    :func:`critical_damping` (Lambda, K, damping_ratio) instead of D_T. It is
-    :func:`impedance_terms` at full activation and without the sampled
-    damping, summed, less tau_g.
-
-    Parameters
-    ----------
-    M : (nv, nv) mass matrix; Cv : (nv,) bias term C(q, v) v.
-    X34 : (3, 4) ``[R_WT | p_WT]`` of the tip frame T.
-    J, Jdot_v : (m, nv), (m,) the tip's spatial velocity Jacobian and bias
-        acceleration (kV, world frame): 6 rows (angular, then translational)
-        in the pose task, 3 in the position task.
-    v : (nv,) joint velocities; tau_g : (nv,) gravity generalized forces.
-    p_d, v_d, a_d : (3,) desired tip position, velocity, acceleration, world frame.
-    R_WD : (3, 3) desired orientation (pose task only).
-    KD : (m, 2m) ``[K_T D_T]``.
-    null_damping, singular_damping, damping_ratio : floats (0 = no critical damping).
-
-    Returns NaN if M is not positive definite.
-    """
-    terms = impedance_terms(M, Cv, X34, J, Jdot_v, v, p_d, v_d, a_d, R_WD, KD, null_damping,
-                            singular_damping, damping_ratio, 1.0, 0.0, 0.0, 0.0, 0.0)
-    return terms[0] + terms[1] - tau_g
-
-
-@_jit
 def _tank_share(level, band):
     """g(level) in [0, 1]: the share of the driving part a tank at ``level`` [J] lets
     through, ``smoothstep(level / band)`` (a step at 0 for ``band = 0``)."""
@@ -410,6 +381,84 @@ def tank_gate(level, power_drive, power_dissipated, period, level_band):
     return _tank_share(lo, level_band)
 
 
+@_jit
+def controller_update(M, Cv, X34, J, Jdot_v, v, tau_g, desired, R_WD, KD, drag, release,
+                      activation, law, B, identity, effort, tank, energy, tau, u):
+    """One torque update after Drake's calls, written in place; returns ``(fault, power)``.
+
+    The law's terms (:func:`impedance_terms`, with ``law`` = ``[null_damping,
+    singular_damping, damping_ratio, free_damping, free_friction,
+    friction_speed, sample_period]``), the tank's gate on the driving part
+    (:func:`tank_gate`, ``tank`` = ``[enabled, level_band x capacity,
+    capacity, period]``), the actuation and the energy booked.
+
+    ``KD`` (m, 2m) ``[K_T D_T]``; ``drag`` (3,) ``w`` releases ``release``
+    [N s/m] of the translational damping along it (``D - release w w^T``,
+    ``release = 0``: not read). Fail-safe: a non-finite ``tau_g`` gives
+    ``tau = 0``; a non-finite or too long drag (``|w| > 1``), a non-finite
+    desired motion (9,) or activation, or non-finite terms (M not positive
+    definite) give ``tau = -tau_g``; both set ``fault = 1``. ``tau`` (nv,)
+    [N m] is the unsaturated command, ``u`` (nu,) ``clip(B^T tau, -effort,
+    effort)`` (``identity``: B is the identity); ``power`` ``(B u + tau_g) . v``
+    [W] (0 with a non-finite ``tau_g``); ``energy`` ``[injected, level,
+    returned]`` [J] is booked for the held period.
+    """
+    nv = v.shape[0]
+    good_gravity = True
+    for i in range(nv):
+        if not math.isfinite(tau_g[i]):
+            good_gravity = False
+    ok = good_gravity and math.isfinite(activation)
+    for i in range(9):
+        if not math.isfinite(desired[i]):
+            ok = False
+    gains = KD
+    if ok and release != 0.0:
+        s = drag[0] * drag[0] + drag[1] * drag[1] + drag[2] * drag[2]
+        if not s <= 1.0 + 1e-9:           # (NaN too)
+            ok = False
+        elif s > 0.0:
+            m = KD.shape[0]
+            gains = KD.copy()
+            for i in range(3):
+                for j in range(3):
+                    gains[m - 3 + i, 2 * m - 3 + j] -= release * (drag[i] * drag[j])
+    dissipated = 0.0
+    if ok:
+        terms = impedance_terms(M, Cv, X34, J, Jdot_v, v, desired[:3], desired[3:6],
+                                desired[6:9], R_WD, gains, law[0], law[1], law[2], activation,
+                                law[3], law[4], law[5], law[6])
+        for k in range(2):
+            for i in range(nv):
+                if not math.isfinite(terms[k, i]):
+                    ok = False
+    if ok:
+        drive, diss = terms[0], terms[1]
+        dissipated = max(-(diss @ v), 0.0)
+        beta = 1.0
+        if tank[0] > 0.0:
+            beta = tank_gate(energy[1], drive @ v, dissipated, tank[3], tank[1])
+        for i in range(nv):
+            tau[i] = diss[i] + beta * drive[i] - tau_g[i]
+    else:
+        for i in range(nv):
+            tau[i] = -tau_g[i] if good_gravity else 0.0
+    command = tau if identity else B.T @ tau
+    for i in range(u.shape[0]):
+        u[i] = min(max(command[i], -effort[i]), effort[i])
+    power = 0.0
+    if good_gravity:
+        applied = u if identity else B @ u
+        power = (applied + tau_g) @ v
+    period = tank[3]
+    level = energy[1] - period * power
+    spill = max(level - tank[2], 0.0)
+    energy[0] += period * power
+    energy[1] = level - spill
+    energy[2] += period * dissipated - spill
+    return (0.0 if ok else 1.0), power
+
+
 #: name -> the pure-Python version of this module's function of that name.
 PURE_PYTHON = _numba.pure_python_twins(globals(), [n for n in __all__ if n != "call"])
 
@@ -437,9 +486,10 @@ def _warmup():
     for J in (J6, J6[3:]):
         m = J.shape[0]
         M, X34 = np.asfortranarray(np.eye(nv)), np.asfortranarray(z((3, 4)))
-        impedance_law(M, z(nv), X34, J, z(m), z(nv), z(nv), z(3), z(3), z(3), R,
-                      z((m, 2 * m)), 1.0, 1e-3, 0.0)
         impedance_terms(M, z(nv), X34, J, z(m), z(nv), z(3), z(3), z(3), R,
                         z((m, 2 * m)), 1.0, 1e-3, 0.0, 0.5, 20.0, 0.5, 5e-3, 1e-3)
+        controller_update(M, z(nv), X34, J, z(m), z(nv), z(nv), z(9), R, z((m, 2 * m)), z(3),
+                          0.0, 1.0, z(7), np.eye(nv), True, np.ones(nv), z(4), z(3), z(nv),
+                          z(nv))
     rotation_vector(np.eye(3))
     tank_gate(1.0, 1.0, 0.0, 1e-3, 0.1)

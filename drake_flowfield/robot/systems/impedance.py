@@ -62,7 +62,6 @@ from drake_flowfield import _validate
 from drake_flowfield.robot import _law_kernel
 from drake_flowfield.robot.systems._checks import all_finite, resolve_frame
 from drake_flowfield.robot.systems.impedance_params import (EnergyTank, FreeSpace, ImpedanceGains,
-                                                           released_along_drag,
                                                            with_translational_gains)
 from drake_flowfield.robot.systems.task_space import (arm_dimensions, arm_actuation,
                                                       critical_damping, damped_task_inertia,
@@ -74,6 +73,8 @@ __all__ = ["EnergyTank", "FreeSpace", "ImpedanceController", "ImpedanceGains", "
 #: Task-space choices: 6 rows (orientation held) or 3 rows (position only).
 TASKS = ("pose", "position")
 _NAN3 = np.full(3, np.nan)
+_ZERO3 = np.zeros(3)           # no drag (read only)
+_ZERO3.setflags(write=False)
 
 
 class _ArmAtEstimatedState(LeafSystem):
@@ -247,11 +248,17 @@ class ImpedanceController(_ArmAtEstimatedState):
             self._R_fixed = _validate.rotation_matrix(R, "R_WT_desired")
         self._free = FreeSpace.of(free_space)
         self._tank = EnergyTank.of(energy_tank)
+        self._tank_vector = np.array([float(self._tank.enabled),
+                                      self._tank.level_band * self._tank.capacity,
+                                      self._tank.capacity, self._period])
         self._sample_period = self._period if sampled_damping else 0.0
         d_drag = self._free.damping if drag_damping is None else \
             _validate.positive_finite(drag_damping, "drag_damping")
         self._drag_release = float(self._gains.D_trans[0, 0]) - d_drag \
             if self.drag_compatible(D_trans, damping_ratio) else 0.0
+        g, f = self._gains, self._free
+        self._law = np.array([g.null_damping, g.singular_damping, g.damping_ratio, f.damping,
+                              f.friction, f.friction_speed, self._sample_period])
         self._DeclarePortsAndState()
 
     @staticmethod
@@ -325,18 +332,11 @@ class ImpedanceController(_ArmAtEstimatedState):
 
     def _Update(self, context, discrete_state):
         energy = discrete_state.get_mutable_value(self._energy_index)
-        tau, fault, v, tau_g, dissipated = self._Command(
-            context, discrete_state.value(self._R_index).reshape(3, 3), energy[1])
-        u = tau if self._B_identity else self._B.T @ tau
-        u = np.minimum(np.maximum(u, self._neg_effort), self._effort)  # (np.clip, faster)
-        discrete_state.set_value(self._actuation_index, u)
-        discrete_state.set_value(self._fault_index, [float(fault)])
-        power = 0.0
-        if tau_g is not None:
-            applied = u if self._B_identity else self._B @ u
-            power = float((applied + tau_g) @ v)
-        self._tank.book(energy, self._period, power, dissipated)
-        discrete_state.set_value(self._power_index, [power])
+        fault, power = self._Command(context, discrete_state.value(self._R_index).reshape(3, 3),
+                                     energy, discrete_state.get_mutable_value(
+                                         self._actuation_index), np.empty(self._nv))
+        discrete_state.get_mutable_value(self._fault_index)[0] = fault
+        discrete_state.get_mutable_value(self._power_index)[0] = power
 
     def CalcGeneralizedForces(self, context, R_WD, level=None):
         """Unsaturated generalized forces (nv,) [N m] and the fault flag.
@@ -345,78 +345,72 @@ class ImpedanceController(_ArmAtEstimatedState):
         to hold; ``level`` [J] the energy tank's level (default: the one in
         ``context``).
         """
-        if level is None:
-            level = context.get_discrete_state(self._energy_index).GetAtIndex(1)
-        tau, fault, _, _, _ = self._Command(context, R_WD, level)
-        return tau, fault
+        energy = context.get_discrete_state(self._energy_index).get_value().copy()
+        if level is not None:
+            energy[1] = level
+        tau = np.empty(self._nv)
+        fault, _ = self._Command(context, R_WD, energy, np.empty(self._effort.size), tau)
+        return tau, bool(fault)
 
-    def _Command(self, context, R_WD, level):
-        """tau (nv,) [N m] (finite), the fault flag, v (nv,), tau_g (nv,) (both None where
-        the state or gravity is not finite) and the power the dissipative part takes out of
-        the arm [W] (>= 0)."""
+    def _Command(self, context, R_WD, energy, u, tau):
+        """One update into ``u`` (nu,) (the actuation), ``tau`` (nv,) [N m] (unsaturated) and
+        ``energy`` (3,) [J] (booked); returns ``(fault, power)`` (1.0 or 0.0, [W])."""
         x, plant_context = self._PlantContext(context)
-        if plant_context is None:
-            return np.zeros(self._nv), True, None, None, 0.0
+        if plant_context is None:                      # the state is not finite: no torque
+            return self._Hold(None, None, energy, u, tau, 1.0)
         v = x[self._nq:]
         tau_g = self._plant.CalcGravityGeneralizedForces(plant_context)
-        if not all_finite(tau_g):
-            return np.zeros(self._nv), True, None, None, 0.0
         if self._gravity_only:
-            return -tau_g, False, v, tau_g, 0.0
+            return self._Hold(v, tau_g, energy, u, tau, 0.0)
         inputs = self._Inputs(context)
         if inputs is None:
-            return -tau_g, True, v, tau_g, 0.0
-        desired, KD, activation = inputs
-        terms = self._ImpedanceTerms(plant_context, v, desired, R_WD, KD, activation)
-        if not all_finite(terms):
-            return -tau_g, True, v, tau_g, 0.0
-        drive, dissipative = terms[0], terms[1]
-        dissipated = max(-float(dissipative @ v), 0.0)
-        beta = 1.0
-        if self._tank.enabled:
-            beta = _law_kernel.call("tank_gate", level, float(drive @ v), dissipated,
-                                    self._period, self._tank.level_band * self._tank.capacity)
-        return dissipative + beta * drive - tau_g, False, v, tau_g, dissipated
-
-    def _Inputs(self, context):
-        """The desired motion (9,), ``[K_T D_T]`` and the activation from the inputs (the
-        neutral value of each one not connected); None if any is bad."""
-        port = self._desired_port
-        if not port.HasValue(context):
-            return None
-        desired = port.Eval(context)
-        KD = self._KD
-        if self._K_port.HasValue(context) or self._D_port.HasValue(context):
-            KD = self._VariableGains(context)
-        elif self._drag_release != 0.0 and self._drag_port.HasValue(context):
-            KD = released_along_drag(self._KD, self._drag_port.Eval(context),
-                                     self._drag_release)
-        activation = 1.0
-        if self._activation_port.HasValue(context):
-            activation = float(self._activation_port.Eval(context)[0])
-        if KD is None or not all_finite(desired, activation):
-            return None
-        return desired, KD, activation
-
-    def _ImpedanceTerms(self, plant_context, v, desired, R_WD, KD, activation):
-        """The driving and dissipative generalized forces (2, nv) [N m]: Drake's M, C v,
-        X_WT, J, Jdot v at ``plant_context``, then
-        :func:`~drake_flowfield.robot._law_kernel.impedance_terms`."""
-        plant, ctx, W = self._plant, plant_context, self._world
+            return self._Hold(v, tau_g, energy, u, tau, 1.0)
+        desired, KD, drag, activation = inputs
+        plant, ctx, W, frame = self._plant, plant_context, self._world, self._frame
         M = plant.CalcMassMatrix(ctx)
         Cv = plant.CalcBiasTerm(ctx)
-        X_WT = self._frame.CalcPoseInWorld(ctx).GetAsMatrix34()         # [R_WT | p_WT]
-        J = plant.CalcJacobianSpatialVelocity(ctx, JacobianWrtVariable.kV, self._frame,
-                                              self._p_TT, W, W)
-        Jdot_v = plant.CalcBiasSpatialAcceleration(ctx, JacobianWrtVariable.kV, self._frame,
+        X_WT = frame.CalcPoseInWorld(ctx).GetAsMatrix34()             # [R_WT | p_WT]
+        J = plant.CalcJacobianSpatialVelocity(ctx, JacobianWrtVariable.kV, frame, self._p_TT,
+                                              W, W)
+        Jdot_v = plant.CalcBiasSpatialAcceleration(ctx, JacobianWrtVariable.kV, frame,
                                                    self._p_TT, W, W).get_coeffs()
         if self._task != "pose":
             J, Jdot_v = J[3:], Jdot_v[3:]
-        g, f = self._gains, self._free
-        return _law_kernel.call("impedance_terms", M, Cv, X_WT, J, Jdot_v, v, desired[:3],
-                                desired[3:6], desired[6:], R_WD, KD, g.null_damping,
-                                g.singular_damping, g.damping_ratio, activation, f.damping,
-                                f.friction, f.friction_speed, self._sample_period)
+        return _law_kernel.call("controller_update", M, Cv, X_WT, J, Jdot_v, v, tau_g, desired,
+                                R_WD, KD, drag, self._drag_release if drag is not _ZERO3 else
+                                0.0, activation, self._law, self._B, self._B_identity,
+                                self._effort, self._tank_vector, energy, tau, u)
+
+    def _Hold(self, v, tau_g, energy, u, tau, fault):
+        """The fail-safe (and the teaching mode's) update: ``-tau_g`` (zero and a fault where
+        the state or gravity is not finite), clipped, its power booked; returns ``(fault,
+        power)``."""
+        ok = v is not None and all_finite(tau_g)
+        tau[:] = -tau_g if ok else 0.0
+        u[:] = np.clip(tau if self._B_identity else self._B.T @ tau, -self._effort,
+                       self._effort)
+        power = float(((u if self._B_identity else self._B @ u) + tau_g) @ v) if ok else 0.0
+        self._tank.book(energy, self._period, power, 0.0)
+        return (fault if ok else 1.0), power
+
+    def _Inputs(self, context):
+        """The desired motion (9,), ``[K_T D_T]``, the drag (3,) (:data:`_ZERO3` where it is
+        not read) and the activation from the inputs (the neutral value of each one not
+        connected); None if the desired motion is not connected or the gains are bad."""
+        port = self._desired_port
+        if not port.HasValue(context):
+            return None
+        KD, drag = self._KD, _ZERO3
+        if self._K_port.HasValue(context) or self._D_port.HasValue(context):
+            KD = self._VariableGains(context)
+            if KD is None:
+                return None
+        elif self._drag_release != 0.0 and self._drag_port.HasValue(context):
+            drag = self._drag_port.Eval(context)
+        activation = 1.0
+        if self._activation_port.HasValue(context):
+            activation = float(self._activation_port.Eval(context)[0])
+        return port.Eval(context), KD, drag, activation
 
     def _VariableGains(self, context):
         """``[K_T D_T]`` with the K_trans, D_trans inputs (the constant ones where not

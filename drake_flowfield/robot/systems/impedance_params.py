@@ -16,8 +16,7 @@ import numpy as np
 from drake_flowfield import _validate
 from drake_flowfield.robot.systems._checks import all_finite
 
-__all__ = ["EnergyTank", "FreeSpace", "ImpedanceGains", "released_along_drag",
-           "with_translational_gains"]
+__all__ = ["EnergyTank", "FreeSpace", "ImpedanceGains", "with_translational_gains"]
 
 
 @dataclass(frozen=True)
@@ -215,22 +214,6 @@ class EnergyTank:
             return cls(**value)
         raise _validate.InputError(f"{name}: expected an EnergyTank, a dict of its fields, "
                                    f"True or False, got {value!r}")
-
-
-def released_along_drag(KD, w, release):
-    """``[K_T D_T]`` (m, 2m) with the translational damping released by ``release`` [N s/m]
-    along the drag ``w`` (3,) [-]: ``D - release w w^T``; None if ``w`` is not finite or
-    longer than 1 (KD itself for no drag)."""
-    wx, wy, wz = float(w[0]), float(w[1]), float(w[2])
-    s = wx * wx + wy * wy + wz * wz
-    if not s <= 1.0 + 1e-9:           # (NaN too)
-        return None
-    if s == 0.0:
-        return KD
-    m = KD.shape[0]
-    KD = KD.copy()
-    KD[m - 3:, 2 * m - 3:] -= release * np.outer(w, w)
-    return KD
 
 
 def with_translational_gains(KD, K, D):
