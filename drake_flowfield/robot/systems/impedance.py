@@ -14,10 +14,11 @@ translational, world frame), the error ``e = [rot(R_WT R_WD^T); p_WT -
 p_WT_desired]``, ``V = J v``, ``V_d = [0; v_WT_desired]``, ``a_d = [0;
 a_WT_desired]``, ``Lambda = (J M^-1 J^T)^-1`` (damped:
 :func:`damped_task_inertia`) and the dynamically consistent inverse ``Jbar =
-M^-1 J^T Lambda``. The arithmetic after Drake's calls is
-:func:`drake_flowfield.robot._law_kernel.impedance_terms`, compiled by numba,
-split as ``tau = -tau_g + tau_dissipative + beta tau_driving`` with ``beta``
-the energy tank's gate.
+M^-1 J^T Lambda``. Everything after Drake's calls is one compiled kernel
+per update, :func:`drake_flowfield.robot._law_kernel.controller_update` (the
+checks, the law's terms split as ``tau = -tau_g + tau_dissipative + beta
+tau_driving`` with ``beta`` the energy tank's gate, the clip, the power and
+the tank's booking, written into the state in place).
 
 - The desired inertia is the robot's own, so no external force appears in
   the law: it reads no force signal (eq. 12). The closed loop is then
