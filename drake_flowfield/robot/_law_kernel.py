@@ -24,7 +24,7 @@ from drake_flowfield._numba import register_warmup
 # The C2 step (the tank's gate here; flow_source's drag imports it from here too).
 from drake_flowfield._smoothstep import smoothstep as _smoothstep
 
-__all__ = ["call", "controller_update", "critical_damping", "damped_task_inertia",
+__all__ = ["actuate", "call", "controller_update", "critical_damping", "damped_task_inertia",
            "impedance_terms", "rotation_vector", "sampled_damping", "tank_gate"]
 
 
@@ -386,22 +386,17 @@ def controller_update(M, Cv, X34, J, Jdot_v, v, tau_g, desired, R_WD, KD, drag, 
                       activation, law, B, identity, effort, tank, energy, tau, u):
     """One torque update after Drake's calls, written in place; returns ``(fault, power)``.
 
-    The law's terms (:func:`impedance_terms`, with ``law`` = ``[null_damping,
+    The law's terms (:func:`impedance_terms`; ``law`` = ``[null_damping,
     singular_damping, damping_ratio, free_damping, free_friction,
     friction_speed, sample_period]``), the tank's gate on the driving part
-    (:func:`tank_gate`, ``tank`` = ``[enabled, level_band x capacity,
-    capacity, period]``), the actuation and the energy booked.
-
-    ``KD`` (m, 2m) ``[K_T D_T]``; ``drag`` (3,) ``w`` releases ``release``
-    [N s/m] of the translational damping along it (``D - release w w^T``,
-    ``release = 0``: not read). Fail-safe: a non-finite ``tau_g`` gives
-    ``tau = 0``; a non-finite or too long drag (``|w| > 1``), a non-finite
-    desired motion (9,) or activation, or non-finite terms (M not positive
-    definite) give ``tau = -tau_g``; both set ``fault = 1``. ``tau`` (nv,)
-    [N m] is the unsaturated command, ``u`` (nu,) ``clip(B^T tau, -effort,
-    effort)`` (``identity``: B is the identity); ``power`` ``(B u + tau_g) . v``
-    [W] (0 with a non-finite ``tau_g``); ``energy`` ``[injected, level,
-    returned]`` [J] is booked for the held period.
+    (:func:`tank_gate`; ``tank`` = ``[enabled, level_band x capacity,
+    capacity, period]``), then :func:`actuate` (``u`` (nu,), the power [W],
+    ``energy`` booked). ``tau`` (nv,) [N m] is the unsaturated command. ``KD``
+    (m, 2m) ``[K_T D_T]``; the drag ``w`` (3,) releases ``release`` [N s/m] of
+    the translational damping along it (``D - release w w^T``). Fail-safe: a
+    non-finite ``tau_g`` gives ``tau = 0``; a non-finite or too long drag
+    (``|w| > 1``), desired motion (9,), activation or term (M not positive
+    definite) gives ``tau = -tau_g``; both set ``fault = 1``.
     """
     nv = v.shape[0]
     good_gravity = True
@@ -443,6 +438,15 @@ def controller_update(M, Cv, X34, J, Jdot_v, v, tau_g, desired, R_WD, KD, drag, 
     else:
         for i in range(nv):
             tau[i] = -tau_g[i] if good_gravity else 0.0
+    return (0.0 if ok else 1.0), actuate(tau, tau_g, v, good_gravity, dissipated, B, identity,
+                                         effort, tank, energy, u)
+
+
+@_jit
+def actuate(tau, tau_g, v, good_gravity, dissipated, B, identity, effort, tank, energy, u):
+    """``u = clip(B^T tau, -effort, effort)`` into ``u``; the power ``(B u + tau_g) . v`` [W]
+    (0 without a finite gravity) returned and, with ``dissipated`` [W], booked into
+    ``energy`` for the held period (what the tank cannot take back is spilled)."""
     command = tau if identity else B.T @ tau
     for i in range(u.shape[0]):
         u[i] = min(max(command[i], -effort[i]), effort[i])
@@ -456,7 +460,7 @@ def controller_update(M, Cv, X34, J, Jdot_v, v, tau_g, desired, R_WD, KD, drag, 
     energy[0] += period * power
     energy[1] = level - spill
     energy[2] += period * dissipated - spill
-    return (0.0 if ok else 1.0), power
+    return power
 
 
 #: name -> the pure-Python version of this module's function of that name.
@@ -491,5 +495,6 @@ def _warmup():
         controller_update(M, z(nv), X34, J, z(m), z(nv), z(nv), z(9), R, z((m, 2 * m)), z(3),
                           0.0, 1.0, z(7), np.eye(nv), True, np.ones(nv), z(4), z(3), z(nv),
                           z(nv))
+    actuate(z(nv), z(nv), z(nv), True, 0.0, np.eye(nv), True, np.ones(nv), z(4), z(3), z(nv))
     rotation_vector(np.eye(3))
     tank_gate(1.0, 1.0, 0.0, 1e-3, 0.1)

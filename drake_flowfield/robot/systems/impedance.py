@@ -241,7 +241,6 @@ class ImpedanceController(_ArmAtEstimatedState):
         self._KD = self._gains.stacked(self._task)
         self._B, self._effort = arm_actuation(plant, instance, effort_limits)
         self._B_identity = bool(np.array_equal(self._B, np.eye(self._nv)))
-        self._neg_effort = -self._effort
         self._R_fixed = None
         if R_WT_desired is not None:
             R = R_WT_desired.matrix() if isinstance(R_WT_desired, RotationMatrix) \
@@ -378,9 +377,9 @@ class ImpedanceController(_ArmAtEstimatedState):
         if self._task != "pose":
             J, Jdot_v = J[3:], Jdot_v[3:]
         return _law_kernel.call("controller_update", M, Cv, X_WT, J, Jdot_v, v, tau_g, desired,
-                                R_WD, KD, drag, self._drag_release if drag is not _ZERO3 else
-                                0.0, activation, self._law, self._B, self._B_identity,
-                                self._effort, self._tank_vector, energy, tau, u)
+                                R_WD, KD, drag, self._drag_release, activation, self._law,
+                                self._B, self._B_identity, self._effort, self._tank_vector,
+                                energy, tau, u)
 
     def _Hold(self, v, tau_g, energy, u, tau, fault):
         """The fail-safe (and the teaching mode's) update: ``-tau_g`` (zero and a fault where
@@ -388,10 +387,9 @@ class ImpedanceController(_ArmAtEstimatedState):
         power)``."""
         ok = v is not None and all_finite(tau_g)
         tau[:] = -tau_g if ok else 0.0
-        u[:] = np.clip(tau if self._B_identity else self._B.T @ tau, -self._effort,
-                       self._effort)
-        power = float(((u if self._B_identity else self._B @ u) + tau_g) @ v) if ok else 0.0
-        self._tank.book(energy, self._period, power, 0.0)
+        power = _law_kernel.call("actuate", tau, tau_g if ok else tau, v if ok else tau, ok,
+                                 0.0, self._B, self._B_identity, self._effort, self._tank_vector,
+                                 energy, u)
         return (fault if ok else 1.0), power
 
     def _Inputs(self, context):

@@ -183,20 +183,6 @@ class EnergyTank:
                             ("enabled", bool(self.enabled))):
             object.__setattr__(self, name, value)
 
-    def book(self, energy, period, power, dissipated) -> None:
-        """Book one held period in ``energy`` (3,) ``[injected, level, returned]`` [J], in place.
-
-        ``period`` [s] is the held period, ``power`` [W] the net power of the
-        held torque, ``dissipated`` [W] (>= 0) what its dissipative part takes
-        out of the arm; the tank takes that back up to its capacity (what it
-        cannot take is spilled, and not counted as returned).
-        """
-        level = energy[1] - period * power
-        spill = max(level - self.capacity, 0.0)
-        energy[0] += period * power
-        energy[1] = level - spill
-        energy[2] += period * dissipated - spill
-
     @classmethod
     def of(cls, value, name="energy_tank") -> "EnergyTank":
         """An EnergyTank from an EnergyTank, a dict of its fields, True (the default) or
