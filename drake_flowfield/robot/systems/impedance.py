@@ -78,10 +78,25 @@ _ZERO3 = np.zeros(3)           # no drag (read only)
 _ZERO3.setflags(write=False)
 
 
+class _AtState:
+    """A cache entry's value: the plant context at the estimated state ``x`` and whether
+    ``x`` is finite (the context is left as it was where it is not)."""
+
+    __slots__ = ("context", "x", "finite")
+
+    def __init__(self, context, x=None, finite=False):
+        self.context, self.x, self.finite = context, x, finite
+
+    def __deepcopy__(self, memo):
+        return _AtState(self.context.Clone(), None if self.x is None else self.x.copy(),
+                        self.finite)
+
+
 class _ArmAtEstimatedState(LeafSystem):
     """The arm's plant context at the ``estimated_state`` input (a cache entry of this
-    system's context, recomputed when the input changes) and the tip's ``p_WT``, ``v_WT``
-    computed in it: the kinematics a controller and a source share."""
+    system's context, recomputed when the input changes, with the state's finiteness
+    checked once) and the tip's ``p_WT``, ``v_WT`` computed in it: the kinematics a
+    controller and a source share."""
 
     def __init__(self, plant, instance, tip_frame, task):
         super().__init__()
@@ -91,7 +106,7 @@ class _ArmAtEstimatedState(LeafSystem):
         self._world = plant.world_frame()
         self._p_TT = np.zeros(3)
         self._state_port = self.DeclareVectorInputPort("estimated_state", self._nq + self._nv)
-        model = AbstractValue.Make(plant.CreateDefaultContext())
+        model = AbstractValue.Make(_AtState(plant.CreateDefaultContext()))
         self._plant_context_entry = self.DeclareCacheEntry(
             "plant_context_at_estimated_state",
             ValueProducer(allocate=model.Clone, calc=self._CalcPlantContext),
@@ -107,17 +122,18 @@ class _ArmAtEstimatedState(LeafSystem):
                                      prerequisites_of_calc=at_state)
 
     def _CalcPlantContext(self, context, value):
-        """The cache entry: the plant context set to the estimated state (left as is if NaN)."""
-        x = self._state_port.Eval(context)
-        if all_finite(x):
-            self._plant.SetPositionsAndVelocities(value.get_mutable_value(), self._instance, x)
+        """The cache entry: the plant context set to the estimated state (left as is if it is
+        not finite), the state and its finiteness."""
+        at = value.get_mutable_value()
+        at.x = x = self._state_port.Eval(context)
+        at.finite = all_finite(x)
+        if at.finite:
+            self._plant.SetPositionsAndVelocities(at.context, self._instance, x)
 
     def _PlantContext(self, context):
         """The estimated state (nq + nv,) and the plant context set to it (None if not finite)."""
-        x = self._state_port.Eval(context)
-        if not all_finite(x):
-            return x, None
-        return x, self._plant_context_entry.Eval(context)
+        at = self._plant_context_entry.Eval(context)
+        return at.x, (at.context if at.finite else None)
 
     def CalcTipPosition(self, context, output):
         """p_WT (3,) [m] at the estimated state (NaN if it is not finite)."""
