@@ -84,6 +84,27 @@ def test_activation_is_a_documented_smooth_function_of_the_weights():
         assert abs(a[2] - a[0]) < 1e-10 and abs(a[2] - 2 * a[1] + a[0]) < 1e-10
 
 
+def test_the_compiled_activation_equals_activation_to_the_last_bit():
+    """The sampler's kernel sums the weights in numpy's pairwise order and applies the same
+    formula: its activation is activation()'s exactly (a plain loop sum is not)."""
+    from drake_flowfield.learning.activation import ACTIVATIONS, activation_of_sum, weights_sum
+    numba = pytest.importorskip("numba")
+    compiled = numba.njit(lambda w: weights_sum(w))
+    rng = np.random.default_rng(3)
+    loop_differs = 0
+    for n in list(range(0, 300)) * 3:
+        w = rng.random(n) ** 3 * 10.0 ** rng.integers(-6, 1)
+        assert weights_sum(w) == float(np.sum(w))
+        assert compiled(w) == float(np.sum(w))
+        loop_differs += sum(w.tolist()) != float(np.sum(w))
+        for code, kind in enumerate(ACTIVATIONS):
+            for full in (1.0, 0.25):
+                if n:
+                    assert activation_of_sum(weights_sum(w), code, full) == \
+                        activation(w, kind, full)
+    assert loop_differs > 100           # the order matters: the test can fail
+
+
 def test_free_space_push_is_light_and_the_tip_comes_to_rest(letters):
     field, _ = letters_field(weighting="independent")
     p0 = away_point({"A": letters[0], "B": letters[1]}, 0.25)

@@ -10,9 +10,10 @@ caches of the parts before it filled, as in a simulation):
 - ``v_WT``: its ``v_WT`` output (the velocity kinematics);
 - ``sampler``: the FieldSampler's update (the reference, the field, the activation);
 - ``governor``: the ReferenceGovernor's step;
-- ``desired_WT``, ``activation``: the governor's outputs the controller reads;
-- ``controller``: the rest of the controller's update (Drake's dynamics, the law, the
-  tank, the state).
+- ``command``: the governor's output the controller reads (split by the source's
+  Demultiplexers into ``desired_WT`` and ``activation``);
+- ``controller``: the rest of the controller's update (its reads through the
+  Demultiplexers, Drake's dynamics, the law, the tank, the state).
 
 The sum is the step the benchmark times, plus what the separate timers cost.
 ``drake_calls`` (not in the sum) is what Drake's own calls of the step cost alone, on a
@@ -36,7 +37,7 @@ from drake_flowfield._validate import integer
 __all__ = ["PARTS", "control_step_parts", "main"]
 
 #: The parts, in the order they run.
-PARTS = ("p_WT", "v_WT", "sampler", "governor", "desired_WT", "activation", "controller")
+PARTS = ("p_WT", "v_WT", "sampler", "governor", "command", "controller")
 
 
 def control_step_parts(n_steps: int = 3000, seed: int = 0) -> dict:
@@ -52,8 +53,7 @@ def control_step_parts(n_steps: int = 3000, seed: int = 0) -> dict:
     sampler, governor = built.systems["source"].sampler, built.systems["source"].governor
     ports = [(controller.GetOutputPort("p_WT"), ctrl_ctx),
              (controller.GetOutputPort("v_WT"), ctrl_ctx)]
-    reads = [(governor.GetOutputPort("desired_WT"), governor_ctx),
-             (governor.GetOutputPort("activation"), governor_ctx)]
+    reads = [(governor.GetOutputPort("command"), governor_ctx)]
     frame, world = controller.tip_frame, plant.world_frame()
     own = plant.CreateDefaultContext()
     kV, p_TT = JacobianWrtVariable.kV, np.zeros(3)

@@ -38,11 +38,12 @@ import numpy as np
 from drake_flowfield import _numba
 from drake_flowfield._numba import jit as _jit
 from drake_flowfield._numba import register_warmup
+from drake_flowfield.learning.activation import activation_of_sum, weights_sum
 from drake_flowfield.robot._law_kernel import _smoothstep
 from drake_flowfield.robot.command_params import CommandParams, DragParams, LeashParams
 
-__all__ = ["CommandParams", "DragParams", "LeashParams", "SAMPLE", "activation_part", "call",
-           "command_at", "command_part", "desired_at", "drag", "governor_step",
+__all__ = ["CommandParams", "DragParams", "LeashParams", "SAMPLE", "call",
+           "command_at", "command_on_sample", "desired_at", "drag", "governor_step",
            "governor_step_on_sample", "leash_step", "leashed", "norm3", "presented",
            "sampler_commit", "sampler_reference"]
 
@@ -206,14 +207,6 @@ def _split(sample):
 
 
 @_jit
-def activation_part(sample, t, params, out):
-    """``out[0]`` = the activation of :func:`command_at` at time t [s] (``sample`` (23,) as
-    in :func:`command_part`), without the rest of the command."""
-    _, _, activation, clock, _ = _split(sample)
-    out[0] = _activation_now(activation, clock, t, params[0])
-
-
-@_jit
 def leashed(px, py, pz, qx, qy, qz, leash, out):
     """The point q [m] moved to within ``leash`` [m] of p, into ``out[0:3]``.
 
@@ -242,6 +235,14 @@ def _reference_now(reference, anchor, p_d, separate, out):
 
 
 @_jit
+def _on_tip(p, ref_leash, shrink, out):
+    """``out`` = [p (3), p (3), ref_leash, shrink]: the reference and the anchor on the tip."""
+    for i in range(3):
+        out[i] = out[3 + i] = p[i]
+    out[6], out[7] = ref_leash, shrink
+
+
+@_jit
 def leash_step(p, p_d, v_d, reference, anchor, ref_leash, shrink, active, faulty, params, out):
     """The leashes at an anchor time: ``out`` = [reference (3), anchor (3), reference leash,
     leash factor] for the measured tip p (finite) and the desired position and velocity
@@ -258,10 +259,7 @@ def leash_step(p, p_d, v_d, reference, anchor, ref_leash, shrink, active, faulty
     """
     h, max_speed, leash, ref_leash_max = params[1], params[2], params[3], params[4]
     if faulty:
-        for i in range(3):
-            out[i] = p[i]
-            out[3 + i] = p[i]
-        out[6], out[7] = ref_leash, shrink
+        _on_tip(p, ref_leash, shrink, out)
         return
     target = 1.0
     if max_speed > 0.0:
@@ -361,17 +359,9 @@ def governor_step(p, p_ok, v, v_connected, t, initializing, tick, motion, before
             leash_step(p, p_d, va, reference, anchor, ref_leash, shrink,
                        activation[1] >= FULLY_ACTIVE, faulty, params, out)
         else:
-            for i in range(3):
-                out[i] = p[i]
-                out[3 + i] = p[i]
-            out[6], out[7] = ref_leash, shrink
-        if first:                             # the field anchored on the tip
-            for i in range(3):
-                out[i] = p[i]
-                out[3 + i] = p[i]
-            out[6] = ref_leash
-            if initializing or h == params[0]:          # (no re-anchoring between updates)
-                out[7] = shrink
+            _on_tip(p, ref_leash, shrink, out)
+        if first:        # the field anchored on the tip (no re-anchoring between updates)
+            _on_tip(p, ref_leash, shrink if initializing or h == params[0] else out[7], out)
         for i in range(3):
             reference[i] = out[i]
             anchor[i] = out[3 + i]
@@ -398,14 +388,11 @@ def governor_step(p, p_ok, v, v_connected, t, initializing, tick, motion, before
 
 # ------------------------------------------------ the systems' updates
 @_jit
-def command_part(anchor, reference, sample, t, params, first, out):
-    """``out`` (n,) = the part ``[first, first + n)`` of :func:`command_at` at time t [s],
-    the sampler's arrays read from ``sample`` (23,) (:data:`SAMPLE`)."""
-    full = np.empty(13)
+def command_on_sample(anchor, reference, sample, t, params, out):
+    """:func:`command_at` (``out`` (13,)) with the sampler's arrays read from ``sample``
+    (23,) (:data:`SAMPLE`)."""
     motion, before, activation, clock, fault = _split(sample)
-    command_at(anchor, reference, motion, before, activation, clock, fault, t, params, full)
-    for i in range(out.shape[0]):
-        out[i] = full[first + i]
+    command_at(anchor, reference, motion, before, activation, clock, fault, t, params, out)
 
 
 @_jit
@@ -432,8 +419,7 @@ def sampler_reference(p, governor, motion, before, activation, clock, fault, t, 
     """
     first = clock[1] == 0.0 or not clock[0] < t
     presented(motion, before, clock, t, params[0], params[2], before_out)
-    for i in range(3):
-        x_out[i] = p[i]
+    out = p.copy()
     if params[3] > 0.0 and not first:
         anchor = governor[3:7]
         p_d = np.empty(3)
@@ -441,23 +427,36 @@ def sampler_reference(p, governor, motion, before, activation, clock, fault, t, 
         out = np.empty(8)
         leash_step(p, p_d, before_out, governor[0:3], anchor, governor[7], governor[8],
                    activation[1] >= FULLY_ACTIVE, fault[0] != 0.0, params, out)
-        for i in range(3):
-            x_out[i] = out[i]
+    x_out[:] = out[:3]
     return first
 
 
 @_jit
-def sampler_commit(x, v_k, a_k, weights, good, first, new_activation, t, before_new,
-                   motion, before, activation, clock, fault, weights_out):
+def _finite(a):
+    """Every entry of ``a`` (n,) is finite."""
+    for i in range(a.shape[0]):
+        if not math.isfinite(a[i]):
+            return False
+    return True
+
+
+@_jit
+def sampler_commit(x, p, p_ok, v_k, a_k, weights, evaluated, first, kind, full, t,
+                   before_new, motion, before, activation, clock, fault, weights_out):
     """Write one field update into the sampler's arrays (their old values on entry).
 
-    ``good``: the field gave finite ``v_k``, ``a_k``, ``weights`` at ``x``; else the
-    update holds zero motion at ``x`` (the tip, or the last anchor while blind), zero
-    weights and the activation ``new_activation`` (1: the full gains while blind).
+    Good if the field was ``evaluated`` at ``x`` [m] and gave finite ``v_k``, ``a_k``,
+    ``weights``: the activation is then ``activation_of_sum`` of their sum (function
+    ``kind``, full at ``full``; 1 without weights). Else the update holds zero motion at
+    the tip ``p`` (if ``p_ok``, else at the last anchor), zero weights and the
+    activation 1 (the full gains while blind). Returns whether it was good.
     """
+    good = evaluated and _finite(v_k) and _finite(a_k) and _finite(weights)
+    new_activation = activation_of_sum(weights_sum(weights), kind, full) \
+        if good and weights_out.shape[0] > 0 else 1.0
     old_activation, old_fault = activation[1], fault[0]
     for i in range(3):
-        motion[i] = x[i]
+        motion[i] = x[i] if good else (p[i] if p_ok else motion[i])
         motion[3 + i] = v_k[i] if good else 0.0
         motion[6 + i] = a_k[i] if good else 0.0
     for i in range(weights_out.shape[0]):
@@ -469,6 +468,7 @@ def sampler_commit(x, v_k, a_k, weights, good, first, new_activation, t, before_
     clock[0], clock[1], clock[2], clock[3] = t, 1.0, 1.0 if first else 0.0, old_fault
     clock[4] = 1.0 if good and not first else 0.0
     fault[0] = 0.0 if good else 1.0
+    return good
 
 
 # ------------------------------------------------------------ dispatch
@@ -491,10 +491,9 @@ def _warmup():
     presented(z(9), z(6), z(5), 0.0, 0.01, 0.0, z(6))
     desired_at(z(4), z(9), z(6), z(5), 0.0, params, z(3))
     command_at(z(4), z(3), z(9), z(6), np.ones(2), z(5), z(1), 0.0, params, z(13))
-    command_part(z(4), z(3), z(_END), 0.0, params, 0, z(9))
-    activation_part(z(_END), 0.0, params, z(1))
+    command_on_sample(z(4), z(3), z(_END), 0.0, params, z(13))
     governor_step_on_sample(z(3), z(3), True, 0.0, False, True, z(_END), z(3), z(4),
                             np.array([0.015, 1.0]), z(3), params)
     sampler_reference(z(3), z(9), z(9), z(6), np.ones(2), z(5), z(1), 0.0, params, z(6), z(3))
-    sampler_commit(z(3), z(3), z(3), z(4), True, True, 1.0, 0.0, z(6), z(9), z(6), z(2), z(5),
-                   z(1), z(4))
+    sampler_commit(z(3), z(3), True, z(3), z(3), z(4), True, True, 0, 1.0, 0.0, z(6), z(9),
+                   z(6), z(2), z(5), z(1), z(4))

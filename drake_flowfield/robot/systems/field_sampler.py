@@ -9,14 +9,13 @@ from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem
 
 from drake_flowfield import _validate
-from drake_flowfield.learning.activation import activation as field_activation
-from drake_flowfield.learning.activation import check_activation, full_sum
+from drake_flowfield.learning.activation import ACTIVATIONS, check_activation, full_sum
 from drake_flowfield.robot import _command_kernel as kernel
 from drake_flowfield.robot.systems._checks import all_finite
 
 __all__ = ["FieldSampler", "HeldField", "check_field"]
 
-_NO_MOTION = np.zeros(0)       # (read only where the field gave a result)
+_NO_MOTION = (np.zeros(0),) * 3     # (v_k, a_k, weights: not read where not evaluated)
 
 
 def check_field(field) -> int:
@@ -61,8 +60,9 @@ class HeldField:
 
 
 def _field_at(field, fast, K, p):
-    """v_d (3,), a_d (3,) and the weights (K,) of ``field`` at p [m], or None if anything is
-    not finite (or the field raises ArithmeticError, or a ValueError other than InputError).
+    """v_d (3,), a_d (3,) and the weights (K,) of ``field`` at p [m], as float arrays, or None
+    if the field raises ArithmeticError, or a ValueError other than InputError (their
+    finiteness is checked by the kernel that commits them).
 
     The acceleration is taken along the field's own velocity. A field with
     ``velocity_acceleration_weights(x, xdot=None)`` (``fast``, e.g. a
@@ -75,16 +75,12 @@ def _field_at(field, fast, K, p):
             v_d = field.velocity(p)
             a_d = field.acceleration(p, np.asarray(v_d, dtype=float).reshape(3))
             w = field.weights(p)
-        v_d = np.asarray(v_d, dtype=float).reshape(3)
-        a_d = np.asarray(a_d, dtype=float).reshape(3)
-        w = np.asarray(w, dtype=float).reshape(K)
+        return (np.asarray(v_d, dtype=float).reshape(3), np.asarray(a_d, dtype=float).reshape(3),
+                np.asarray(w, dtype=float).reshape(K))
     except _validate.InputError:
         raise
     except (ValueError, ArithmeticError):
         return None
-    if not all_finite(v_d, a_d, w):
-        return None
-    return v_d, a_d, w
 
 
 class FieldSampler(LeafSystem):
@@ -174,6 +170,7 @@ class FieldSampler(LeafSystem):
         self._auto_full = isinstance(activation_full, str) and activation_full == "auto"
         self._activation, self._activation_full = check_activation(
             activation, full_sum(field) if self._auto_full else activation_full)
+        self._activation_code = ACTIVATIONS.index(self._activation)
         self._known = None                      # (field, fast, activation_full) last seen
         fast = self._Known(field)[1]
         self._params = params
@@ -238,15 +235,10 @@ class FieldSampler(LeafSystem):
                             before, activation, clock, fault, t, self._vector, before_new, x)
         field, fast, full = self._Known(self._field_port.Eval(context).field)
         result = _field_at(field, fast, self._n_components, x) if p_ok else None
-        if result is None:
-            x = p if p_ok else motion[:3]
-            v_k = a_k = w = _NO_MOTION
-            new_activation = 1.0
-        else:
-            v_k, a_k, w = result
-            new_activation = field_activation(w, self._activation, full)
-        kernel.call("sampler_commit", x, v_k, a_k, w, result is not None, first, new_activation,
-                    t, before_new, motion, before, activation, clock, fault, weights)
+        v_k, a_k, w = _NO_MOTION if result is None else result
+        kernel.call("sampler_commit", x, p, p_ok, v_k, a_k, w, result is not None, first,
+                    self._activation_code, full, t, before_new, motion, before, activation,
+                    clock, fault, weights)
         if self._gains is not None:
             K_trans, D_trans = self._gains.gains(weights)
             state[6][:] = np.ravel(K_trans)

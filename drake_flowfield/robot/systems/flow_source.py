@@ -13,10 +13,11 @@ period)::
            |    +---------------+                                   | sample
            |       ^ governor_state                                 v
            |       |             +-------------------+<-------------+
-           +-------|------------>| ReferenceGovernor |--> desired_WT, activation, drag,
-    v_WT ----------|------------>|    (h, 1 ms)      |    p_WT_desired, v_WT_desired,
-                   +-------------|                   |    a_WT_desired, p_WT_reference
-                                 +-------------------+
+           +-------|------------>| ReferenceGovernor |--> drag
+    v_WT ----------|------------>|    (h, 1 ms)      |--command--> Demultiplexers: desired_WT,
+                   +-------------|                   |    p_WT_desired, v_WT_desired,
+                                 +-------------------+    a_WT_desired, activation,
+                                                          p_WT_reference
 
 The laws are the pure functions of :mod:`drake_flowfield.robot._command_kernel`
 over the frozen :class:`LeashParams`, :class:`DragParams` and
@@ -28,15 +29,15 @@ from __future__ import annotations
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import Diagram, DiagramBuilder
-from pydrake.systems.primitives import ConstantValueSource, Multiplexer
+from pydrake.systems.primitives import ConstantValueSource, Demultiplexer, Multiplexer
 
 from drake_flowfield import _validate
 from drake_flowfield.learning.safety import DEFAULT_KNEE
 from drake_flowfield.robot import _command_kernel as kernel
 from drake_flowfield.robot.command_params import CommandParams, DragParams, LeashParams
 from drake_flowfield.robot.systems.field_sampler import FieldSampler, HeldField, check_field
-from drake_flowfield.robot.systems.reference_governor import (GOVERNOR_STATE, SAMPLE_SIZES,
-                                                              ReferenceGovernor)
+from drake_flowfield.robot.systems.reference_governor import (COMMAND, GOVERNOR_STATE,
+                                                              SAMPLE_SIZES, ReferenceGovernor)
 
 __all__ = ["CommandParams", "DragParams", "FlowFieldCommand", "FlowFieldSource", "LeashParams",
            "LEASH", "REFERENCE_LEASH", "REFERENCE_MEMORY", "DRAG_ONSET", "DRAG_SPEED",
@@ -229,11 +230,22 @@ class FlowFieldCommand(Diagram):
             held = builder.AddSystem(ConstantValueSource(AbstractValue.Make(HeldField(field))))
             held.set_name("field")
             builder.Connect(held.get_output_port(), self._sampler.GetInputPort("field"))
-        for name in ("desired_WT", "p_WT_desired", "v_WT_desired", "a_WT_desired",
-                     "p_WT_reference"):
-            builder.ExportOutput(self._governor.GetOutputPort(name), name)
+        # The governor's command computed once per instant, split in C++: desired_WT (its
+        # first 9) and each of the parts.
+        command = self._governor.GetOutputPort("command")
+        sizes = [n for _, n in COMMAND]
+        desired = builder.AddSystem(Demultiplexer([9, sum(sizes) - 9]))
+        desired.set_name("desired")
+        builder.Connect(command, desired.get_input_port())
+        builder.ExportOutput(desired.get_output_port(0), "desired_WT")
+        parts = builder.AddSystem(Demultiplexer(sizes))
+        parts.set_name("command_parts")
+        builder.Connect(command, parts.get_input_port())
+        part = {name: parts.get_output_port(i) for i, (name, _) in enumerate(COMMAND)}
+        for name in ("p_WT_desired", "v_WT_desired", "a_WT_desired", "p_WT_reference"):
+            builder.ExportOutput(part[name], name)
         builder.ExportOutput(self._sampler.GetOutputPort("weights"), "weights")
-        builder.ExportOutput(self._governor.GetOutputPort("activation"), "activation")
+        builder.ExportOutput(part["activation"], "activation")
         builder.ExportOutput(self._sampler.GetOutputPort("fault"), "fault")
         builder.ExportOutput(self._governor.GetOutputPort("drag"), "drag")
         if gains is not None:

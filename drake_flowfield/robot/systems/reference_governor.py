@@ -8,12 +8,15 @@ from pydrake.systems.framework import LeafSystem
 from drake_flowfield import _validate
 from drake_flowfield.robot import _command_kernel as kernel
 
-__all__ = ["ReferenceGovernor", "SAMPLE_SIZES", "GOVERNOR_STATE"]
+__all__ = ["ReferenceGovernor", "SAMPLE_SIZES", "GOVERNOR_STATE", "COMMAND"]
 
 #: The sampler's groups the governor reads, in the order of its ``sample`` input.
 SAMPLE_SIZES = kernel.SAMPLE
 #: The governor's groups the sampler reads, in the order of its ``governor_state`` input.
 GOVERNOR_STATE = (("reference", 3), ("anchor", 4), ("leashes", 2))
+#: The parts of its ``command`` output, in order: the ports FlowFieldCommand exports.
+COMMAND = (("p_WT_desired", 3), ("v_WT_desired", 3), ("a_WT_desired", 3), ("activation", 1),
+           ("p_WT_reference", 3))
 _ZERO3 = np.zeros(3)
 
 
@@ -28,16 +31,11 @@ class ReferenceGovernor(LeafSystem):
         - v_WT
         - sample
         output_ports:
-        - desired_WT
-        - activation
+        - command
         - drag
         - reference
         - anchor
         - leashes
-        - p_WT_desired
-        - v_WT_desired
-        - a_WT_desired
-        - p_WT_reference
 
     At every anchor time ``t_j`` (a multiple of the anchor period h, which
     divides the field period dt) it re-anchors eq. (7) on the measured tip
@@ -72,15 +70,15 @@ class ReferenceGovernor(LeafSystem):
 
     Output ports
     ------------
-    desired_WT : (9,) ``[p; v; a]`` desired at the context's time [m, m/s, m/s^2].
-    activation : (1,) the activation in [0, 1] at the context's time,
-        interpolated over the field period from the previous update's to the last's.
+    command : (13,) at the context's time, the parts :data:`COMMAND` (one output, split by
+        a Demultiplexer in :class:`~drake_flowfield.robot.systems.FlowFieldCommand`):
+        ``p_WT_desired``, ``v_WT_desired``, ``a_WT_desired`` (3 each) [m, m/s, m/s^2],
+        ``activation`` (1) in [0, 1], interpolated over the field period from the
+        previous update's to the last's, and ``p_WT_reference`` (3) the reference [m].
     drag : (3,) ``s u`` [-], zero after a faulty update, while blind and
         without a reference apart from the desired position.
     reference, anchor, leashes : (3,), (4,), (2,) its state groups, for the sampler
         (:data:`GOVERNOR_STATE`, stacked by a Multiplexer into its ``governor_state``).
-    p_WT_desired, v_WT_desired, a_WT_desired : (3,) each, the parts of ``desired_WT``.
-    p_WT_reference : (3,) the reference at the context's time [m].
 
     Parameters
     ----------
@@ -113,16 +111,8 @@ class ReferenceGovernor(LeafSystem):
         now = {self.discrete_state_ticket(self._index["anchor"]),
                self.discrete_state_ticket(self._index["reference"]), self.time_ticket(),
                self.input_port_ticket(self._sample_port.get_index())}
-        self.DeclareVectorOutputPort("activation", 1, self._CalcActivation,
-                                     prerequisites_of_calc={
-                                         self.time_ticket(),
-                                         self.input_port_ticket(self._sample_port.get_index())})
-        for name, first, size in (("desired_WT", 0, 9),
-                                  ("p_WT_desired", 0, 3), ("v_WT_desired", 3, 3),
-                                  ("a_WT_desired", 6, 3), ("p_WT_reference", 10, 3)):
-            self.DeclareVectorOutputPort(
-                name, size, lambda context, output, first=first:
-                self._CalcCommand(context, output, first), prerequisites_of_calc=now)
+        self.DeclareVectorOutputPort("command", sum(n for _, n in COMMAND), self._CalcCommand,
+                                     prerequisites_of_calc=now)
 
     @property
     def params(self):
@@ -148,15 +138,10 @@ class ReferenceGovernor(LeafSystem):
         self._Update(context, discrete_state, False)
 
     # --------------------------------------------------------------- outputs
-    def _CalcActivation(self, context, output):
-        """The activation at the context's time (as in the command, computed alone)."""
-        kernel.call("activation_part", self._sample_port.Eval(context), context.get_time(),
-                    self._vector, output.get_mutable_value())
-
-    def _CalcCommand(self, context, output, first):
-        """The part from ``first`` of [p_d, v_d, a_d, activation, p_r] (13,) at the context's
-        time (:func:`~drake_flowfield.robot._command_kernel.command_part`)."""
+    def _CalcCommand(self, context, output):
+        """[p_d, v_d, a_d, activation, p_r] (13,) at the context's time
+        (:func:`~drake_flowfield.robot._command_kernel.command_on_sample`)."""
         state = context.get_discrete_state()
-        kernel.call("command_part", state.value(self._index["anchor"]),
+        kernel.call("command_on_sample", state.value(self._index["anchor"]),
                     state.value(self._index["reference"]), self._sample_port.Eval(context),
-                    context.get_time(), self._vector, first, output.get_mutable_value())
+                    context.get_time(), self._vector, output.get_mutable_value())
