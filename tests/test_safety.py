@@ -310,7 +310,33 @@ def test_the_bounded_fields_one_pass_equals_its_three_calls():
         np.testing.assert_allclose(bounded.velocity_acceleration_weights(p, xd)[1],
                                    bounded.acceleration(p, xd), rtol=1e-10, atol=1e-12)
         clipped += np.linalg.norm(f.velocity(p)) > 0.08
+        # Bit for bit the arrays' arithmetic on the wrapped field's own one pass.
+        for xdot in (None, xd):
+            v0, a0, _ = f.velocity_acceleration_weights(p, xdot)
+            v_b, phi, dphi_r = bounded._bound_velocity(v0)
+            a_b = bounded._bound_acceleration(v0, phi * a0 if xdot is None else a0, phi, dphi_r)
+            v1, a1, _ = bounded.velocity_acceleration_weights(p, xdot)
+            np.testing.assert_array_equal(v1, v_b)
+            np.testing.assert_array_equal(a1, a_b)
     assert clipped > 10                                      # the knee was passed
+
+    class Broken:                       # a wrapped field whose one pass is not finite
+        n_components_, dim_ = 0, 3
+        velocity = acceleration = weights = None
+
+        def __init__(self, bad):
+            self.bad = bad
+
+        def velocity_acceleration_weights(self, x, xdot=None):
+            v, a = np.full(3, 0.3), np.zeros(3)
+            (v if self.bad == "velocity" else a)[1] = np.nan
+            return v, a, np.zeros(0)
+    for bad in ("velocity", "acceleration"):
+        broken = BoundedField.__new__(BoundedField)
+        broken.field, broken.max_speed, broken.max_acceleration, broken.knee = \
+            Broken(bad), 0.25, 2.0, 0.8
+        with pytest.raises(FloatingPointError, match=f"non-finite {bad}"):
+            broken.velocity_acceleration_weights(np.zeros(3))
     plain = BoundedField(ConstantField(np.array([0.3, 0.0, 0.0])), max_speed=0.25)
     v, a, h = plain.velocity_acceleration_weights(np.zeros(3))   # (no one-pass method)
     assert 0.2 < np.linalg.norm(v) <= 0.25 and np.all(a == 0.0)

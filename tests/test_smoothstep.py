@@ -81,16 +81,23 @@ def test_every_user_takes_it_from_here():
         assert activation.activation([0.5 * u, 0.5 * u]) == smoothstep(u)
 
 
-def test_libm_exp_and_tanh_round_as_the_c_library_on_every_cpu():
-    """drake_flowfield._libm: bit for bit math.exp and math.tanh (numpy's own float64 exp and
-    tanh round differently on CPUs with AVX-512)."""
+def test_libm_exp_and_the_speed_bounds_tanh_round_as_the_c_library_on_every_cpu():
+    """drake_flowfield._libm.exp and the saturation's tanh: bit for bit math.exp and
+    math.tanh (numpy's own float64 exp and tanh round differently on CPUs with AVX-512)."""
     import math
 
     from drake_flowfield import _libm
+    from drake_flowfield.learning.safety import saturate
 
     x = np.random.default_rng(0).uniform(-40.0, 5.0, 20000).reshape(100, 200)
-    e, t = _libm.exp(x), _libm.tanh(x / 4.0)
-    assert e.shape == t.shape == x.shape
+    e = _libm.exp(x)
+    assert e.shape == x.shape
     np.testing.assert_array_equal(e.ravel(), [math.exp(v) for v in x.ravel()])
-    np.testing.assert_array_equal(t.ravel(), [math.tanh(v) for v in (x / 4.0).ravel()])
+    r = np.abs(x) / 40.0                       # speeds [m/s] across the knee
+    s, _ = saturate(r, 0.25, 0.8)
+    assert s.shape == r.shape
+    a = 0.8 * 0.25
+    w = 0.25 - a
+    np.testing.assert_array_equal(
+        s.ravel(), [v if v <= a else a + w * math.tanh((v - a) / w) for v in r.ravel()])
     assert _libm.exp(np.array(0.5)).shape == () and _libm.exp([[0.0]])[0, 0] == 1.0

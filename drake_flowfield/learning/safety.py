@@ -29,15 +29,25 @@ Acceleration
     smaller than, and no longer the exact derivative of, the commanded
     velocity: the controller's damping then absorbs the difference.
 
-Everything here is plain numpy/scipy; no Drake import.
+The saturation is written once, for one magnitude (:func:`_saturate_one`,
+:func:`_scale_one`, with the C library's ``tanh``); arrays apply it element by
+element and one point is bounded in one compiled pass (:func:`_bound_point`,
+the control loop's path), compiled by numba (:mod:`drake_flowfield._numba`) or
+run as plain Python, with the same result to the last bit. numpy, scipy and
+numba; no Drake import.
 """
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from scipy.optimize import minimize
 
-from drake_flowfield import _libm
+from drake_flowfield import _numba
+from drake_flowfield._numba import jit as _jit
+from drake_flowfield._numba import jitable as _jitable
+from drake_flowfield._numba import register_warmup
 from drake_flowfield._validate import InputError, box, fraction, integer, positive_finite
 
 __all__ = ["BoundedField", "max_commanded_speed", "saturate", "speed_report"]
@@ -48,6 +58,49 @@ DEFAULT_MAX_SPEED = 0.25
 DEFAULT_MAX_ACCELERATION = 2.0
 #: Default knee, as a fraction of the bound, below which nothing is changed.
 DEFAULT_KNEE = 0.8
+
+
+@_jitable
+def _saturate_one(r, limit, knee):
+    """``s(r)`` and ``s'(r)`` of one magnitude r >= 0 (the law above; NaN stays NaN)."""
+    a = knee * limit
+    if r > a:
+        w = limit - a
+        t = math.tanh((r - a) / w)
+        return a + w * t, 1.0 - t * t
+    return r, 1.0
+
+
+@_jitable
+def _scale_one(r, limit, knee):
+    """``phi(r) = s(r) / r`` and ``phi'(r) / r`` of one magnitude r >= 0 (so that
+    ``phi' r_dot = (phi' / r) (v . a)``); 1 and 0 at and below the knee."""
+    if r > knee * limit:
+        s, ds = _saturate_one(r, limit, knee)
+        phi = s / r
+        # phi' = (s' r - s) / r^2; times r_dot = (v . a) / r gives (s' - phi) (v . a) / r^2.
+        return phi, (ds - phi) / (r * r)
+    return 1.0, 0.0
+
+
+@_jit
+def _saturate_into(r, limit, knee, s, ds):
+    for i in range(r.size):
+        s[i], ds[i] = _saturate_one(r[i], limit, knee)
+
+
+@_jit
+def _scale_into(r, limit, knee, phi, dphi_r):
+    for i in range(r.size):
+        phi[i], dphi_r[i] = _scale_one(r[i], limit, knee)
+
+
+def _elementwise(kernel, r, limit, knee):
+    r = np.asarray(r, dtype=float)
+    flat = np.ascontiguousarray(r).reshape(-1)
+    first, second = np.empty(flat.size), np.empty(flat.size)
+    _numba.call(kernel, flat, float(limit), float(knee), first, second)
+    return first.reshape(r.shape), second.reshape(r.shape)
 
 
 def saturate(r, limit: float, knee: float):
@@ -67,25 +120,56 @@ def saturate(r, limit: float, knee: float):
     s, ds : ndarray, shape (...)
         ``s(r)`` (<= limit for finite r) and ``s'(r)`` (in [0, 1]).
     """
-    r = np.asarray(r, dtype=float)
-    a = knee * limit
-    w = limit - a
-    over = r > a
-    t = _libm.tanh(np.where(over, (r - a) / w, 0.0))   # (the C library's rounding)
-    s = np.where(over, a + w * t, r)
-    ds = np.where(over, 1.0 - t * t, 1.0)
-    return s, ds
+    return _elementwise(_saturate_into, r, limit, knee)
 
 
 def _scale(r, limit, knee):
-    """phi(r) = s(r) / r and (phi'(r) / r) (so that phi' r_dot = (phi'/r) (v . a)); (...,)."""
-    s, ds = saturate(r, limit, knee)
-    over = r > knee * limit
-    safe_r = np.where(over, r, 1.0)
-    phi = np.where(over, s / safe_r, 1.0)
-    # phi' = (s' r - s) / r^2; times r_dot = (v . a) / r gives (s' - phi) (v . a) / r^2.
-    dphi_over_r = np.where(over, (ds - phi) / (safe_r * safe_r), 0.0)
-    return phi, dphi_over_r
+    """phi(r) = s(r) / r and (phi'(r) / r), elementwise (...,) (:func:`_scale_one`)."""
+    return _elementwise(_scale_into, r, limit, knee)
+
+
+@_jit
+def _bound_point(v, a, along_own, max_speed, max_acceleration, knee, v_out, a_out):
+    """The bounded velocity and acceleration of one point into ``v_out``, ``a_out`` (d,),
+    as :meth:`BoundedField.velocity_acceleration_weights` computes them for arrays, in
+    the same order of operations (numpy sums fewer than 8 terms in turn).
+
+    ``a`` is the wrapped field's acceleration along its own velocity (``along_own``:
+    then along the bounded one is ``phi a``) or along a given velocity. Returns 0, or
+    1 if v, 2 if a is not finite (then nothing is written).
+    """
+    d = v.shape[0]
+    for i in range(d):
+        if not math.isfinite(v[i]):
+            return 1
+    for i in range(d):
+        if not math.isfinite(a[i]):
+            return 2
+    r2 = 0.0
+    for i in range(d):
+        r2 += v[i] * v[i]
+    phi, dphi_r = _scale_one(math.sqrt(r2), max_speed, knee)
+    vda = 0.0
+    for i in range(d):
+        a_out[i] = phi * a[i] if along_own else a[i]
+        vda += v[i] * a_out[i]
+    rho2 = 0.0
+    for i in range(d):
+        a_out[i] = phi * a_out[i] + v[i] * (dphi_r * vda)
+        rho2 += a_out[i] * a_out[i]
+    psi, _ = _scale_one(math.sqrt(rho2), max_acceleration, knee)
+    for i in range(d):
+        v_out[i] = v[i] * phi
+        a_out[i] = a_out[i] * psi
+    return 0
+
+
+@register_warmup
+def _warmup():
+    z = np.zeros
+    _saturate_into(z(1), 1.0, 0.8, z(1), z(1))
+    _scale_into(z(1), 1.0, 0.8, z(1), z(1))
+    _bound_point(z(3), z(3), True, 0.25, 2.0, 0.8, z(3), z(3))
 
 
 def _finite_or_raise(arr, what: str) -> np.ndarray:
@@ -288,13 +372,13 @@ class BoundedField:
             v_b = self.velocity(x)
             return v_b, self.acceleration(x, v_b if xdot is None else xdot), self.weights(x)
         v, a, h = fast(x, xdot)
-        v, a = _finite_or_raise(v, "velocity"), _finite_or_raise(a, "acceleration")
-        v_b, phi, dphi_r = self._bound_velocity(v)
-        if xdot is None:
-            # The acceleration is linear in the velocity it is taken along: J (phi v) =
-            # phi (J v), so the wrapped field's own flow gives it along the bounded one.
-            a = phi * a
-        return v_b, self._bound_acceleration(v, a, phi, dphi_r), h
+        v, a = np.asarray(v, dtype=float), np.asarray(a, dtype=float)
+        v_b, a_b = np.empty(v.shape), np.empty(v.shape)
+        bad = _numba.call(_bound_point, v, a, xdot is None, self.max_speed,
+                          self.max_acceleration, self.knee, v_b, a_b)
+        if bad:
+            _finite_or_raise(v if bad == 1 else a, "velocity" if bad == 1 else "acceleration")
+        return v_b, a_b, h
 
     def __repr__(self) -> str:
         return (f"BoundedField({type(self.field).__name__}, max_speed={self.max_speed:g}, "
