@@ -53,7 +53,9 @@ seed, by :func:`make_cases`.
 from __future__ import annotations
 
 import dataclasses as dc
+import hashlib
 import math
+import pickle
 
 import numpy as np
 
@@ -379,6 +381,9 @@ def make_cases(pooled: dict, n: int, seed: int = 0, kinds=KINDS,
 
 # ---------------------------------------------------------------------- runs
 _POOLED = {}     # per worker process: weighting -> (pooled field, its model data)
+# Per worker process: (the model data's digest, weighting, p0, duration, max_speed) -> the
+# tip path (N, 3) [m] of the run without a hand, which every push case of a skill shares.
+_UNDISTURBED = {}
 
 
 def _field_for(weighting, model_data):
@@ -428,8 +433,20 @@ def run_case(case: Case, model_data: dict) -> CaseResult:
         return np.asarray(logs["t"]).reshape(-1), np.asarray(logs["p_WT"]), logs
 
     t, p_WT, logs = run(segments)
-    # A push is recovered when the tip is back on the path it draws undisturbed.
-    undisturbed = run([])[1] if not math.isnan(case.t_recover) else None
+    # A push is recovered when the tip is back on the path it draws undisturbed: the same
+    # run for every push case of a skill (the same start and duration), so it is run once
+    # per worker (a simulation is deterministic; the key holds all it depends on).
+    undisturbed = None
+    if not math.isnan(case.t_recover):
+        key = (hashlib.sha256(pickle.dumps(model_data)).hexdigest(), case.weighting,
+               tuple(case.p0), case.duration, case.max_speed)
+        undisturbed = _UNDISTURBED.get(key)
+        if undisturbed is None:
+            undisturbed = run([])[1]
+            undisturbed.setflags(write=False)
+            if len(_UNDISTURBED) >= 8:
+                _UNDISTURBED.clear()
+            _UNDISTURBED[key] = undisturbed
     return evaluate(case, field, t, p_WT, np.asarray(logs["weights"]), undisturbed)
 
 
