@@ -8,6 +8,7 @@ Each segment is an immutable description of one interval of the script; the
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -123,10 +124,10 @@ class GraspSegment:
              D_h=_validate.nonnegative_finite(self.D_h, "GraspSegment.D_h"),
              f_max=None if self.f_max is None else
              _validate.nonnegative_finite(self.f_max, "GraspSegment.f_max"))
-        # The last spline through the path and the start point it was made for: a memo
-        # of values that never change (the segment is immutable), keyed on the only
-        # input that varies, p_start.
-        _set(self, _spline_cache=None)
+        # The last path (with from_tip, through the start point) and spline through it,
+        # for the start point they were made for: memos of values that never change (the
+        # segment is immutable), keyed on the only input that varies, p_start.
+        _set(self, _path_cache=None, _spline_cache=None)
 
     def _checked_times(self, M) -> np.ndarray:
         """The given waypoint times (M,) [s], checked against the waypoints and the interval."""
@@ -142,22 +143,28 @@ class GraspSegment:
         return T
 
     def _path(self, p_start):
-        """Waypoints (M', 3) and times (M',), with the start point when from_tip."""
+        """Waypoints (M', 3) and times (M',) (read-only), with the start point when from_tip,
+        and the key of the start point (None without from_tip)."""
         if not self.from_tip:
-            return self.p_W_hand, self.times
-        return (np.vstack([np.asarray(p_start, dtype=float), self.p_W_hand]),
-                np.concatenate([[self.t_start], self.times]))
+            return self.p_W_hand, self.times, None
+        key = tuple(np.asarray(p_start, dtype=float).reshape(3).tolist())
+        cached = self._path_cache
+        if cached is None or cached[0] != key:
+            P = _read_only(np.vstack([np.array(key), self.p_W_hand]))
+            cached = (key, P, _read_only(np.concatenate([[self.t_start], self.times])))
+            _set(self, _path_cache=cached)
+        return cached[1], cached[2], key
 
     def hand(self, t, p_start=None):
         """Hand position (3,) [m] and velocity (3,) [m/s] in the world frame at time t [s].
 
         ``p_start`` (3,) is where the point was at ``t_start`` (from_tip only).
         """
-        if self.from_tip and (p_start is None or not np.all(np.isfinite(p_start))):
+        if self.from_tip and (p_start is None or not all(
+                map(math.isfinite, np.asarray(p_start, dtype=float).ravel().tolist()))):
             raise _validate.InputError("GraspSegment.hand: from_tip needs the start point p_start")
-        P, T = self._path(p_start)
+        P, T, key = self._path(p_start)
         if self.interpolation == "spline" and len(T) > 1 and T[0] < t < T[-1]:
-            key = None if not self.from_tip else tuple(np.asarray(p_start, dtype=float).tolist())
             if self._spline_cache is None or self._spline_cache[0] != key:
                 _set(self, _spline_cache=(key, CubicSpline(T, P, axis=0, bc_type="clamped")))
             spline = self._spline_cache[1]

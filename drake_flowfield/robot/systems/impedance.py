@@ -54,13 +54,13 @@ the tank's booking, written into the state in place).
 from __future__ import annotations
 
 import numpy as np
-from pydrake.common.value import AbstractValue
 from pydrake.math import RotationMatrix
 from pydrake.multibody.tree import JacobianWrtVariable
-from pydrake.systems.framework import LeafSystem, ValueProducer
+from pydrake.systems.framework import LeafSystem
 
 from drake_flowfield import _validate
 from drake_flowfield.robot import _law_kernel
+from drake_flowfield.robot.systems._at_state import declare_plant_context_at
 from drake_flowfield.robot.systems._checks import all_finite, resolve_frame
 from drake_flowfield.robot.systems.impedance_params import (EnergyTank, FreeSpace, ImpedanceGains,
                                                            with_translational_gains)
@@ -78,20 +78,6 @@ _ZERO3 = np.zeros(3)           # no drag (read only)
 _ZERO3.setflags(write=False)
 
 
-class _AtState:
-    """A cache entry's value: the plant context at the estimated state ``x`` and whether
-    ``x`` is finite (the context is left as it was where it is not)."""
-
-    __slots__ = ("context", "x", "finite")
-
-    def __init__(self, context, x=None, finite=False):
-        self.context, self.x, self.finite = context, x, finite
-
-    def __deepcopy__(self, memo):
-        return _AtState(self.context.Clone(), None if self.x is None else self.x.copy(),
-                        self.finite)
-
-
 class _ArmAtEstimatedState(LeafSystem):
     """The arm's plant context at the ``estimated_state`` input (a cache entry of this
     system's context, recomputed when the input changes, with the state's finiteness
@@ -106,11 +92,8 @@ class _ArmAtEstimatedState(LeafSystem):
         self._world = plant.world_frame()
         self._p_TT = np.zeros(3)
         self._state_port = self.DeclareVectorInputPort("estimated_state", self._nq + self._nv)
-        model = AbstractValue.Make(_AtState(plant.CreateDefaultContext()))
-        self._plant_context_entry = self.DeclareCacheEntry(
-            "plant_context_at_estimated_state",
-            ValueProducer(allocate=model.Clone, calc=self._CalcPlantContext),
-            {self.input_port_ticket(self._state_port.get_index())})
+        self._plant_context_entry = declare_plant_context_at(
+            self, "plant_context_at_estimated_state", plant, self._state_port, instance)
 
     tip_frame = property(lambda self: self._frame, doc="The tip frame T (a Frame of the plant).")
 
@@ -120,15 +103,6 @@ class _ArmAtEstimatedState(LeafSystem):
                                      prerequisites_of_calc=at_state)
         self.DeclareVectorOutputPort("v_WT", 3, self.CalcTipVelocity,
                                      prerequisites_of_calc=at_state)
-
-    def _CalcPlantContext(self, context, value):
-        """The cache entry: the plant context set to the estimated state (left as is if it is
-        not finite), the state and its finiteness."""
-        at = value.get_mutable_value()
-        at.x = x = self._state_port.Eval(context)
-        at.finite = all_finite(x)
-        if at.finite:
-            self._plant.SetPositionsAndVelocities(at.context, self._instance, x)
 
     def _PlantContext(self, context):
         """The estimated state (nq + nv,) and the plant context set to it (None if not finite)."""

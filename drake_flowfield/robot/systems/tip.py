@@ -3,12 +3,12 @@
 from __future__ import annotations
 
 import numpy as np
-from pydrake.common.value import AbstractValue
 from pydrake.multibody.tree import JacobianWrtVariable
-from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
+from pydrake.systems.framework import BasicVector, LeafSystem
 
 from drake_flowfield import _validate
-from drake_flowfield.robot.systems._checks import all_finite, resolve_frame
+from drake_flowfield.robot.systems._at_state import declare_plant_context_at
+from drake_flowfield.robot.systems._checks import resolve_frame
 
 __all__ = ["TipStateSource", "TipVelocityEstimator"]
 
@@ -68,10 +68,8 @@ class TipStateSource(LeafSystem):
         nx = plant.num_positions() + plant.num_velocities()
         self._state_port = self.DeclareVectorInputPort("state", nx)
         state_ticket = {self.input_port_ticket(self._state_port.get_index())}
-        model = AbstractValue.Make(plant.CreateDefaultContext())
-        self._plant_context_entry = self.DeclareCacheEntry(
-            "plant_context_at_state",
-            ValueProducer(allocate=model.Clone, calc=self._CalcPlantContext), state_ticket)
+        self._plant_context_entry = declare_plant_context_at(
+            self, "plant_context_at_state", plant, self._state_port)
         self._p_port = self.DeclareVectorOutputPort(
             f"p_W{point}", 3, self.CalcPosition, prerequisites_of_calc=state_ticket)
         self._v_port = self.DeclareVectorOutputPort(
@@ -81,17 +79,10 @@ class TipStateSource(LeafSystem):
     def frame(self):
         return self._frame
 
-    def _CalcPlantContext(self, context, value):
-        """The cache entry: the plant context set to the state (left as is if NaN)."""
-        x = self._state_port.Eval(context)
-        if all_finite(x):
-            self._plant.SetPositionsAndVelocities(value.get_mutable_value(), x)
-
     def _PlantContext(self, context):
         """The plant context at the input state, or None if that state is not finite."""
-        if not all_finite(self._state_port.Eval(context)):
-            return None
-        return self._plant_context_entry.Eval(context)
+        at = self._plant_context_entry.Eval(context)
+        return at.context if at.finite else None
 
     def CalcPosition(self, context, output: BasicVector):
         plant_context = self._PlantContext(context)

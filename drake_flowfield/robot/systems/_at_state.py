@@ -1,0 +1,45 @@
+"""A plant context at a state input, as a cache entry of a system's context, with the
+state's finiteness checked once per state (the systems that read the arm's kinematics
+share it: the controller's estimated state, the true tip of the scripted hand)."""
+
+from __future__ import annotations
+
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import ValueProducer
+
+from drake_flowfield.robot.systems._checks import all_finite
+
+__all__ = ["AtState", "declare_plant_context_at"]
+
+
+class AtState:
+    """A cache entry's value: the plant ``context`` at the state ``x`` and whether ``x`` is
+    ``finite`` (the context is left as it was where it is not)."""
+
+    __slots__ = ("context", "x", "finite")
+
+    def __init__(self, context, x=None, finite=False):
+        self.context, self.x, self.finite = context, x, finite
+
+    def __deepcopy__(self, memo):
+        return AtState(self.context.Clone(), None if self.x is None else self.x.copy(),
+                       self.finite)
+
+
+def declare_plant_context_at(system, name, plant, state_port, instance=None):
+    """Declare on ``system`` the cache entry ``name``: an :class:`AtState` of ``plant`` at
+    the vector input ``state_port`` (the positions and velocities of ``instance``, or of
+    the whole plant), recomputed when that input changes."""
+    def calc(context, value):
+        at = value.get_mutable_value()
+        at.x = x = state_port.Eval(context)
+        at.finite = all_finite(x)
+        if at.finite:
+            if instance is None:
+                plant.SetPositionsAndVelocities(at.context, x)
+            else:
+                plant.SetPositionsAndVelocities(at.context, instance, x)
+
+    model = AbstractValue.Make(AtState(plant.CreateDefaultContext()))
+    return system.DeclareCacheEntry(name, ValueProducer(allocate=model.Clone, calc=calc),
+                                    {system.input_port_ticket(state_port.get_index())})
