@@ -209,3 +209,11 @@ def test_the_breakdown_times_every_part_of_the_step():
     assert all(parts[name] > 0.0 for name in PARTS)
     assert parts["total"] >= max(parts[name] for name in PARTS)
     assert parts["drake_calls"] > 0.0
+
+
+def test_the_floor_times_empty_systems_that_leave_the_motion_as_it_is():
+    from drake_flowfield.bench.floor import floor
+
+    result = floor(duration=0.05, rounds=1)
+    assert result["plant_us"] > 0.0 and result["with_systems_us"] > 0.0
+    assert result["state_difference"] == 0.0          # they apply nothing

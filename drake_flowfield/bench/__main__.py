@@ -8,7 +8,9 @@ Usage::
 
 Prints one line per benchmark against its target and writes every number
 (medians with min and max, ratios measured side by side) to the JSON file.
-The LASA benchmark is ``drake-flowfield bench lasa --out DIR``.
+The LASA benchmark is ``drake-flowfield bench lasa --out DIR``; where a control step's
+time goes, ``python -m drake_flowfield.bench.breakdown``; what Python systems cost the
+closed loop when they do nothing, ``python -m drake_flowfield.bench.floor``.
 """
 
 from __future__ import annotations
