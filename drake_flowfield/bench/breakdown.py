@@ -26,7 +26,6 @@ from __future__ import annotations
 
 import argparse
 import gc
-import json
 import time
 
 import numpy as np
@@ -120,7 +119,7 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     import os
 
-    from drake_flowfield.bench.perf import _machine
+    from drake_flowfield.bench.perf import _machine, write_json
 
     result = control_step_parts(args.steps)
     result["machine"] = dict(_machine(), load_average=list(os.getloadavg()))
@@ -128,8 +127,7 @@ def main(argv=None) -> int:
         print(f"{name:<12} {result[name]:8.1f} us")
     print(f"({result['n']} steps; load average {result['machine'].get('load_average')})")
     if args.json:
-        with open(args.json, "w") as f:
-            json.dump(result, f, indent=2)
+        write_json(result, args.json)
     return 0
 
 

@@ -18,7 +18,6 @@ the three systems add.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import time
 
@@ -121,15 +120,16 @@ def main(argv=None) -> int:
     parser.add_argument("--rounds", type=int, default=5)
     parser.add_argument("--json", metavar="FILE", help="also write the result as JSON")
     args = parser.parse_args(argv)
+    from drake_flowfield.bench.perf import _machine, write_json
+
     result = floor(args.duration, args.rounds)
-    result["load_average"] = list(os.getloadavg())
+    result["machine"] = dict(_machine(), load_average=list(os.getloadavg()))
     print(f"the plant alone {result['plant_us']:.1f} us per simulated ms; with three empty "
           f"Python systems {result['with_systems_us']:.1f} us (+{result['added_us']:.1f} us, "
           f"ratio {result['ratio']:.2f}; {result['rounds']} rounds, load "
-          f"{result['load_average'][0]:.2f})")
+          f"{result['machine']['load_average'][0]:.2f})")
     if args.json:
-        with open(args.json, "w") as f:
-            json.dump(result, f, indent=2)
+        write_json(result, args.json)
     return 0
 
 

@@ -400,9 +400,8 @@ def governor_step_on_sample(p, v, v_connected, t, initializing, tick, sample, re
                             anchor, leashes, drag_, params):
     """:func:`governor_step` with the sampler's arrays read from ``sample`` (23,) and the
     tip ``p`` checked here (finite or not)."""
-    p_ok = math.isfinite(p[0]) and math.isfinite(p[1]) and math.isfinite(p[2])
     motion, before, activation, clock, fault = _split(sample)
-    governor_step(p, p_ok, v, v_connected, t, initializing, tick, motion, before, activation,
+    governor_step(p, _finite(p), v, v_connected, t, initializing, tick, motion, before, activation,
                   clock, fault, reference, anchor, leashes, drag_, params)
 
 
@@ -419,7 +418,6 @@ def sampler_reference(p, governor, motion, before, activation, clock, fault, t, 
     """
     first = clock[1] == 0.0 or not clock[0] < t
     presented(motion, before, clock, t, params[0], params[2], before_out)
-    out = p.copy()
     if params[3] > 0.0 and not first:
         anchor = governor[3:7]
         p_d = np.empty(3)
@@ -427,7 +425,9 @@ def sampler_reference(p, governor, motion, before, activation, clock, fault, t, 
         out = np.empty(8)
         leash_step(p, p_d, before_out, governor[0:3], anchor, governor[7], governor[8],
                    activation[1] >= FULLY_ACTIVE, fault[0] != 0.0, params, out)
-    x_out[:] = out[:3]
+        x_out[:] = out[:3]
+    else:
+        x_out[:] = p
     return first
 
 

@@ -234,7 +234,8 @@ class FlowFieldCommand(Diagram):
         # first 9) and each of the parts.
         command = self._governor.GetOutputPort("command")
         sizes = [n for _, n in COMMAND]
-        desired = builder.AddSystem(Demultiplexer([9, sum(sizes) - 9]))
+        n_desired = sum(sizes[:3])                 # p, v, a desired
+        desired = builder.AddSystem(Demultiplexer([n_desired, sum(sizes) - n_desired]))
         desired.set_name("desired")
         builder.Connect(command, desired.get_input_port())
         builder.ExportOutput(desired.get_output_port(0), "desired_WT")

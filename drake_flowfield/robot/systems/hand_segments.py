@@ -144,10 +144,14 @@ class GraspSegment:
 
     def _path(self, p_start):
         """Waypoints (M', 3) and times (M',) (read-only), with the start point when from_tip,
-        and the key of the start point (None without from_tip)."""
+        and the key of the start point (None without from_tip); InputError if from_tip has
+        no finite start point."""
         if not self.from_tip:
             return self.p_W_hand, self.times, None
-        key = tuple(np.asarray(p_start, dtype=float).reshape(3).tolist())
+        key = None if p_start is None else \
+            tuple(np.asarray(p_start, dtype=float).reshape(3).tolist())
+        if key is None or not all(map(math.isfinite, key)):
+            raise _validate.InputError("GraspSegment.hand: from_tip needs the start point p_start")
         cached = self._path_cache
         if cached is None or cached[0] != key:
             P = _read_only(np.vstack([np.array(key), self.p_W_hand]))
@@ -160,9 +164,6 @@ class GraspSegment:
 
         ``p_start`` (3,) is where the point was at ``t_start`` (from_tip only).
         """
-        if self.from_tip and (p_start is None or not all(
-                map(math.isfinite, np.asarray(p_start, dtype=float).ravel().tolist()))):
-            raise _validate.InputError("GraspSegment.hand: from_tip needs the start point p_start")
         P, T, key = self._path(p_start)
         if self.interpolation == "spline" and len(T) > 1 and T[0] < t < T[-1]:
             if self._spline_cache is None or self._spline_cache[0] != key:
