@@ -14,6 +14,7 @@ letter and scheme) is in the README; this one has 10.
 
 import csv
 import json
+import math
 import subprocess
 import sys
 
@@ -133,21 +134,35 @@ def test_cases_are_drawn_from_the_seed_alone(demo_out):
 
 
 def test_dask_cluster_gives_the_same_results(demo_out):
-    """The same cases on a local Dask cluster and in local processes: identical results."""
+    """The same cases in this process, in local processes and on a local Dask cluster:
+    identical results, a push case's recovery too (measured against the run without a hand
+    that the campaign runs once, first, or that run_case runs itself in this process)."""
     distributed = pytest.importorskip("distributed")
-    from drake_flowfield.experiments.campaign import run_campaign
+    from drake_flowfield.experiments.campaign import _undisturbed_cases, run_campaign
 
     fields = {str(p): FlowField.load(p) for p in sorted(demo_out.glob("skill_*_gated.json"))}
     pooled = R.pool_by_scheme(fields)
-    cases = [c for c in R.make_cases(pooled, 1, seed=0, kinds=("release",))][:2]
+    drawn = R.make_cases(pooled, 1, seed=0, kinds=("release", "push"))
+    cases = [next(c for c in drawn if c.kind == k) for k in ("release", "push")]
+    assert R.undisturbed_key(cases[0]) is None and R.undisturbed_key(cases[1]) is not None
+    pushes = [c for c in drawn if c.kind == "push"]
+    assert list(_undisturbed_cases(pushes).values()) == \
+        [next(c for c in pushes if R.undisturbed_key(c) == k)
+         for k in dict.fromkeys(map(R.undisturbed_key, pushes))]
+    here = run_campaign(cases, pooled, jobs=1, progress=False)
     local = run_campaign(cases, pooled, jobs=2, progress=False)
     with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=True,
                                   dashboard_address=None) as cluster, \
             distributed.Client(cluster) as client:
         remote = run_campaign(cases, pooled, client=client, progress=False)
-    for a, b in zip(local, remote):
-        assert a.ok == b.ok and a.end_error == b.end_error
+    assert math.isfinite(here[1].recovery_distance) and here[1].recovery_distance >= 0.0
+    for a, b, c in zip(here, local, remote):
+        assert a.ok == b.ok == c.ok and a.end_error == b.end_error == c.end_error
+        assert a.recovery_distance == b.recovery_distance == c.recovery_distance or \
+            math.isnan(a.recovery_distance) and math.isnan(b.recovery_distance) and \
+            math.isnan(c.recovery_distance)
         np.testing.assert_array_equal(a.path, b.path)
+        np.testing.assert_array_equal(a.path, c.path)
 
 
 def test_a_skill_file_without_its_demonstrations_summary_is_refused(demo_out, tmp_path):
@@ -173,3 +188,18 @@ def test_bad_campaign_arguments_are_one_line_and_write_nothing(demo_out, tmp_pat
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 2 and len(err) == 1 and message in err[0]
     assert not out.exists()
+
+
+def test_distances_to_a_path_are_the_brute_force_minimum():
+    """The k-d tree's nearest distances equal the brute-force minimum over every point of the
+    path, to the last bit, for points near it and far from it; an empty path is refused."""
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        dense = np.cumsum(rng.normal(size=(int(rng.integers(50, 1500)), 3)) * 1e-3, axis=0)
+        near = dense[rng.integers(0, len(dense), 300)] + rng.normal(size=(300, 3)) * 1e-4
+        points = np.vstack([near, rng.normal(size=(50, 3)) * 0.3])
+        brute = np.linalg.norm(points[:, None, :] - dense[None], axis=2).min(axis=1)
+        np.testing.assert_array_equal(R._distances(points, dense), brute)
+    assert R._distances(np.empty((0, 3)), dense).shape == (0,)
+    with pytest.raises(ValueError, match="no points"):
+        R._distances(points, np.empty((0, 3)))

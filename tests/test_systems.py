@@ -483,6 +483,29 @@ def test_position_task_has_three_rows(wam):
                                Jv.T @ (-1500.0 * delta), atol=1e-9)
 
 
+def test_controller_tip_outputs_are_the_exact_kinematics_at_each_new_state(wam):
+    """The controller's p_WT and v_WT (read by the FlowFieldCommand each step) equal a
+    TipStateSource's at the same state bit for bit, follow each new state (the pose its
+    cache entry holds is not stale) and are NaN at a non-finite one."""
+    plant, instance, frame = wam
+    ctrl = ImpedanceController(plant, instance, frame)
+    tip = TipStateSource(plant, frame)
+    c, t = ctrl.CreateDefaultContext(), tip.CreateDefaultContext()
+    for _ in range(3):
+        x = np.concatenate([np.array(WAM_DRAWING_POSTURE) + RNG.normal(size=7) * 0.2,
+                            RNG.normal(size=7) * 0.3])
+        ctrl.GetInputPort("estimated_state").FixValue(c, x)
+        tip.get_input_port(0).FixValue(t, x)
+        for name in ("p_WT", "v_WT"):
+            np.testing.assert_array_equal(ctrl.GetOutputPort(name).Eval(c),
+                                          tip.GetOutputPort(name).Eval(t))
+        np.testing.assert_allclose(ctrl.GetOutputPort("p_WT").Eval(c),
+                                   _tip(plant, frame, x[:7]).translation(), atol=1e-15)
+    ctrl.GetInputPort("estimated_state").FixValue(c, np.full(14, np.nan))
+    for name in ("p_WT", "v_WT"):
+        assert np.all(np.isnan(ctrl.GetOutputPort(name).Eval(c)))
+
+
 # ------------------------------------------------------------- tip systems
 def test_tip_state_source_matches_kinematics_and_finite_differences(wam):
     plant, _, frame = wam

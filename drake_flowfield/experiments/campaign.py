@@ -5,7 +5,10 @@ for every case in local worker processes (each builds its own diagrams; a
 worker is replaced after a few cases, since Python systems with periodic
 events are not freed by the garbage collector in Drake 1.51) or on a running
 Dask cluster (``scheduler="tcp://host:8786"``, the optional ``dask`` extra).
-The results are ordered by case, so they are the same either way.
+The runs without a hand that the push cases are measured against
+(:func:`~drake_flowfield.experiments.robustness.run_undisturbed`) run first,
+once per start, and travel with the push cases. The results are ordered by
+case, so they are the same either way.
 :func:`main_robustness` is the ``drake-flowfield robustness`` command.
 """
 
@@ -54,14 +57,37 @@ def _run_case_args(args):
     return R.run_case(*args)
 
 
+def _run_undisturbed_args(args):
+    return R.run_undisturbed(*args)
+
+
+def _undisturbed_cases(cases):
+    """One case per distinct :func:`~drake_flowfield.experiments.robustness.undisturbed_key`:
+    key -> case, in case order."""
+    first = {}
+    for c in cases:
+        key = R.undisturbed_key(c)
+        if key is not None:
+            first.setdefault(key, c)
+    return first
+
+
+def _case_args(cases, data, undisturbed):
+    return [(c, data[c.weighting], undisturbed.get(R.undisturbed_key(c))) for c in cases]
+
+
 def _run_local(cases, data, jobs, bar):
     # multiprocessing.Pool, not ProcessPoolExecutor: the latter's max_tasks_per_child
     # hangs in Python 3.11.
     from multiprocessing import get_context
 
     results = []
+    firsts = _undisturbed_cases(cases)
     with get_context("spawn").Pool(jobs, maxtasksperchild=CASES_PER_WORKER) as pool:
-        for result in pool.imap_unordered(_run_case_args, [(c, data[c.weighting]) for c in cases]):
+        # The runs without a hand that the push cases compare with, each once, first.
+        paths = pool.map(_run_undisturbed_args, [(c, data[c.weighting]) for c in firsts.values()])
+        undisturbed = dict(zip(firsts, paths))
+        for result in pool.imap_unordered(_run_case_args, _case_args(cases, data, undisturbed)):
             results.append(result)
             bar.update(1)
     return results
@@ -85,7 +111,14 @@ def _run_dask(cases, data, client, bar):
     from dask.distributed import as_completed
 
     results = []
-    futures = client.map(R.run_case, cases, [data[c.weighting] for c in cases], pure=False)
+    firsts = _undisturbed_cases(cases)
+    paths = client.gather(client.map(R.run_undisturbed, list(firsts.values()),
+                                     [data[c.weighting] for c in firsts.values()], pure=False))
+    undisturbed = dict(zip(firsts, paths))
+    args = _case_args(cases, data, undisturbed)
+    if not args:
+        return results
+    futures = client.map(R.run_case, *zip(*args), pure=False)
     for future in as_completed(futures):
         results.append(future.result())
         bar.update(1)
@@ -129,8 +162,8 @@ def run_campaign(cases, pooled: dict, *, jobs: int = 2, client=None,
             results = _run_dask(cases, data, client, bar)
         elif jobs == 1:
             results = []
-            for c in cases:
-                results.append(R.run_case(c, data[c.weighting]))
+            for args in _case_args(cases, data, {}):   # each undisturbed run once, as it comes
+                results.append(R.run_case(*args))
                 bar.update(1)
         else:
             results = _run_local(cases, data, jobs, bar)

@@ -58,6 +58,7 @@ import math
 import pickle
 
 import numpy as np
+from scipy.spatial import cKDTree
 
 from drake_flowfield._validate import InputError, nonnegative_finite
 from drake_flowfield.experiments.teaching import LOG_PERIOD  # the log period of a run [s]
@@ -65,7 +66,8 @@ from drake_flowfield.learning.flowfield import FlowField
 from drake_flowfield.learning.safety import DEFAULT_MAX_SPEED, BoundedField
 
 __all__ = ["ARC_FRACTION", "END_TOLERANCE", "KINDS", "PATH_TOLERANCE", "Case", "CaseResult",
-           "check_skills", "make_cases", "release_phase", "run_case", "skill_progress"]
+           "check_skills", "make_cases", "release_phase", "run_case", "run_undisturbed",
+           "skill_progress", "undisturbed_key"]
 
 #: The kinds of case, in the order of the campaign's table.
 KINDS = ("start", "release", "resume", "switch", "push", "stop")
@@ -258,12 +260,18 @@ def _plane_normal(path):
 
 
 def _distances(points, dense):
-    """Distance (N,) of each point to the nearest point of ``dense`` (M, d)."""
-    out = np.empty(len(points))
-    for i in range(0, len(points), 256):
-        d = np.linalg.norm(points[i:i + 256, None, :] - dense[None], axis=2)
-        out[i:i + 256] = d.min(axis=1)
-    return out
+    """Distance (N,) of each point (N, d) to the nearest point of ``dense`` (M, d), M >= 1.
+
+    An exact nearest-neighbour query (scipy's k-d tree): the same distances
+    as the brute-force ``min |p - q|`` over ``dense``, in a few percent of its
+    time (``tests/test_robustness.py`` compares the two).
+    """
+    points, dense = np.asarray(points, dtype=float), np.asarray(dense, dtype=float)
+    if len(dense) == 0:
+        raise ValueError("_distances: no points to measure to")
+    if len(points) == 0:
+        return np.empty(0)
+    return cKDTree(dense).query(points)[0]
 
 
 def _away_point(paths, distance):
@@ -395,26 +403,18 @@ def _field_for(weighting, model_data):
     return held[0]
 
 
-def run_case(case: Case, model_data: dict) -> CaseResult:
-    """Run one case on the WAM and measure it.
+def undisturbed_key(case: Case):
+    """What the run without a hand of a push case depends on besides its skills' model data
+    (None for a case that is not measured against such a run: no ``t_recover``)."""
+    if math.isnan(case.t_recover):
+        return None
+    return (case.weighting, tuple(case.p0), case.duration, case.max_speed)
 
-    Parameters
-    ----------
-    case : Case
-    model_data : dict
-        The pooled skills of ``case.weighting``, as :meth:`FlowField.to_dict`
-        gives them (plain data: it travels to worker processes and machines).
 
-    Returns
-    -------
-    CaseResult
-    """
-    from drake_flowfield.robot.arm import WamPenIK
-    from drake_flowfield.robot.diagram import MakeArmDiagram, simulate
+def _segments(case: Case):
+    """The case's hand, as the scripted hand's segments in time order."""
     from drake_flowfield.robot.systems import GraspSegment, PushSegment
 
-    field = _field_for(case.weighting, model_data)
-    commanded = BoundedField(field, max_speed=case.max_speed) if case.max_speed > 0 else field
     segments = []
     for t0, t1, waypoints in case.grasps:
         t_move = t0 + 0.8 * (t1 - t0)
@@ -424,29 +424,63 @@ def run_case(case: Case, model_data: dict) -> CaseResult:
     for t0, t1, force in case.pushes:
         segments.append(PushSegment(t0, t1, np.array(force, dtype=float)))
     segments.sort(key=lambda s: s.t_start)
-    q0 = WamPenIK(np.array(case.p0))
+    return segments
 
-    def run(segs):
-        logs = simulate(MakeArmDiagram(commanded, q0=q0, segments=segs, log_period=LOG_PERIOD,
-                                       max_speed=case.max_speed or 0.0),
-                        case.duration)
-        return np.asarray(logs["t"]).reshape(-1), np.asarray(logs["p_WT"]), logs
 
-    t, p_WT, logs = run(segments)
-    # A push is recovered when the tip is back on the path it draws undisturbed: the same
-    # run for every push case of a skill (the same start and duration), so it is run once
-    # per worker (a simulation is deterministic; the key holds all it depends on).
-    undisturbed = None
-    if not math.isnan(case.t_recover):
-        key = (hashlib.sha256(pickle.dumps(model_data)).hexdigest(), case.weighting,
-               tuple(case.p0), case.duration, case.max_speed)
+def _simulate_case(case: Case, model_data: dict, segments):
+    """The case's run with the hand ``segments``: log times (N,) [s], tip path (N, 3) [m],
+    the logs."""
+    from drake_flowfield.robot.arm import WamPenIK
+    from drake_flowfield.robot.diagram import MakeArmDiagram, simulate
+
+    field = _field_for(case.weighting, model_data)
+    commanded = BoundedField(field, max_speed=case.max_speed) if case.max_speed > 0 else field
+    logs = simulate(MakeArmDiagram(commanded, q0=WamPenIK(np.array(case.p0)), segments=segments,
+                                   log_period=LOG_PERIOD, max_speed=case.max_speed or 0.0),
+                    case.duration)
+    return np.asarray(logs["t"]).reshape(-1), np.asarray(logs["p_WT"]), logs
+
+
+def run_undisturbed(case: Case, model_data: dict) -> np.ndarray:
+    """The tip path (N, 3) [m] of ``case`` run without its hand: what a push is recovered
+    to. The same for every case of the same :func:`undisturbed_key` (a simulation is
+    deterministic), so a campaign runs it once per key; read-only."""
+    path = _simulate_case(case, model_data, [])[1]
+    path.setflags(write=False)
+    return path
+
+
+def run_case(case: Case, model_data: dict, undisturbed=None) -> CaseResult:
+    """Run one case on the WAM and measure it.
+
+    Parameters
+    ----------
+    case : Case
+    model_data : dict
+        The pooled skills of ``case.weighting``, as :meth:`FlowField.to_dict`
+        gives them (plain data: it travels to worker processes and machines).
+    undisturbed : ndarray, shape (N, 3), optional
+        For a push case, :func:`run_undisturbed` of a case of the same
+        :func:`undisturbed_key` with the same model data; default: run here,
+        once per worker process and key.
+
+    Returns
+    -------
+    CaseResult
+    """
+    field = _field_for(case.weighting, model_data)
+    t, p_WT, logs = _simulate_case(case, model_data, _segments(case))
+    key = undisturbed_key(case)
+    if key is not None and undisturbed is None:
+        key = (hashlib.sha256(pickle.dumps(model_data)).hexdigest(),) + key
         undisturbed = _UNDISTURBED.get(key)
         if undisturbed is None:
-            undisturbed = run([])[1]
-            undisturbed.setflags(write=False)
+            undisturbed = run_undisturbed(case, model_data)
             if len(_UNDISTURBED) >= 8:
                 _UNDISTURBED.clear()
             _UNDISTURBED[key] = undisturbed
+    elif key is None:
+        undisturbed = None
     return evaluate(case, field, t, p_WT, np.asarray(logs["weights"]), undisturbed)
 
 

@@ -93,7 +93,8 @@ class _ArmAtEstimatedState(LeafSystem):
         self._p_TT = np.zeros(3)
         self._state_port = self.DeclareVectorInputPort("estimated_state", self._nq + self._nv)
         self._plant_context_entry = declare_plant_context_at(
-            self, "plant_context_at_estimated_state", plant, self._state_port, instance)
+            self, "plant_context_at_estimated_state", plant, self._state_port, instance,
+            frame=self._frame)
 
     tip_frame = property(lambda self: self._frame, doc="The tip frame T (a Frame of the plant).")
 
@@ -110,10 +111,10 @@ class _ArmAtEstimatedState(LeafSystem):
         return at.x, (at.context if at.finite else None)
 
     def CalcTipPosition(self, context, output):
-        """p_WT (3,) [m] at the estimated state (NaN if it is not finite)."""
-        _, plant_context = self._PlantContext(context)
-        output.SetFromVector(_NAN3 if plant_context is None else self._plant.CalcPointsPositions(
-            plant_context, self._frame, self._p_TT, self._world).reshape(3))
+        """p_WT (3,) [m] at the estimated state (NaN if it is not finite): the translation
+        of the tip's pose, which the update reads too (the tip T is the frame's origin)."""
+        at = self._plant_context_entry.Eval(context)
+        output.SetFromVector(at.X_WF[:, 3] if at.finite else _NAN3)
 
     def CalcTipVelocity(self, context, output):
         """v_WT (3,) [m/s] at the estimated state (NaN if it is not finite)."""
@@ -345,7 +346,8 @@ class ImpedanceController(_ArmAtEstimatedState):
     def _Command(self, context, R_WD, energy, u, tau):
         """One update into ``u`` (nu,) (the actuation), ``tau`` (nv,) [N m] (unsaturated) and
         ``energy`` (3,) [J] (booked); returns ``(fault, power)`` (1.0 or 0.0, [W])."""
-        x, plant_context = self._PlantContext(context)
+        at = self._plant_context_entry.Eval(context)
+        x, plant_context = at.x, (at.context if at.finite else None)
         if plant_context is None:                      # the state is not finite: no torque
             return self._Hold(None, None, energy, u, tau, 1.0)
         v = x[self._nq:]
@@ -359,7 +361,7 @@ class ImpedanceController(_ArmAtEstimatedState):
         plant, ctx, W, frame = self._plant, plant_context, self._world, self._frame
         M = plant.CalcMassMatrix(ctx)
         Cv = plant.CalcBiasTerm(ctx)
-        X_WT = frame.CalcPoseInWorld(ctx).GetAsMatrix34()             # [R_WT | p_WT]
+        X_WT = at.X_WF                                                # [R_WT | p_WT]
         J = plant.CalcJacobianSpatialVelocity(ctx, JacobianWrtVariable.kV, frame, self._p_TT,
                                               W, W)
         Jdot_v = plant.CalcBiasSpatialAcceleration(ctx, JacobianWrtVariable.kV, frame,
