@@ -33,9 +33,9 @@ __all__ = ["connect", "format_table", "main_robustness", "plot_campaign", "run_c
 #: Cases a local worker process runs before it is replaced. Each case leaves about 4 MB
 #: behind in the worker (Drake's diagrams of Python systems are not all freed: 265
 #: objects and 3.5 MB of resident memory per release case, measured with gc.collect()
-#: after each), so a worker is replaced after 32 cases (about 130 MB); a fresh one costs
+#: after each), so a worker is replaced after 64 cases (about 250 MB); a fresh one costs
 #: about 1.4 s (the imports and the kernels read from numba's cache).
-CASES_PER_WORKER = 32
+CASES_PER_WORKER = 64
 #: The CSV's columns: (header, attribute, scale) [SI -> the header's unit].
 _COLUMNS = (("index", "index", None), ("kind", "kind", None), ("weighting", "weighting", None),
             ("skill", "skill", None), ("label", "label", None), ("ok", "ok", None),

@@ -21,44 +21,17 @@ import numpy as np
 from drake_flowfield import _numba
 from drake_flowfield._numba import jit as _jit
 from drake_flowfield._numba import register_warmup
+from drake_flowfield.robot._small_linalg import cholesky_solve as _cholesky_solve
+from drake_flowfield.robot._small_linalg import dot as _dot
+from drake_flowfield.robot._small_linalg import lu_solve as _lu_solve
+from drake_flowfield.robot._small_linalg import matmul as _mm
+from drake_flowfield.robot._small_linalg import matvec as _mv
+from drake_flowfield.robot._small_linalg import vecmat as _vm
 # The C2 step (the tank's gate here; flow_source's drag imports it from here too).
 from drake_flowfield._smoothstep import smoothstep as _smoothstep
 
 __all__ = ["actuate", "call", "controller_update", "critical_damping", "damped_task_inertia",
            "impedance_terms", "rotation_vector", "sampled_damping", "tank_gate"]
-
-
-@_jit
-def _cholesky_solve(A, B):
-    """X with A X = B for symmetric positive definite A (n, n), B (n, m); NaN if A is not."""
-    n = A.shape[0]
-    L = np.zeros((n, n))
-    for j in range(n):
-        s = A[j, j]
-        for k in range(j):
-            s -= L[j, k] * L[j, k]
-        if not s > 0.0:
-            return np.full(B.shape, np.nan)
-        L[j, j] = math.sqrt(s)
-        for i in range(j + 1, n):
-            s = A[i, j]
-            for k in range(j):
-                s -= L[i, k] * L[j, k]
-            L[i, j] = s / L[j, j]
-    X = B.copy()
-    m = B.shape[1]
-    for c in range(m):
-        for i in range(n):               # L y = b
-            s = X[i, c]
-            for k in range(i):
-                s -= L[i, k] * X[k, c]
-            X[i, c] = s / L[i, i]
-        for i in range(n - 1, -1, -1):   # L^T x = y
-            s = X[i, c]
-            for k in range(i + 1, n):
-                s -= L[k, i] * X[k, c]
-            X[i, c] = s / L[i, i]
-    return X
 
 
 @_jit
@@ -166,7 +139,7 @@ def damped_task_inertia(Linv, damping):
             S[i, j] = Linv[i, j] * s[i] * s[j]
     Lam = np.full((m, m), np.nan)
     if damping > 0.0:
-        S2 = S @ S
+        S2 = _mm(S, S)
         for i in range(m):
             S2[i, i] += damping * damping
         Lam = _cholesky_solve(S2, S)
@@ -203,10 +176,10 @@ def critical_damping(Lam, K, zeta):
         root[k] = math.sqrt(max(w[k], floor))
     L_half = _eigen_function(U, root)
     L_mhalf = _eigen_function(U, 1.0 / root)
-    wk, V = _symmetric_eigh(L_mhalf @ K @ L_mhalf)
+    wk, V = _symmetric_eigh(_mm(_mm(L_mhalf, K), L_mhalf))
     for k in range(wk.shape[0]):
         wk[k] = math.sqrt(max(wk[k], 0.0))
-    D = 2.0 * zeta * (L_half @ _eigen_function(V, wk) @ L_half)
+    D = 2.0 * zeta * _mm(_mm(L_half, _eigen_function(V, wk)), L_half)
     return 0.5 * (D + D.T)
 
 
@@ -220,8 +193,8 @@ def _world_gains(KD, R_WT):
         T = np.eye(6)
         T[:3, :3] = R_WT
         TT = np.ascontiguousarray(T.T)
-        K = T @ K @ TT
-        D = T @ D @ TT
+        K = _mm(_mm(T, K), TT)
+        D = _mm(_mm(T, D), TT)
     return K, D
 
 
@@ -243,8 +216,10 @@ def sampled_damping(D, Linv, period):
     m = D.shape[0]
     if period <= 0.0:
         return D.copy()
-    A = np.eye(m) + period * (D @ Linv)
-    Dh = np.linalg.solve(A, D)
+    A = period * _mm(D, Linv)
+    for i in range(m):
+        A[i, i] += 1.0
+    Dh = _lu_solve(A, D)
     return 0.5 * (Dh + Dh.T)
 
 
@@ -285,10 +260,10 @@ def impedance_terms(M, Cv, X34, J, Jdot_v, v, p_d, v_d, a_d, R_WD, KD, null_damp
     Minv_JT = _cholesky_solve(M, JT)                              # (nv, m)
     if math.isnan(Minv_JT[0, 0]):
         return np.full((2, nv), np.nan)
-    Linv = J @ Minv_JT
+    Linv = _mm(J, Minv_JT)
     Lam = damped_task_inertia(Linv, singular_damping)
-    V = J @ v
-    r = Cv @ Minv_JT - Jdot_v
+    V = _mv(J, v)
+    r = _vm(Cv, Minv_JT) - Jdot_v
     e = np.empty(m)
     V_d = np.zeros(m)
     R_WT = np.ascontiguousarray(X34[:, :3])
@@ -324,11 +299,11 @@ def impedance_terms(M, Cv, X34, J, Jdot_v, v, p_d, v_d, a_d, R_WD, KD, null_damp
         for i in range(t0, m):
             D[i, i] += (1.0 - a) * d
     D = sampled_damping(D, Linv, period)
-    F_drive = Lam @ r - K @ e + D @ V_d
-    F_diss = null_damping * (Lam @ V) - D @ V
+    F_drive = _mv(Lam, r) - _mv(K, e) + _mv(D, V_d)
+    F_diss = null_damping * _mv(Lam, V) - _mv(D, V)
     out = np.empty((2, nv))
-    out[0] = JT @ F_drive
-    out[1] = JT @ F_diss - null_damping * (M @ v)
+    out[0] = _mv(JT, F_drive)
+    out[1] = _mv(JT, F_diss) - null_damping * _mv(M, v)
     return out
 
 
@@ -429,10 +404,10 @@ def controller_update(M, Cv, X34, J, Jdot_v, v, tau_g, desired, R_WD, KD, drag, 
                     ok = False
     if ok:
         drive, diss = terms[0], terms[1]
-        dissipated = max(-(diss @ v), 0.0)
+        dissipated = max(-_dot(diss, v), 0.0)
         beta = 1.0
         if tank[0] > 0.0:
-            beta = tank_gate(energy[1], drive @ v, dissipated, tank[3], tank[1])
+            beta = tank_gate(energy[1], _dot(drive, v), dissipated, tank[3], tank[1])
         for i in range(nv):
             tau[i] = diss[i] + beta * drive[i] - tau_g[i]
     else:
@@ -447,13 +422,13 @@ def actuate(tau, tau_g, v, good_gravity, dissipated, B, identity, effort, tank, 
     """``u = clip(B^T tau, -effort, effort)`` into ``u``; the power ``(B u + tau_g) . v`` [W]
     (0 without a finite gravity) returned and, with ``dissipated`` [W], booked into
     ``energy`` for the held period (what the tank cannot take back is spilled)."""
-    command = tau if identity else B.T @ tau
+    command = tau if identity else _vm(tau, B)
     for i in range(u.shape[0]):
         u[i] = min(max(command[i], -effort[i]), effort[i])
     power = 0.0
     if good_gravity:
-        applied = u if identity else B @ u
-        power = (applied + tau_g) @ v
+        applied = u if identity else _mv(B, u)
+        power = _dot(applied + tau_g, v)
     period = tank[3]
     level = energy[1] - period * power
     spill = max(level - tank[2], 0.0)
