@@ -32,17 +32,9 @@ def _exp_into(x, out):
         out[i] = math.exp(x[i])
 
 
-def _apply(kernel, x):
-    x = np.asarray(x, dtype=float)
-    flat = np.ascontiguousarray(x).reshape(-1)
-    out = np.empty(flat.size)
-    _numba.call(kernel, flat, out)
-    return out.reshape(x.shape)
-
-
 def exp(x) -> np.ndarray:
     """``exp(x)`` elementwise (array of any shape; a new float64 array of that shape)."""
-    return _apply(_exp_into, x)
+    return _numba.elementwise(_exp_into, x)
 
 
 @register_warmup

@@ -22,6 +22,8 @@ import os
 import types
 import warnings
 
+import numpy as np
+
 try:
     import numba
 except ImportError:  # pragma: no cover - exercised where numba is absent
@@ -31,7 +33,8 @@ except Exception as err:  # pragma: no cover - a broken install must not break t
                   RuntimeWarning, stacklevel=2)
     numba = None
 
-__all__ = ["AVAILABLE", "ENABLED", "NUMBA_ERRORS", "call", "disable", "jit", "module_caller",
+__all__ = ["AVAILABLE", "ENABLED", "NUMBA_ERRORS", "call", "disable", "elementwise", "jit",
+           "module_caller",
            "pure_python_twins", "jitable",
            "python_version", "ready", "register_warmup"]
 
@@ -109,6 +112,18 @@ def call(kernel, *args):
         except NUMBA_ERRORS as err:
             disable(err)
     return python_version(kernel)(*args)
+
+
+def elementwise(kernel, x, *args, outputs: int = 1):
+    """``kernel(flat, *args, *outs)`` over ``x`` flattened (float64) by :func:`call`, with
+    ``outputs`` new arrays of ``x``'s shape that it fills element by element; returns the
+    one array, or a tuple of them."""
+    x = np.asarray(x, dtype=float)
+    flat = np.ascontiguousarray(x).reshape(-1)
+    outs = [np.empty(flat.size) for _ in range(outputs)]
+    call(kernel, flat, *args, *outs)
+    shaped = tuple(out.reshape(x.shape) for out in outs)
+    return shaped[0] if outputs == 1 else shaped
 
 
 def disable(err) -> None:

@@ -7,7 +7,6 @@ from drake_flowfield import _numba
 from drake_flowfield.robot import _small_linalg as L
 
 RNG = np.random.default_rng(11)
-FUNCTIONS = ("matmul", "matvec", "vecmat", "dot", "lu_solve", "cholesky_solve")
 
 
 def _cases():
@@ -21,7 +20,7 @@ def test_products_equal_numpys_to_rounding_and_sum_in_index_order():
     for A, B, x, y in _cases():
         np.testing.assert_allclose(L.matmul(A, B), A @ B, rtol=0, atol=1e-14)
         np.testing.assert_allclose(L.matvec(A, x), A @ x, rtol=0, atol=1e-14)
-        np.testing.assert_allclose(L.vecmat(y, A), y @ A, rtol=0, atol=1e-14)
+        np.testing.assert_allclose(L.matvec(A.T, y), y @ A, rtol=0, atol=1e-14)
         assert abs(L.dot(x, x) - x @ x) <= 1e-13
         # index order: each entry is the left-to-right sum of its products
         want = 0.0
@@ -55,7 +54,7 @@ def test_compiled_and_plain_python_agree_bit_for_bit():
     if not _numba.ENABLED:
         pytest.skip("numba is switched off: only the plain-Python versions run")
     for A, B, x, y in _cases():
-        for name, args in (("matmul", (A, B)), ("matvec", (A, x)), ("vecmat", (y, A)),
+        for name, args in (("matmul", (A, B)), ("matvec", (A, x)), ("matvec", (A.T, y)),
                            ("dot", (x, x))):
             fn = getattr(L, name)
             np.testing.assert_array_equal(fn(*args), _numba.python_version(fn)(*args))

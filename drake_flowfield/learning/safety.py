@@ -95,14 +95,6 @@ def _scale_into(r, limit, knee, phi, dphi_r):
         phi[i], dphi_r[i] = _scale_one(r[i], limit, knee)
 
 
-def _elementwise(kernel, r, limit, knee):
-    r = np.asarray(r, dtype=float)
-    flat = np.ascontiguousarray(r).reshape(-1)
-    first, second = np.empty(flat.size), np.empty(flat.size)
-    _numba.call(kernel, flat, float(limit), float(knee), first, second)
-    return first.reshape(r.shape), second.reshape(r.shape)
-
-
 def saturate(r, limit: float, knee: float):
     """The smooth (C2) saturation ``s(r)`` of a magnitude and its derivative.
 
@@ -120,12 +112,12 @@ def saturate(r, limit: float, knee: float):
     s, ds : ndarray, shape (...)
         ``s(r)`` (<= limit for finite r) and ``s'(r)`` (in [0, 1]).
     """
-    return _elementwise(_saturate_into, r, limit, knee)
+    return _numba.elementwise(_saturate_into, r, float(limit), float(knee), outputs=2)
 
 
 def _scale(r, limit, knee):
     """phi(r) = s(r) / r and (phi'(r) / r), elementwise (...,) (:func:`_scale_one`)."""
-    return _elementwise(_scale_into, r, limit, knee)
+    return _numba.elementwise(_scale_into, r, float(limit), float(knee), outputs=2)
 
 
 @_jit

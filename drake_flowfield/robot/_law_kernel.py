@@ -26,7 +26,6 @@ from drake_flowfield.robot._small_linalg import dot as _dot
 from drake_flowfield.robot._small_linalg import lu_solve as _lu_solve
 from drake_flowfield.robot._small_linalg import matmul as _mm
 from drake_flowfield.robot._small_linalg import matvec as _mv
-from drake_flowfield.robot._small_linalg import vecmat as _vm
 # The C2 step (the tank's gate here; flow_source's drag imports it from here too).
 from drake_flowfield._smoothstep import smoothstep as _smoothstep
 
@@ -263,7 +262,7 @@ def impedance_terms(M, Cv, X34, J, Jdot_v, v, p_d, v_d, a_d, R_WD, KD, null_damp
     Linv = _mm(J, Minv_JT)
     Lam = damped_task_inertia(Linv, singular_damping)
     V = _mv(J, v)
-    r = _vm(Cv, Minv_JT) - Jdot_v
+    r = _mv(Minv_JT.T, Cv) - Jdot_v
     e = np.empty(m)
     V_d = np.zeros(m)
     R_WT = np.ascontiguousarray(X34[:, :3])
@@ -422,7 +421,7 @@ def actuate(tau, tau_g, v, good_gravity, dissipated, B, identity, effort, tank, 
     """``u = clip(B^T tau, -effort, effort)`` into ``u``; the power ``(B u + tau_g) . v`` [W]
     (0 without a finite gravity) returned and, with ``dissipated`` [W], booked into
     ``energy`` for the held period (what the tank cannot take back is spilled)."""
-    command = tau if identity else _vm(tau, B)
+    command = tau if identity else _mv(B.T, tau)
     for i in range(u.shape[0]):
         u[i] = min(max(command[i], -effort[i]), effort[i])
     power = 0.0

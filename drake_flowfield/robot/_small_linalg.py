@@ -19,7 +19,7 @@ import numpy as np
 
 from drake_flowfield._numba import jit as _jit
 
-__all__ = ["cholesky_solve", "dot", "lu_solve", "matmul", "matvec", "vecmat"]
+__all__ = ["cholesky_solve", "dot", "lu_solve", "matmul", "matvec"]
 
 
 @_jit
@@ -39,7 +39,8 @@ def matmul(A, B):
 
 @_jit
 def matvec(A, x):
-    """A @ x for A (n, k), x (k,)."""
+    """A @ x (n,) for A (n, k), x (k,); ``x @ A`` is ``matvec(A.T, x)`` (the same products,
+    summed in the same order)."""
     n, k = A.shape
     out = np.empty(n)
     for i in range(n):
@@ -47,19 +48,6 @@ def matvec(A, x):
         for l in range(k):
             acc += A[i, l] * x[l]
         out[i] = acc
-    return out
-
-
-@_jit
-def vecmat(x, A):
-    """x @ A for x (k,), A (k, m)."""
-    k, m = A.shape
-    out = np.empty(m)
-    for j in range(m):
-        acc = 0.0
-        for l in range(k):
-            acc += x[l] * A[l, j]
-        out[j] = acc
     return out
 
 
